@@ -74,7 +74,7 @@ Prediction = Callable[[int, np.ndarray], tuple[np.ndarray, np.ndarray]]
 def _run_gaussian_filter(observations: Iterable[Any], m0: np.ndarray, P0: np.ndarray,
                          Q: np.ndarray, R: np.ndarray, predict: Prediction,
                          observe: Prediction) -> KalmanResult:
-    """The Kalman recursion for ``predict(t, x) -> (f(x), F)`` and ``observe(t, x) -> (h(x), H)``."""
+    """Kalman recursion for ``predict(t, x) -> (f(x), F)``, ``observe(t, x) -> (h(x), H)``."""
     d = m0.size
     means, covs, pmeans, pcovs, incs, jacobians = [], [], [], [], [], []
     mean, cov = m0, P0
