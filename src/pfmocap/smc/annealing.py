@@ -143,6 +143,7 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
            noise_std: float | np.ndarray, n_layers: int = 10, survival_rate: float = 0.5,
            seed: int | None = 0, bounds: Any = None, *, variance_decay: float = 0.5,
            boundary: str = "reflect", resampling: str = "systematic",
+           adaptive_scale: float = 0.5,
            rng: np.random.Generator | None = None) -> AnnealingResult:
     """Annealed search of ``log_likelihood`` from an equally weighted sample (N, d).
 
@@ -159,7 +160,10 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
         raise InputError(f"particles must be an array (N, d) with N ≥ 2, got shape {x.shape}")
     n, d = x.shape
     check_annealing_settings(n_layers, survival_rate, variance_decay, boundary)
-    sigma = _as_noise(noise_std, d)
+    adaptive = isinstance(noise_std, str)
+    if adaptive and noise_std != "adaptive":
+        raise InputError(f"noise_std must be a number, an array (d,) or 'adaptive', got {noise_std!r}")
+    sigma = None if adaptive else _as_noise(noise_std, d)
     limits = _as_bounds(bounds, d)
     scheme = get_scheme(resampling)
     rng = np.random.default_rng(seed) if rng is None else rng
@@ -179,8 +183,13 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
         rates.append(weights.ess / n)
         if layer == n_layers - 1:
             break
+        if adaptive:
+            centred = x - weights.W @ x
+            sigma_layer = np.sqrt(weights.W @ (centred * centred)) * adaptive_scale
+        else:
+            sigma_layer = sigma * variance_decay ** (layer / 2.0)
         x = x[scheme(weights.W, rng, n)]
-        x += rng.standard_normal((n, d)) * (sigma * variance_decay ** (layer / 2.0))
+        x += rng.standard_normal((n, d)) * sigma_layer
         if limits is not None:
             apply_bounds(x, *limits, mode=boundary)
     assert weights is not None
