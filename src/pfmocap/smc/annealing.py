@@ -162,7 +162,8 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
     check_annealing_settings(n_layers, survival_rate, variance_decay, boundary)
     adaptive = isinstance(noise_std, str)
     if adaptive and noise_std != "adaptive":
-        raise InputError(f"noise_std must be a number, an array (d,) or 'adaptive', got {noise_std!r}")
+        raise InputError(
+            f"noise_std must be a number, an array (d,) or 'adaptive', got {noise_std!r}")
     sigma = None if adaptive else _as_noise(noise_std, d)
     limits = _as_bounds(bounds, d)
     scheme = get_scheme(resampling)

@@ -185,7 +185,7 @@ class ParticleFilter:
                              mean=mean, cov=cov, ancestors=ancestors)
             if resample_now:
                 ancestors = scheme(weights.W, rng, n)
-                x_prev = x[ancestors]
+                x_prev = np.take(x, ancestors, axis=0)
                 log_w_prev = uniform_log_w
             else:
                 ancestors = None

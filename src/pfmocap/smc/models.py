@@ -4,12 +4,53 @@ from __future__ import annotations
 
 from typing import Any
 
+import numba
 import numpy as np
 
 from pfmocap.smc.kalman import ExtendedKalmanFilter, KalmanFilter
 from pfmocap.smc.model import StateSpaceModel
+from pfmocap.smc.random import standard_normal
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+def _row_norms_squared(z: np.ndarray) -> np.ndarray:
+    return np.einsum("ij,ij->i", z, z)
+
+
+@numba.njit(cache=True)
+def _affine_plus_noise(x: np.ndarray, A: np.ndarray, e: np.ndarray, B: np.ndarray) -> None:
+    """e[i] ← A x[i] + B e[i] for every row, in place (one pass, no temporaries)."""
+    n, d = x.shape
+    k = e.shape[1]
+    row = np.empty(d)
+    for i in range(n):
+        for a in range(d):
+            total = 0.0
+            for b in range(d):
+                total += A[a, b] * x[i, b]
+            for b in range(k):
+                total += B[a, b] * e[i, b]
+            row[a] = total
+        for a in range(d):
+            e[i, a] = row[a]
+
+
+@numba.njit(cache=True)
+def _whitened_residual_norms(x: np.ndarray, A: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """|A x[i] - c|² for every row (the Mahalanobis term of a Gaussian likelihood)."""
+    n, d = x.shape
+    k = A.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        total = 0.0
+        for a in range(k):
+            r = -c[a]
+            for b in range(d):
+                r += A[a, b] * x[i, b]
+            total += r * r
+        out[i] = total
+    return out
 
 
 class Gaussian:
@@ -24,12 +65,11 @@ class Gaussian:
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """n draws (n, dim)."""
-        return rng.standard_normal((n, self.dim)) @ self.chol.T
+        return standard_normal(rng, (n, self.dim)) @ self.chol.T
 
     def log_pdf(self, e: np.ndarray) -> np.ndarray:
         """log N(e; 0, Σ) for rows of e (n, dim)."""
-        z = e @ self.whitener.T
-        return self.log_norm - 0.5 * np.einsum("ij,ij->i", z, z)
+        return self.log_norm - 0.5 * _row_norms_squared(e @ self.whitener.T)
 
 
 class LinearGaussianModel(StateSpaceModel):
@@ -51,6 +91,7 @@ class LinearGaussianModel(StateSpaceModel):
         self.optimal = Gaussian(0.5 * (optimal_cov + optimal_cov.T))
         self._optimal_state_gain = optimal_cov @ Q_inv @ self.F  # μ = A x' + B y
         self._optimal_obs_gain = optimal_cov @ R_inv_H.T
+        self._whitened_H = self.noise.whitener @ self.H  # log p(y|x) = c - |L⁻¹y - L⁻¹H x|² / 2
 
     @property
     def dim(self) -> int:
@@ -75,10 +116,14 @@ class LinearGaussianModel(StateSpaceModel):
         return self.m0 + self.prior.sample(rng, n)
 
     def transition(self, rng: np.random.Generator, t: int, x_prev: np.ndarray) -> np.ndarray:
-        return x_prev @ self.F.T + self.process.sample(rng, x_prev.shape[0])
+        x = standard_normal(rng, x_prev.shape)
+        _affine_plus_noise(np.ascontiguousarray(x_prev), self.F, x, self.process.chol)
+        return x
 
     def log_likelihood(self, t: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return self.noise.log_pdf(y - x @ self.H.T)
+        whitened_y = self.noise.whitener @ np.asarray(y, dtype=np.float64)
+        squared = _whitened_residual_norms(np.ascontiguousarray(x), self._whitened_H, whitened_y)
+        return self.noise.log_norm - 0.5 * squared
 
     def log_transition(self, t: int, x: np.ndarray, x_prev: np.ndarray) -> np.ndarray:
         return self.process.log_pdf(x - x_prev @ self.F.T)

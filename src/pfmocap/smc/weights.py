@@ -44,8 +44,8 @@ class Weights:
         lw = np.asarray(log_weights, dtype=np.float64)
         if lw.ndim != 1 or lw.size == 0:
             raise InputError(f"log-weights must be a non-empty 1-D array, got shape {lw.shape}")
-        peak = float(lw.max()) if lw.size else -np.inf
-        if np.isnan(peak) or np.isnan(lw).any():
+        peak = float(lw.max())  # NaN propagates through max
+        if np.isnan(peak):
             bad = int(np.isnan(lw).sum())
             raise DegenerateWeightsError(f"{bad} of {lw.size} log-weights are NaN{where}")
         if peak == np.inf:
@@ -54,12 +54,12 @@ class Weights:
             raise DegenerateWeightsError(
                 f"every one of the {lw.size} particles has zero weight (log-weight -inf){where}"
             )
-        w = np.exp(lw - peak)
-        total = float(w.sum())
-        W = w / total
-        log_W = lw - (peak + np.log(total))
-        return cls(lw=lw, W=W, log_W=log_W, log_sum=peak + float(np.log(total)),
-                   ess=1.0 / float(W @ W))
+        W = lw - peak
+        np.exp(W, out=W)
+        total = float(W.sum())
+        W *= 1.0 / total
+        log_sum = peak + float(np.log(total))
+        return cls(lw=lw, W=W, log_W=lw - log_sum, log_sum=log_sum, ess=1.0 / float(W @ W))
 
 
 def effective_sample_size(weights: np.ndarray, *, log: bool = False) -> float:
@@ -89,8 +89,17 @@ def check_weights(weights: np.ndarray) -> np.ndarray:
 
 
 def weighted_mean_cov(x: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted mean (d,) and covariance (d, d) of particles x (N, d) with Σ W = 1."""
+    """Weighted mean (d,) and covariance (d, d) of particles x (N, d) with Σ W = 1.
+
+    Uses the second moments, Σ Wᵢ xᵢxᵢᵀ - m mᵀ (one pass, no centred copy), and
+    falls back to the centred sum where that would cancel more than four digits.
+    """
     mean = W @ x
-    centred = x - mean
-    cov = (centred * W[:, None]).T @ centred
+    root_w = np.sqrt(W)[:, None]
+    scaled = x * root_w
+    second = scaled.T @ scaled
+    cov = second - np.outer(mean, mean)
+    if np.any(np.diag(cov) < 1e-4 * np.diag(second)):
+        scaled = (x - mean) * root_w
+        cov = scaled.T @ scaled
     return mean, cov

@@ -1,0 +1,142 @@
+"""Speed of pfmocap.smc against pfilter and filterpy.monte_carlo, measured in one run.
+
+Prints two markdown tables: particle-steps per second of a bootstrap filter on
+a 4-D linear-Gaussian model for N = 10³ … 10⁶, and the time of one resampling
+of N = 10⁶ particles per scheme. Each figure is the median of several runs.
+
+    make bench                      # or: python benchmarks/bench_smc.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from pfmocap.smc import ParticleFilter, resample
+from pfmocap.smc.models import LinearGaussianModel
+
+
+def benchmark_model() -> LinearGaussianModel:
+    """Two damped rotations observed through two mixed channels (as in the tests)."""
+    F = np.array([[0.9, 0.1, 0, 0], [-0.1, 0.9, 0, 0], [0, 0, 0.8, 0.2], [0, 0, -0.2, 0.8]])
+    Q = 0.5 * np.eye(4) + 0.1
+    H = np.array([[1.0, 0, 0.5, 0], [0, 1.0, 0, 0.5]])
+    return LinearGaussianModel(F, Q, H, 2.0 * np.eye(2), np.zeros(4), np.eye(4))
+
+
+def wall_time(fn: Callable[[], object]) -> float:
+    """Wall time of one call of ``fn``."""
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def median_times(fns: list[Callable[[], object]], repeats: int) -> list[float]:
+    """Median wall time of each function, run interleaved (A B A B …) after a warm-up,
+    so that a noisy machine slows every contender alike."""
+    for fn in fns:
+        fn()
+    times: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, record in zip(fns, times, strict=True):
+            record.append(wall_time(fn))
+    return [statistics.median(record) for record in times]
+
+
+def run_pfmocap(model: LinearGaussianModel, y: np.ndarray, n: int) -> None:
+    ParticleFilter(model, n, resampling="systematic", ess_threshold=0.5, seed=0,
+                   use_proposal=False).run(y)
+
+
+def run_pfilter(model: LinearGaussianModel, y: np.ndarray, n: int) -> None:
+    """The same bootstrap filter written for pfilter (weights in linear space)."""
+    import pfilter
+
+    chol_q = model.process.chol
+    whitener = model.noise.whitener
+    rng = np.random.default_rng(0)  # faster than pfilter's legacy np.random, for fairness
+
+    def weight(hypotheses, observed):
+        z = (hypotheses - observed) @ whitener.T
+        return np.exp(-0.5 * np.einsum("ij,ij->i", z, z))
+
+    pf = pfilter.ParticleFilter(
+        prior_fn=lambda k: model.m0 + rng.standard_normal((k, 4)) @ model.prior.chol.T,
+        observe_fn=lambda x: x @ model.H.T,
+        dynamics_fn=lambda x: x @ model.F.T,
+        noise_fn=lambda x: x + rng.standard_normal(x.shape) @ chol_q.T,
+        weight_fn=weight,
+        resample_fn=pfilter.systematic_resample,
+        n_particles=n,
+        n_eff_threshold=0.5,
+    )
+    for obs in y:
+        pf.update(obs)
+
+
+def filter_table(quick: bool) -> list[str]:
+    model = benchmark_model()
+    sizes = [10**3, 10**4, 10**5] if quick else [10**3, 10**4, 10**5, 10**6]
+    steps = {10**3: 200, 10**4: 100, 10**5: 20, 10**6: 5}
+    repeats = {10**3: 9, 10**4: 9, 10**5: 9, 10**6: 3}
+    rows = ["| N | steps | pfmocap (particle-steps/s) | pfilter 0.2.5 (particle-steps/s) "
+            "| ratio |", "|---:|---:|---:|---:|---:|"]
+    for n in sizes:
+        _, y = model.simulate(np.random.default_rng(0), steps[n])
+        ours, theirs = median_times([lambda n=n, y=y: run_pfmocap(model, y, n),
+                                     lambda n=n, y=y: run_pfilter(model, y, n)], repeats[n])
+        work = n * len(y)
+        rows.append(f"| {n:.0e} | {len(y)} | {work / ours:,.0f} | {work / theirs:,.0f} "
+                    f"| {theirs / ours:.1f}× |")
+    return rows
+
+
+def resampling_table(quick: bool) -> list[str]:
+    from filterpy import monte_carlo
+
+    n = 10**5 if quick else 10**6
+    w = np.random.default_rng(1).gamma(1.0, size=n)
+    w /= w.sum()
+    rng = np.random.default_rng(2)
+    cumulative = np.cumsum(w)
+    theirs = {
+        "multinomial": monte_carlo.multinomial_resample,
+        "residual": monte_carlo.residual_resample,
+        "stratified": monte_carlo.stratified_resample,
+        "systematic": monte_carlo.systematic_resample,
+    }
+    rows = [f"| scheme (N = {n:.0e}) | pfmocap (ms) | filterpy (ms) | ratio "
+            "| numpy searchsorted (ms) |", "|---|---:|---:|---:|---:|"]
+    for scheme, reference in theirs.items():
+        contenders = [lambda s=scheme: resample(w, s, rng), lambda f=reference: f(w)]
+        if scheme in ("stratified", "systematic"):
+            offsets = rng.random(n) if scheme == "stratified" else rng.random()
+            contenders.append(lambda o=offsets: np.searchsorted(cumulative,
+                                                                (np.arange(n) + o) / n))
+        ours, slow, *vectorised = median_times(contenders, 5)
+        numpy_cell = f"{vectorised[0] * 1e3:.2f}" if vectorised else "—"
+        rows.append(f"| {scheme} | {ours * 1e3:.2f} | {slow * 1e3:.1f} | {slow / ours:.0f}× "
+                    f"| {numpy_cell} |")
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke test")
+    args = parser.parse_args()
+    print(f"# pfmocap.smc benchmark — {platform.processor() or platform.machine()}, "
+          f"numpy {np.__version__}, {time.strftime('%Y-%m-%d')}\n")
+    print("Bootstrap filter, 4-D linear-Gaussian model, systematic resampling when "
+          "ESS < N/2 (median of several runs):\n")
+    print("\n".join(filter_table(args.quick)))
+    print("\nOne resampling (median of several runs):\n")
+    print("\n".join(resampling_table(args.quick)))
+
+
+if __name__ == "__main__":
+    main()
