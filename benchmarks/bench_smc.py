@@ -22,9 +22,10 @@ from pfmocap.smc.models import LinearGaussianModel
 
 
 def benchmark_model() -> LinearGaussianModel:
-    """Two damped rotations observed through two mixed channels (as in the tests)."""
+    """Two damped rotations observed through two mixed channels, diagonal noises
+    (so that pfilter's own noise and weight helpers express the model exactly)."""
     F = np.array([[0.9, 0.1, 0, 0], [-0.1, 0.9, 0, 0], [0, 0, 0.8, 0.2], [0, 0, -0.2, 0.8]])
-    Q = 0.5 * np.eye(4) + 0.1
+    Q = 0.5 * np.eye(4)
     H = np.array([[1.0, 0, 0.5, 0], [0, 1.0, 0, 0.5]])
     return LinearGaussianModel(F, Q, H, 2.0 * np.eye(2), np.zeros(4), np.eye(4))
 
@@ -53,23 +54,35 @@ def run_pfmocap(model: LinearGaussianModel, y: np.ndarray, n: int) -> None:
                    use_proposal=False).run(y)
 
 
-def run_pfilter(model: LinearGaussianModel, y: np.ndarray, n: int) -> None:
-    """The same bootstrap filter written for pfilter (weights in linear space)."""
+def run_pfilter(model: LinearGaussianModel, y: np.ndarray, n: int, idiomatic: bool) -> None:
+    """The same bootstrap filter written for pfilter, which keeps weights in linear space.
+
+    ``idiomatic`` uses pfilter's own helpers, as its README does (``gaussian_noise``
+    on the legacy global RNG, ``squared_error`` on masked arrays); otherwise the
+    callbacks are hand-tuned numpy (a Generator, a plain Gaussian kernel).
+    Both use pfilter's fastest resampler, ``systematic_resample``.
+    """
     import pfilter
 
-    chol_q = model.process.chol
-    whitener = model.noise.whitener
-    rng = np.random.default_rng(0)  # faster than pfilter's legacy np.random, for fairness
+    sigmas = np.sqrt(np.diag(model.process.cov))
+    obs_sigma = float(np.sqrt(model.noise.cov[0, 0]))
+    rng = np.random.default_rng(0)
+    if idiomatic:
+        noise = lambda x: pfilter.gaussian_noise(x, sigmas=sigmas)  # noqa: E731
+        weight = lambda h, o: pfilter.squared_error(h, o, sigma=obs_sigma)  # noqa: E731
+    else:
+        def noise(x):
+            return x + rng.standard_normal(x.shape) * sigmas
 
-    def weight(hypotheses, observed):
-        z = (hypotheses - observed) @ whitener.T
-        return np.exp(-0.5 * np.einsum("ij,ij->i", z, z))
+        def weight(hypotheses, observed):
+            d = hypotheses - observed
+            return np.exp(np.einsum("ij,ij->i", d, d) / (-2.0 * obs_sigma**2))
 
     pf = pfilter.ParticleFilter(
-        prior_fn=lambda k: model.m0 + rng.standard_normal((k, 4)) @ model.prior.chol.T,
+        prior_fn=lambda k: model.m0 + rng.standard_normal((k, model.dim)) @ model.prior.chol.T,
         observe_fn=lambda x: x @ model.H.T,
         dynamics_fn=lambda x: x @ model.F.T,
-        noise_fn=lambda x: x + rng.standard_normal(x.shape) @ chol_q.T,
+        noise_fn=noise,
         weight_fn=weight,
         resample_fn=pfilter.systematic_resample,
         n_particles=n,
@@ -84,15 +97,17 @@ def filter_table(quick: bool) -> list[str]:
     sizes = [10**3, 10**4, 10**5] if quick else [10**3, 10**4, 10**5, 10**6]
     steps = {10**3: 200, 10**4: 100, 10**5: 20, 10**6: 5}
     repeats = {10**3: 9, 10**4: 9, 10**5: 9, 10**6: 3}
-    rows = ["| N | steps | pfmocap (particle-steps/s) | pfilter 0.2.5 (particle-steps/s) "
-            "| ratio |", "|---:|---:|---:|---:|---:|"]
+    rows = ["| N | steps | pfmocap | pfilter, idiomatic | ratio | pfilter, tuned callbacks "
+            "| ratio |", "|---:|---:|---:|---:|---:|---:|---:|"]
     for n in sizes:
         _, y = model.simulate(np.random.default_rng(0), steps[n])
-        ours, theirs = median_times([lambda n=n, y=y: run_pfmocap(model, y, n),
-                                     lambda n=n, y=y: run_pfilter(model, y, n)], repeats[n])
+        ours, idiomatic, tuned = median_times(
+            [lambda n=n, y=y: run_pfmocap(model, y, n),
+             lambda n=n, y=y: run_pfilter(model, y, n, idiomatic=True),
+             lambda n=n, y=y: run_pfilter(model, y, n, idiomatic=False)], repeats[n])
         work = n * len(y)
-        rows.append(f"| {n:.0e} | {len(y)} | {work / ours:,.0f} | {work / theirs:,.0f} "
-                    f"| {theirs / ours:.1f}× |")
+        rows.append(f"| {n:.0e} | {len(y)} | {work / ours:,.0f} | {work / idiomatic:,.0f} "
+                    f"| {idiomatic / ours:.1f}× | {work / tuned:,.0f} | {tuned / ours:.1f}× |")
     return rows
 
 
@@ -132,7 +147,7 @@ def main() -> None:
     print(f"# pfmocap.smc benchmark — {platform.processor() or platform.machine()}, "
           f"numpy {np.__version__}, {time.strftime('%Y-%m-%d')}\n")
     print("Bootstrap filter, 4-D linear-Gaussian model, systematic resampling when "
-          "ESS < N/2 (median of several runs):\n")
+          "ESS < N/2; particle-steps per second (median of several interleaved runs):\n")
     print("\n".join(filter_table(args.quick)))
     print("\nOne resampling (median of several runs):\n")
     print("\n".join(resampling_table(args.quick)))

@@ -19,21 +19,24 @@ def _row_norms_squared(z: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _affine_plus_noise(x: np.ndarray, A: np.ndarray, e: np.ndarray, B: np.ndarray) -> None:
-    """e[i] ← A x[i] + B e[i] for every row, in place (one pass, no temporaries)."""
+def _affine_gaussian_step(rng: np.random.Generator, x: np.ndarray, A: np.ndarray,
+                          B: np.ndarray) -> np.ndarray:
+    """Rows A x[i] + B zᵢ, zᵢ ~ N(0, I) drawn inline (one pass, no noise array)."""
     n, d = x.shape
-    k = e.shape[1]
-    row = np.empty(d)
+    k = B.shape[1]
+    out = np.empty((n, d))
+    z = np.empty(k)
     for i in range(n):
+        for b in range(k):
+            z[b] = rng.standard_normal()
         for a in range(d):
             total = 0.0
             for b in range(d):
                 total += A[a, b] * x[i, b]
             for b in range(k):
-                total += B[a, b] * e[i, b]
-            row[a] = total
-        for a in range(d):
-            e[i, a] = row[a]
+                total += B[a, b] * z[b]
+            out[i, a] = total
+    return out
 
 
 @numba.njit(cache=True)
@@ -116,9 +119,8 @@ class LinearGaussianModel(StateSpaceModel):
         return self.m0 + self.prior.sample(rng, n)
 
     def transition(self, rng: np.random.Generator, t: int, x_prev: np.ndarray) -> np.ndarray:
-        x = standard_normal(rng, x_prev.shape)
-        _affine_plus_noise(np.ascontiguousarray(x_prev), self.F, x, self.process.chol)
-        return x
+        return _affine_gaussian_step(rng, np.ascontiguousarray(x_prev, dtype=np.float64),
+                                     self.F, self.process.chol)
 
     def log_likelihood(self, t: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         whitened_y = self.noise.whitener @ np.asarray(y, dtype=np.float64)

@@ -173,7 +173,7 @@ def resample(weights: np.ndarray, scheme: str = "systematic",
     n = w.size if n is None else int(n)
     if n < 1:
         raise InputError(f"the number of draws must be at least 1, got {n}")
-    return kernel(np.ascontiguousarray(w), np.random.default_rng(rng), n)
+    return kernel(w, np.random.default_rng(rng), n)
 
 
 def offspring_counts(ancestors: np.ndarray, n_particles: int) -> np.ndarray:

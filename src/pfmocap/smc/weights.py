@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from pfmocap.errors import DegenerateWeightsError, InputError
@@ -74,32 +75,73 @@ def effective_sample_size(weights: np.ndarray, *, log: bool = False) -> float:
     return float(total * total / (w @ w))
 
 
+@numba.njit(cache=True)
+def _weight_summary(w: np.ndarray) -> tuple[int, float, float]:
+    """(number of NaN or infinite weights, smallest weight, sum) in one pass."""
+    bad = 0
+    smallest = np.inf
+    total = 0.0
+    for v in w:
+        if not np.isfinite(v):
+            bad += 1
+        else:
+            smallest = min(smallest, v)
+            total += v
+    return bad, smallest, total
+
+
 def check_weights(weights: np.ndarray) -> np.ndarray:
     """Return ``weights`` as float64 if they are finite, non-negative and not all zero."""
-    w = np.asarray(weights, dtype=np.float64)
+    w = np.ascontiguousarray(weights, dtype=np.float64)
     if w.ndim != 1 or w.size == 0:
         raise InputError(f"weights must be a non-empty 1-D array, got shape {w.shape}")
-    if not np.isfinite(w).all():
-        raise InputError(f"{int((~np.isfinite(w)).sum())} weights are NaN or infinite")
-    if w.min() < 0:
-        raise InputError(f"weights must be non-negative, the smallest is {w.min():g}")
-    if not w.any():
+    bad, smallest, total = _weight_summary(w)
+    if bad:
+        raise InputError(f"{bad} of {w.size} weights are NaN or infinite")
+    if smallest < 0:
+        raise InputError(f"weights must be non-negative, the smallest is {smallest:g}")
+    if total == 0.0:
         raise DegenerateWeightsError(f"all {w.size} weights are zero")
     return w
+
+
+_SMALL_DIMENSION = 16
+
+
+@numba.njit(cache=True)
+def _shifted_moments(x: np.ndarray, W: np.ndarray,
+                     reference: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Σ Wᵢ (xᵢ - c) and the lower triangle of Σ Wᵢ (xᵢ - c)(xᵢ - c)ᵀ, c = reference."""
+    n, d = x.shape
+    first = np.zeros(d)
+    second = np.zeros((d, d))
+    row = np.empty(d)
+    for i in range(n):
+        for a in range(d):
+            row[a] = x[i, a] - reference[a]
+        w = W[i]
+        for a in range(d):
+            wa = w * row[a]
+            first[a] += wa
+            for b in range(a + 1):
+                second[a, b] += wa * row[b]
+    return first, second
 
 
 def weighted_mean_cov(x: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weighted mean (d,) and covariance (d, d) of particles x (N, d) with Σ W = 1.
 
-    Uses the second moments, Σ Wᵢ xᵢxᵢᵀ - m mᵀ (one pass, no centred copy), and
-    falls back to the centred sum where that would cancel more than four digits.
+    Moments are taken about c = x₀ (a member of the sample, so |m - c| is of
+    the order of the spread and nothing cancels): cov = Σ Wᵢ (xᵢ-c)(xᵢ-c)ᵀ -
+    (m-c)(m-c)ᵀ. One numba pass for small d; BLAS for large d.
     """
-    mean = W @ x
-    root_w = np.sqrt(W)[:, None]
-    scaled = x * root_w
-    second = scaled.T @ scaled
-    cov = second - np.outer(mean, mean)
-    if np.any(np.diag(cov) < 1e-4 * np.diag(second)):
-        scaled = (x - mean) * root_w
-        cov = scaled.T @ scaled
-    return mean, cov
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    reference = x[0].copy()
+    if x.shape[1] <= _SMALL_DIMENSION:
+        offset, lower = _shifted_moments(x, np.ascontiguousarray(W), reference)
+        second = np.tril(lower) + np.tril(lower, -1).T
+    else:
+        scaled = (x - reference) * np.sqrt(W)[:, None]
+        second = scaled.T @ scaled
+        offset = W @ x - reference
+    return reference + offset, second - np.outer(offset, offset)
