@@ -20,6 +20,7 @@ from scipy.optimize import brentq
 from pfmocap.errors import DegenerateWeightsError, InputError
 from pfmocap.smc.filter import FilterResult, FilterStep, check_filter_settings, collect
 from pfmocap.smc.model import StateSpaceModel, checked_log_density, checked_particles
+from pfmocap.smc.random import standard_normal
 from pfmocap.smc.resampling import get_scheme
 from pfmocap.smc.weights import Weights, weighted_mean_cov
 
@@ -190,7 +191,7 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
         else:
             sigma_layer = sigma * variance_decay ** (layer / 2.0)
         x = x[scheme(weights.W, rng, n)]
-        x += rng.standard_normal((n, d)) * sigma_layer
+        x += standard_normal(rng, (n, d)) * sigma_layer
         if limits is not None:
             apply_bounds(x, *limits, mode=boundary)
     assert weights is not None

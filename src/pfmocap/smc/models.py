@@ -19,27 +19,6 @@ def _row_norms_squared(z: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _affine_gaussian_step(rng: np.random.Generator, x: np.ndarray, A: np.ndarray,
-                          B: np.ndarray) -> np.ndarray:
-    """Rows A x[i] + B zᵢ, zᵢ ~ N(0, I) drawn inline (one pass, no noise array)."""
-    n, d = x.shape
-    k = B.shape[1]
-    out = np.empty((n, d))
-    z = np.empty(k)
-    for i in range(n):
-        for b in range(k):
-            z[b] = rng.standard_normal()
-        for a in range(d):
-            total = 0.0
-            for b in range(d):
-                total += A[a, b] * x[i, b]
-            for b in range(k):
-                total += B[a, b] * z[b]
-            out[i, a] = total
-    return out
-
-
-@numba.njit(cache=True)
 def _whitened_residual_norms(x: np.ndarray, A: np.ndarray, c: np.ndarray) -> np.ndarray:
     """|A x[i] - c|² for every row (the Mahalanobis term of a Gaussian likelihood)."""
     n, d = x.shape
@@ -119,8 +98,9 @@ class LinearGaussianModel(StateSpaceModel):
         return self.m0 + self.prior.sample(rng, n)
 
     def transition(self, rng: np.random.Generator, t: int, x_prev: np.ndarray) -> np.ndarray:
-        return _affine_gaussian_step(rng, np.ascontiguousarray(x_prev, dtype=np.float64),
-                                     self.F, self.process.chol)
+        x = self.process.sample(rng, x_prev.shape[0])
+        x += x_prev @ self.F.T
+        return x
 
     def log_likelihood(self, t: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         whitened_y = self.noise.whitener @ np.asarray(y, dtype=np.float64)
