@@ -115,13 +115,14 @@ def test_bad_annealing_settings_raise(kwargs):
         anneal(lambda x: -np.sum(x**2, 1), start, **{"noise_std": 0.1, **kwargs})
 
 
-def test_annealed_filter_beats_the_bootstrap_filter_on_a_sharp_likelihood():
+@pytest.mark.parametrize("noise_std", ["adaptive", 0.3])
+def test_annealed_filter_beats_the_bootstrap_filter_on_a_sharp_likelihood(noise_std):
     # observations 100 times more precise than the motion: the bootstrap filter degenerates
     F = np.eye(4)
     model = LinearGaussianModel(F, 0.25 * np.eye(4), np.eye(4), 1e-4 * np.eye(4),
                                 np.zeros(4), np.eye(4))
     truth, y = model.simulate(np.random.default_rng(1), 30)
-    apf = AnnealedParticleFilter(model, n_particles=200, n_layers=10, noise_std=0.3, seed=0)
+    apf = AnnealedParticleFilter(model, n_particles=200, n_layers=10, noise_std=noise_std, seed=0)
     annealed = apf.run(y)
     boot = ParticleFilter(model, n_particles=2000, use_proposal=False, seed=0).run(y)
     kalman = model.kalman_filter().run(y)

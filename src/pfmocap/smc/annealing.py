@@ -141,7 +141,7 @@ def check_annealing_settings(n_layers: int, survival: float, variance_decay: flo
 
 
 def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.ndarray,
-           noise_std: float | np.ndarray, n_layers: int = 10, survival_rate: float = 0.5,
+           noise_std: float | np.ndarray | str, n_layers: int = 10, survival_rate: float = 0.5,
            seed: int | None = 0, bounds: Any = None, *, variance_decay: float = 0.5,
            boundary: str = "reflect", resampling: str = "systematic",
            adaptive_scale: float = 0.5,
@@ -151,8 +151,15 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
     Layer m = 0 … n_layers-1 evaluates the likelihood, picks βₘ for the target
     survival rate and weights by exp(βₘ · log p); every layer but the last then
     resamples and adds N(0, diag(noise_std² · variance_decayᵐ)), kept inside
-    ``bounds`` = (lower, upper) by ``boundary`` ("reflect" or "clip"). Costs
+    ``bounds`` = (lower, upper) by ``boundary`` ("reflect" or "clip"). With
+    ``noise_std="adaptive"`` the diffusion's standard deviation is instead
+    ``adaptive_scale`` × the weighted spread of the particles in each dimension
+    (Deutscher & Reid's adaptive diffusion), which needs no units. Costs
     N · n_layers likelihood evaluations. ``rng`` overrides ``seed``.
+
+    The default schedule (α = 0.5 survival, variance halved per layer) refines
+    a cloud that already surrounds the mode, as in tracking; for a global
+    search from far away, use more layers and a slower ``variance_decay``.
     """
     x = np.array(particles, dtype=np.float64)
     if x.ndim == 1:
@@ -206,11 +213,13 @@ class AnnealedParticleFilter:
     At each time step the resampled particles of the previous step move by the
     model's transition (t ≥ 1; the prior at t = 0), are annealed on the
     likelihood of yₜ, and the final layer's weighted sample is the estimate.
-    Its ``log_evidence`` is NaN: annealed weights do not estimate p(y₁:T).
+    ``noise_std`` is that of :func:`anneal`; the default, "adaptive", scales the
+    diffusion with the spread of the particles. Its ``log_evidence`` is NaN:
+    annealed weights do not estimate p(y₁:T).
     """
 
     def __init__(self, model: StateSpaceModel, n_particles: int = 1000, n_layers: int = 10,
-                 survival_rate: float = 0.5, noise_std: float | np.ndarray = 0.1,
+                 survival_rate: float = 0.5, noise_std: float | np.ndarray | str = "adaptive",
                  bounds: Any = None, seed: int | np.random.Generator | None = 0, *,
                  variance_decay: float = 0.5, boundary: str = "reflect",
                  resampling: str = "systematic") -> None:

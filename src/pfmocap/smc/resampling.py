@@ -29,39 +29,23 @@ def _last_positive(w: np.ndarray) -> int:
 
 
 @numba.njit(cache=True)
-def _systematic_kernel(w: np.ndarray, u0: float, n: int) -> np.ndarray:
-    """Ancestors for the points (i + u0) / n, i = 0..n-1, against cumulative w."""
+def _strata_kernel(w: np.ndarray, offsets: np.ndarray, n: int) -> np.ndarray:
+    """Ancestors for the points (i + Uᵢ) / n, i = 0..n-1, against the cumulative weights.
+
+    One uniform per stratum (stratified, ``offsets`` of length n) or one shared
+    by all (systematic, length 1).
+    """
     total = 0.0
     for j in range(w.size):
         total += w[j]
     last = _last_positive(w)
+    shared = offsets.size == 1
     out = np.empty(n, dtype=np.int64)
     step = total / n
     j = 0
     cumulative = w[0]
     for i in range(n):
-        u = (i + u0) * step
-        while cumulative <= u and j < last:
-            j += 1
-            cumulative += w[j]
-        out[i] = j
-    return out
-
-
-@numba.njit(cache=True)
-def _stratified_kernel(w: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
-    """Ancestors for the points (i + Uᵢ) / n, one uniform per stratum."""
-    total = 0.0
-    for j in range(w.size):
-        total += w[j]
-    last = _last_positive(w)
-    n = uniforms.size
-    out = np.empty(n, dtype=np.int64)
-    step = total / n
-    j = 0
-    cumulative = w[0]
-    for i in range(n):
-        u = (i + uniforms[i]) * step
+        u = (i + (offsets[0] if shared else offsets[i])) * step
         while cumulative <= u and j < last:
             j += 1
             cumulative += w[j]
@@ -135,12 +119,12 @@ def residual(w: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
 
 def stratified(w: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
     """One uniform draw in each of n equal strata of [0, 1)."""
-    return _stratified_kernel(w, rng.random(n))
+    return _strata_kernel(w, rng.random(n), n)
 
 
 def systematic(w: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
     """One uniform draw shifted across n equal strata of [0, 1)."""
-    return _systematic_kernel(w, float(rng.random()), n)
+    return _strata_kernel(w, rng.random(1), n)
 
 
 _KERNELS: dict[str, Callable[[np.ndarray, np.random.Generator, int], np.ndarray]] = {
