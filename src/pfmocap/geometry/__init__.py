@@ -1,0 +1,1 @@
+"""Geometry: batched rotations and (later) camera models."""
