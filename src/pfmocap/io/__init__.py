@@ -1,0 +1,1 @@
+"""Reading and writing files: motion capture, calibrations, sessions, exports."""
