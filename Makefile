@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics lint clean
 
 install: $(STAMP)
 
@@ -26,8 +26,13 @@ test: install
 test-all: install
 	$(PY) -m pytest -m ''
 
-bench: install-bench
+bench: bench-smc bench-kinematics
+
+bench-smc: install-bench
 	$(PY) benchmarks/bench_smc.py
+
+bench-kinematics: install
+	$(PY) benchmarks/bench_kinematics.py
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks

@@ -1,0 +1,36 @@
+"""Speed of forward kinematics of the standard skeleton (goal: 10⁴ poses in under 20 ms).
+
+    make bench-kinematics          # or: python benchmarks/bench_kinematics.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from pfmocap.body.skeletons import standard
+
+
+def main() -> None:
+    print("| skeleton | balls | poses | median time (ms) | per pose (µs) |")
+    print("|---|---|---:|---:|---:|")
+    for parameterisation in ("euler", "expmap"):
+        skeleton = standard(parameterisation)
+        for n in (10**3, 10**4):
+            rng = np.random.default_rng(0)
+            states = rng.normal(0.0, 0.3, (n, skeleton.layout.size))
+            skeleton.forward_kinematics(states)
+            times = []
+            for _ in range(15):
+                start = time.perf_counter()
+                skeleton.forward_kinematics(states)
+                times.append(time.perf_counter() - start)
+            median = statistics.median(times)
+            print(f"| standard, {skeleton.n_joints} joints, {skeleton.layout.size} DOF "
+                  f"| {parameterisation} | {n:,} | {median * 1e3:.1f} | {median / n * 1e6:.2f} |")
+
+
+if __name__ == "__main__":
+    main()

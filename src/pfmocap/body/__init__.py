@@ -1,0 +1,1 @@
+"""Body models: the articulated skeleton and (later) the shape of its surface."""

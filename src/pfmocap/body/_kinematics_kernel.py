@@ -1,0 +1,92 @@
+"""Compiled forward kinematics: every pose, every joint, in one numba pass.
+
+The readable reference is :meth:`pfmocap.body.skeleton.Skeleton.forward_kinematics_numpy`;
+this kernel must agree with it to rounding (tested).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+FREE, BALL_EULER, BALL_EXPMAP, SADDLE, HINGE, FIXED = range(6)
+
+
+@numba.njit(cache=True, inline="always")
+def _expmap(v0: float, v1: float, v2: float, out: np.ndarray) -> None:
+    theta2 = v0 * v0 + v1 * v1 + v2 * v2
+    if theta2 < 1e-8:
+        a, b, c = 1.0 - theta2 / 6.0, 0.5 - theta2 / 24.0, 1.0 - theta2 / 2.0
+    else:
+        theta = np.sqrt(theta2)
+        a, b, c = np.sin(theta) / theta, (1.0 - np.cos(theta)) / theta2, np.cos(theta)
+    out[0, 0] = c + b * v0 * v0
+    out[0, 1] = b * v0 * v1 - a * v2
+    out[0, 2] = b * v0 * v2 + a * v1
+    out[1, 0] = b * v1 * v0 + a * v2
+    out[1, 1] = c + b * v1 * v1
+    out[1, 2] = b * v1 * v2 - a * v0
+    out[2, 0] = b * v2 * v0 - a * v1
+    out[2, 1] = b * v2 * v1 + a * v0
+    out[2, 2] = c + b * v2 * v2
+
+
+@numba.njit(cache=True, inline="always")
+def _times_elementary(M: np.ndarray, axis: int, angle: float) -> None:
+    """M ← M · R_axis(angle), in place."""
+    c, s = np.cos(angle), np.sin(angle)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    for r in range(3):
+        mi, mj = M[r, i], M[r, j]
+        M[r, i] = c * mi + s * mj
+        M[r, j] = -s * mi + c * mj
+
+
+@numba.njit(cache=True)
+def forward_kinematics_kernel(states: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
+                              kinds: np.ndarray, starts: np.ndarray, orders: np.ndarray,
+                              hinge_axes: np.ndarray, transforms: np.ndarray) -> None:
+    """Fill transforms (N, J, 4, 4) with the world transform of every joint of every pose."""
+    n_poses = states.shape[0]
+    n_joints = parents.size
+    R = np.empty((n_joints, 3, 3))
+    t = np.empty((n_joints, 3))
+    L = np.empty((3, 3))
+    for n in range(n_poses):
+        x = states[n]
+        for j in range(n_joints):
+            kind, s = kinds[j], starts[j]
+            if kind == FREE:
+                _expmap(x[s + 3], x[s + 4], x[s + 5], L)
+            elif kind == BALL_EXPMAP:
+                _expmap(x[s], x[s + 1], x[s + 2], L)
+            elif kind == HINGE:
+                _expmap(hinge_axes[j, 0] * x[s], hinge_axes[j, 1] * x[s],
+                        hinge_axes[j, 2] * x[s], L)
+            else:
+                for a in range(3):
+                    for b in range(3):
+                        L[a, b] = 1.0 if a == b else 0.0
+                count = 3 if kind == BALL_EULER else (2 if kind == SADDLE else 0)
+                for k in range(count):
+                    _times_elementary(L, orders[j, k], x[s + k])
+            p = parents[j]
+            if p < 0:
+                for a in range(3):
+                    t[j, a] = offsets[j, a] + x[s + a]
+                    for b in range(3):
+                        R[j, a, b] = L[a, b]
+            else:
+                for a in range(3):
+                    t[j, a] = (t[p, a] + R[p, a, 0] * offsets[j, 0] + R[p, a, 1] * offsets[j, 1]
+                               + R[p, a, 2] * offsets[j, 2])
+                    for b in range(3):
+                        R[j, a, b] = R[p, a, 0] * L[0, b] + R[p, a, 1] * L[1, b] \
+                            + R[p, a, 2] * L[2, b]
+            out = transforms[n, j]
+            for a in range(3):
+                for b in range(3):
+                    out[a, b] = R[j, a, b]
+                out[a, 3] = t[j, a]
+                out[3, a] = 0.0
+            out[3, 3] = 1.0

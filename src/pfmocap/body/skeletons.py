@@ -1,0 +1,113 @@
+"""The skeletons pfmocap ships: the standard tracking skeleton (more to come).
+
+World at rest: z up, the subject faces -y, their left is +x (so BVH files,
+whose subjects face +z with y up, land facing -y). The rest pose is a T-pose.
+DOFs of balls and saddles are named by the rest axis they turn about
+(``l_hip.x``); hinges by the motion (``l_knee.flex``, positive = flexion).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pfmocap.body.skeleton import Joint, Skeleton
+
+# Limits are the normal active ranges of the American Academy of Orthopaedic
+# Surgeons ("Joint motion: method of measuring and recording", AAOS 1965), in
+# degrees, widened by a MARGIN because healthy subjects in motion capture
+# exceed the averages. Where no AAOS range exists (clavicle, toes, the split of
+# the spine and neck between two joints), the ranges are generous estimates.
+MARGIN = 10.0
+
+
+def _limits(*ranges: tuple[float, float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    lower = tuple(float(np.deg2rad(lo - MARGIN)) for lo, _ in ranges)
+    upper = tuple(float(np.deg2rad(hi + MARGIN)) for _, hi in ranges)
+    return lower, upper
+
+
+def _ball(name: str, parent: int, offset: tuple[float, float, float],
+          *ranges: tuple[float, float], parameterisation: str = "euler",
+          order: str = "XYZ") -> Joint:
+    lower, upper = _limits(*ranges)
+    return Joint(name, parent, offset, "ball", ("x", "y", "z"), lower, upper,
+                 parameterisation=parameterisation, order=order)
+
+
+def _saddle(name: str, parent: int, offset: tuple[float, float, float], order: str,
+            *ranges: tuple[float, float]) -> Joint:
+    lower, upper = _limits(*ranges)
+    return Joint(name, parent, offset, "saddle", tuple(order.lower()), lower, upper, order=order)
+
+
+def _hinge(name: str, parent: int, offset: tuple[float, float, float], axis: str,
+           motion: str, low: float, high: float) -> Joint:
+    lower, upper = _limits((low, high))
+    return Joint(name, parent, offset, "hinge", (motion,), lower, upper, axis=axis)
+
+
+def _fixed(name: str, parent: int, offset: tuple[float, float, float]) -> Joint:
+    return Joint(name, parent, offset, "fixed")
+
+
+def standard(parameterisation: str = "euler") -> Skeleton:
+    """pfmocap's tracking skeleton: 21 joints, 43 DOF, a 1.75 m adult in a T-pose.
+
+    It covers the 15 joints of the HumanEva error metric (pelvis, thorax, head,
+    shoulders, elbows, wrists, hips, knees, ankles). Segment lengths follow the
+    proportions of Winter (2009, "Biomechanics and motor control of human
+    movement", table 4.1). ``parameterisation`` ("euler" or "expmap") is that of
+    the spine, neck, hip and shoulder balls; for the exponential map the Euler
+    ranges become a box on the rotation vector's components (a first-order
+    approximation, exact about a single axis).
+    """
+    p = parameterisation
+    root_lower = (-np.inf,) * 3 + (-np.pi,) * 3
+    root_upper = (np.inf,) * 3 + (np.pi,) * 3
+    joints = [
+        Joint("pelvis", -1, (0.0, 0.0, 0.98), "free", ("tx", "ty", "tz", "rx", "ry", "rz"),
+              root_lower, root_upper),
+        # thoracolumbar: flexion 80, extension 25, lateral bending 35, rotation 45 (AAOS),
+        # shared by the lower spine and the thorax
+        _ball("spine", 0, (0.0, 0.0, 0.10), (-15, 40), (-18, 18), (-23, 23), parameterisation=p),
+        _ball("thorax", 1, (0.0, 0.0, 0.22), (-15, 40), (-18, 18), (-23, 23), parameterisation=p),
+        # cervical: flexion 45, extension 45, lateral bending 45, rotation 60 (AAOS)
+        _ball("neck", 2, (0.0, 0.0, 0.16), (-25, 25), (-25, 25), (-30, 30), parameterisation=p),
+        _saddle("head", 3, (0.0, 0.0, 0.12), "XZ", (-25, 25), (-30, 30)),
+        # clavicles: elevation about 30, protraction and retraction about 25 (estimates)
+        _saddle("l_clavicle", 2, (0.03, -0.02, 0.12), "ZY", (-25, 25), (-30, 10)),
+        # shoulder from the T-pose: horizontal flexion 135 / extension 45 about z,
+        # adduction down to the side and beyond / abduction overhead about y,
+        # rotation 70 internal / 90 external about the arm (AAOS, re-based on the T-pose)
+        _ball("l_shoulder", 5, (0.15, 0.02, 0.01), (-90, 90), (-90, 120), (-135, 45),
+              parameterisation=p),
+        _hinge("l_elbow", 6, (0.29, 0.0, 0.0), "-z", "flex", 0.0, 150.0),  # AAOS 0–150
+        _fixed("l_wrist", 7, (0.25, 0.0, 0.0)),
+        _saddle("r_clavicle", 2, (-0.03, -0.02, 0.12), "ZY", (-25, 25), (-10, 30)),
+        _ball("r_shoulder", 9, (-0.15, 0.02, 0.01), (-90, 90), (-120, 90), (-45, 135),
+              parameterisation=p),
+        _hinge("r_elbow", 10, (-0.29, 0.0, 0.0), "z", "flex", 0.0, 150.0),
+        _fixed("r_wrist", 11, (-0.25, 0.0, 0.0)),
+        # hip: flexion 120 (negative x here), extension 30, abduction 45, adduction 30,
+        # internal and external rotation 45 (AAOS)
+        _ball("l_hip", 0, (0.09, 0.0, -0.05), (-120, 30), (-45, 30), (-45, 45),
+              parameterisation=p),
+        _hinge("l_knee", 13, (0.0, 0.0, -0.43), "x", "flex", 0.0, 135.0),  # AAOS 0–135
+        # ankle: dorsiflexion 20 (negative x), plantarflexion 50 (AAOS); inversion 35,
+        # eversion 15 about the foot's axis (AAOS subtalar), taken symmetric
+        _saddle("l_ankle", 14, (0.0, 0.0, -0.43), "XY", (-20, 50), (-35, 35)),
+        # toes: metatarsophalangeal extension 70, flexion 45 (estimates after AAOS)
+        _hinge("l_toe", 15, (0.0, -0.14, -0.05), "x", "flex", -70.0, 45.0),
+        _ball("r_hip", 0, (-0.09, 0.0, -0.05), (-120, 30), (-30, 45), (-45, 45),
+              parameterisation=p),
+        _hinge("r_knee", 17, (0.0, 0.0, -0.43), "x", "flex", 0.0, 135.0),
+        _saddle("r_ankle", 18, (0.0, 0.0, -0.43), "XY", (-20, 50), (-35, 35)),
+        _hinge("r_toe", 19, (0.0, -0.14, -0.05), "x", "flex", -70.0, 45.0),
+    ]
+    return Skeleton(joints)
+
+
+#: The 15 joints of the HumanEva error metric, by their names in :func:`standard`.
+HUMANEVA_JOINTS = ("pelvis", "thorax", "head", "l_shoulder", "l_elbow", "l_wrist",
+                   "r_shoulder", "r_elbow", "r_wrist", "l_hip", "l_knee", "l_ankle",
+                   "r_hip", "r_knee", "r_ankle")
