@@ -1,0 +1,251 @@
+"""Retargeting real motion capture onto a pfmocap skeleton.
+
+The skeleton takes the clip subject's proportions from the clip's own zero
+pose (every rotation channel at 0: a T-pose facing -y in BVH files, like our
+rest pose), then its state is fitted to every frame by damped Gauss–Newton
+(Levenberg–Marquardt) on the joint positions: warm-started from the previous
+frame, clipped to the joint limits, ball joints in exponential map kept at
+|v| ≤ π. The Jacobian comes from one batched forward-kinematics call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pfmocap.body.skeleton import Skeleton
+from pfmocap.errors import InputError
+from pfmocap.geometry.rotations import matrix_to_expmap, reparameterise_expmap
+from pfmocap.io.bvh import BvhClip
+
+_LIMBS = {"clavicle": "Shoulder", "shoulder": "UpperArm", "elbow": "LowerArm", "wrist": "Hand",
+          "hip": "UpperLeg", "knee": "LowerLeg", "ankle": "Foot", "toe": "Toes"}
+
+#: Names of the standard skeleton's joints in the BVH skeletons of the shared data.
+JOINT_MAPS: dict[str, dict[str, str]] = {
+    "cmu": {  # CMU, cgspeed conversion (subjects 01 …)
+        "pelvis": "Hips", "spine": "Spine", "thorax": "Spine1", "neck": "Neck", "head": "Head",
+        **{f"{s}_{j}": f"{side}{name}" for s, side in (("l", "Left"), ("r", "Right"))
+           for j, name in (("clavicle", "Shoulder"), ("shoulder", "Arm"),
+                           ("elbow", "ForeArm"), ("wrist", "Hand"), ("hip", "UpLeg"),
+                           ("knee", "Leg"), ("ankle", "Foot"), ("toe", "ToeBase"))},
+    },
+    "cmu-131": {  # CMU, the naming of subject 131's files
+        "pelvis": "Hips", "spine": "Chest", "thorax": "Chest2", "neck": "lowerneck",
+        "head": "Head",
+        **{f"{s}_{j}": f"{side}{name}" for s, side in (("l", "Left"), ("r", "Right"))
+           for j, name in (("clavicle", "Collar"), ("shoulder", "Shoulder"),
+                           ("elbow", "Elbow"), ("wrist", "Wrist"), ("hip", "Hip"),
+                           ("knee", "Knee"), ("ankle", "Ankle"), ("toe", "Toe"))},
+    },
+    "bandai": {  # Bandai Namco Research Motion Dataset
+        "pelvis": "Hips", "spine": "Spine", "thorax": "Chest", "neck": "Neck", "head": "Head",
+        **{f"{s}_{j}": f"{name}_{s.upper()}" for s in ("l", "r") for j, name in _LIMBS.items()},
+    },
+}
+
+
+@dataclass
+class RetargetResult:
+    """States (T, D) of the fitted skeleton and the residual of every joint, in mm."""
+
+    states: np.ndarray
+    skeleton: Skeleton
+    residuals_mm: np.ndarray
+    joint_map: dict[str, str]
+    iterations: np.ndarray
+
+    @property
+    def mean_residual_mm(self) -> float:
+        """Mean distance (mm) between fitted and captured joints over frames and joints."""
+        return float(self.residuals_mm.mean())
+
+    @property
+    def per_joint_mm(self) -> dict[str, float]:
+        """Mean residual of each mapped joint (mm)."""
+        names = self.skeleton.joint_names
+        return {names[j]: float(v) for j, v in enumerate(self.residuals_mm.mean(axis=0))}
+
+
+def choose_joint_map(skeleton: Skeleton, clip: BvhClip) -> dict[str, str]:
+    """The built-in map whose clip names all exist in ``clip``; else a clear error."""
+    available = set(clip.joint_names)
+    best_name, best_missing = "", None
+    for name, mapping in JOINT_MAPS.items():
+        wanted = {mapping[j] for j in skeleton.joint_names if j in mapping}
+        missing = sorted(wanted - available)
+        unmapped = [j for j in skeleton.joint_names if j not in mapping]
+        if not missing and not unmapped:
+            return mapping
+        if best_missing is None or len(missing) < len(best_missing):
+            best_name, best_missing = name, missing
+    raise InputError(
+        f"{clip.source or 'the clip'}: no built-in joint map fits its skeleton (closest: "
+        f"{best_name!r}, whose joints {', '.join(best_missing or [])} are not in the clip); "
+        f"pass joint_map= with the clip's names for {', '.join(skeleton.joint_names)}")
+
+
+def fit_skeleton(skeleton: Skeleton, clip: BvhClip, joint_map: dict[str, str],
+                 n_samples: int = 50) -> Skeleton:
+    """``skeleton`` with the clip subject's proportions, measured on the clip's frames.
+
+    A joint with one child keeps the template's bone direction and takes the
+    median bone length; a joint with several (pelvis: spine and hips; thorax:
+    neck and clavicles) is a rigid group whose shape is averaged over the
+    sampled frames and turned onto the template's by the Kabsch rotation.
+    """
+    frames = np.unique(np.linspace(0, clip.n_frames - 1, min(n_samples, clip.n_frames)).astype(int))
+    columns = [clip.joint_index(joint_map[name]) for name in skeleton.joint_names]
+    positions = clip.positions(frames)[:, columns]  # (S, J, 3)
+    template = skeleton.offsets
+    offsets = template.copy()
+    parents = skeleton.parents
+    offsets[0] = template[0] * np.median(positions[:, 0, 2]) / template[0, 2]
+    for p in range(skeleton.n_joints):
+        children = np.flatnonzero(parents == p)
+        if children.size == 0:
+            continue
+        vectors = positions[:, children] - positions[:, p:p + 1]  # (S, C, 3)
+        if children.size == 1:
+            length = np.median(np.linalg.norm(vectors[:, 0], axis=-1))
+            offsets[children[0]] = template[children[0]] / np.linalg.norm(
+                template[children[0]]) * length
+            continue
+        reference = vectors[0]
+        aligned = [v @ _kabsch(v, reference).T for v in vectors]
+        shape = np.mean(aligned, axis=0)
+        rotation = _kabsch(shape, template[children])
+        offsets[children] = shape @ rotation.T
+    return skeleton.with_offsets(offsets)
+
+
+def _kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The rotation R minimising Σ |R sᵢ - tᵢ|² (vectors from a common origin)."""
+    s, t = source, target
+    u, _, vt = np.linalg.svd(t.T @ s)
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ np.diag([1.0, 1.0, d]) @ vt
+
+
+class _Solver:
+    """Levenberg–Marquardt on joint positions with a batched finite-difference Jacobian."""
+
+    def __init__(self, skeleton: Skeleton, step: float = 1e-6) -> None:
+        self.skeleton = skeleton
+        layout = skeleton.layout
+        self.lower, self.upper = layout.lower, layout.upper
+        self.step = step
+        self.expmap_blocks = [layout.slices[j] for j, joint in enumerate(skeleton.joints)
+                              if joint.kind == "ball" and joint.parameterisation == "expmap"]
+        root = layout.slices[0]
+        self.expmap_blocks.append(slice(root.start + 3, root.stop))
+        self.probe = np.vstack([np.zeros(layout.size), step * np.eye(layout.size)])
+
+    def _project(self, x: np.ndarray, bounded: bool) -> np.ndarray:
+        for block in self.expmap_blocks:
+            x[block] = reparameterise_expmap(x[block])
+        return np.clip(x, self.lower, self.upper) if bounded else x
+
+    def cost(self, x: np.ndarray, target: np.ndarray) -> float:
+        """Σ |FK(x) - target|² over the joints."""
+        return float(np.sum((self.skeleton.joint_positions(x[None])[0] - target) ** 2))
+
+    def solve(self, x: np.ndarray, target: np.ndarray, max_iter: int,
+              tolerance: float = 1e-4, bounded: bool = True) -> tuple[np.ndarray, int]:
+        """Refine x; stop when the cost falls by less than ``tolerance`` of itself or
+        the joints are within 0.1 mm RMS of the target."""
+        good_enough = target.shape[0] * 1e-8  # (0.1 mm)² per joint
+        damping = 1e-3
+        positions = self.skeleton.joint_positions(x[None])[0]
+        cost = float(np.sum((positions - target) ** 2))
+        for iteration in range(1, max_iter + 1):
+            batch = self.skeleton.joint_positions(x + self.probe)
+            residual = (batch[0] - target).reshape(-1)
+            jacobian = (batch[1:] - batch[0]).reshape(len(x), -1) / self.step  # (D, 3J)
+            hessian = jacobian @ jacobian.T
+            gradient = jacobian @ residual
+            while True:
+                system = hessian + damping * (np.diag(np.diag(hessian)) + 1e-9 * np.eye(len(x)))
+                delta = -np.linalg.solve(system, gradient)
+                candidate = self._project(x + delta, bounded)
+                new_positions = self.skeleton.joint_positions(candidate[None])[0]
+                new_cost = float(np.sum((new_positions - target) ** 2))
+                if new_cost <= cost or damping > 1e8:
+                    break
+                damping *= 10.0
+            improvement = cost - new_cost
+            if new_cost <= cost:
+                x, cost = candidate, new_cost
+                damping = max(damping / 10.0, 1e-9)
+            if (improvement <= tolerance * max(cost, 1e-12) or cost < good_enough
+                    or np.abs(delta).max() < 1e-9):
+                return x, iteration
+        return x, max_iter
+
+
+def _ancestor_dofs(skeleton: Skeleton, joint: int) -> np.ndarray:
+    """State indices of the rotational DOFs of ``joint``'s ancestors (root excluded)."""
+    indices: list[int] = []
+    j = skeleton.parents[joint]
+    while j > 0:
+        block = skeleton.layout.slices[j]
+        indices += range(block.start, block.stop)
+        j = skeleton.parents[j]
+    return np.array(sorted(indices), dtype=int)
+
+
+def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] | None = None,
+                  frames: slice | np.ndarray | None = None, max_iter: int = 20,
+                  restart_mm: float = 50.0, n_restarts: int = 8) -> RetargetResult:
+    """Fit ``skeleton`` to ``clip``: its bone lengths, then its state at every frame.
+
+    ``joint_map`` maps the skeleton's joint names to the clip's (None: a built-in
+    map chosen from the clip's names). A frame whose worst joint stays more
+    than ``restart_mm`` off is fitted again ``n_restarts`` times from random
+    turns of that joint's ancestors (seeded, so runs repeat). Returns states
+    (T, D), the fitted skeleton and residuals (T, J) in mm.
+    """
+    joint_map = choose_joint_map(skeleton, clip) if joint_map is None else joint_map
+    missing = [name for name in skeleton.joint_names if name not in joint_map]
+    if missing:
+        raise InputError(f"joint_map gives no clip joint for {', '.join(missing)}")
+    fitted = fit_skeleton(skeleton, clip, joint_map)
+    columns = [clip.joint_index(joint_map[name]) for name in fitted.joint_names]
+    targets = clip.positions(frames)[:, columns]
+    solver = _Solver(fitted)
+    layout = fitted.layout
+    x = fitted.rest_state()
+    rest = fitted.joint_positions(x[None])[0]
+    torso = [fitted.joint_index(n) for n in ("pelvis", "l_hip", "r_hip", "spine", "thorax")
+             if n in fitted.joint_names]
+    root_rotation = _kabsch(rest[torso] - rest[0], targets[0][torso] - targets[0][0])
+    x[3:6] = matrix_to_expmap(root_rotation)
+    x[:3] = targets[0][0] - rest[0]
+    x = np.clip(x, layout.lower, layout.upper)
+    states = np.empty((len(targets), layout.size))
+    iterations = np.empty(len(targets), dtype=int)
+    worst_allowed = (restart_mm / 1000.0) ** 2
+    rng = np.random.default_rng(0)
+    for t, target in enumerate(targets):
+        x, iterations[t] = solver.solve(x, target, max_iter=200 if t == 0 else max_iter)
+        errors = np.sum((fitted.joint_positions(x[None])[0] - target) ** 2, axis=-1)
+        if errors.max() > worst_allowed:
+            # a local minimum (e.g. after a jump of the limbs): restart the rotations of the
+            # worst joint's ancestors from random turns and keep the best fit
+            chain = _ancestor_dofs(fitted, int(np.argmax(errors)))
+            best, best_cost = x, solver.cost(x, target)
+            for _ in range(n_restarts):
+                trial = x.copy()
+                trial[chain] += rng.normal(0.0, 1.0, chain.size)
+                trial, used = solver.solve(np.clip(trial, layout.lower, layout.upper), target,
+                                           max_iter=100)
+                iterations[t] += used
+                cost = solver.cost(trial, target)
+                if cost < best_cost:
+                    best, best_cost = trial, cost
+            x = best
+        states[t] = x
+    residuals = np.linalg.norm(fitted.joint_positions(states) - targets, axis=-1) * 1000.0
+    return RetargetResult(states=states, skeleton=fitted, residuals_mm=residuals,
+                          joint_map=joint_map, iterations=iterations)

@@ -1,0 +1,73 @@
+"""Retargeting the shared CMU and Bandai clips onto the standard skeleton."""
+
+import numpy as np
+import pytest
+
+from pfmocap.body.retarget import JOINT_MAPS, choose_joint_map, retarget_clip
+from pfmocap.body.skeletons import standard
+from pfmocap.errors import InputError
+from pfmocap.io.bvh import read_bvh
+
+from ..conftest import SHARED_DATA
+
+CLIPS = sorted(p.name for p in (SHARED_DATA / "mocap").glob("*.bvh"))
+FRAMES = slice(0, 90)
+
+
+@pytest.fixture(scope="module", params=CLIPS)
+def retargeted(request, shared_data):
+    clip = read_bvh(shared_data / "mocap" / request.param)
+    return clip, retarget_clip(clip, standard("expmap"), frames=FRAMES)
+
+
+def test_every_clip_fits_within_15_mm(retargeted):
+    clip, result = retargeted
+    assert result.states.shape == (90, 43)
+    assert result.mean_residual_mm < 15.0, result.per_joint_mm
+    # the reported residuals are the real distances
+    columns = [clip.joint_index(result.joint_map[n]) for n in result.skeleton.joint_names]
+    captured = clip.positions(FRAMES)[:, columns]
+    fitted = result.skeleton.joint_positions(result.states)
+    np.testing.assert_allclose(np.linalg.norm(fitted - captured, axis=-1) * 1000,
+                               result.residuals_mm, atol=1e-9)
+
+
+def test_states_respect_limits_and_the_expmap_stays_below_pi(retargeted):
+    _, result = retargeted
+    layout = result.skeleton.layout
+    assert (result.states >= layout.lower - 1e-12).all()
+    assert (result.states <= layout.upper + 1e-12).all()
+    for j, joint in enumerate(result.skeleton.joints):
+        if joint.kind == "ball" and joint.parameterisation == "expmap":
+            angles = np.linalg.norm(result.states[:, layout.slices[j]], axis=1)
+            assert (angles <= np.pi + 1e-9).all()
+
+
+def test_bone_lengths_follow_the_subject(retargeted):
+    clip, result = retargeted
+    columns = [clip.joint_index(result.joint_map[n]) for n in ("l_knee", "l_ankle")]
+    captured = np.linalg.norm(np.diff(clip.positions(FRAMES)[:, columns], axis=1), axis=-1)
+    shank = np.linalg.norm(result.skeleton.offsets[result.skeleton.joint_index("l_ankle")])
+    assert shank == pytest.approx(np.median(captured), rel=1e-6)
+
+
+def test_a_jump_from_the_t_pose_does_not_trap_the_fit(shared_data):
+    # CMU frame 0 is an added T-pose; frame 1 has the arms down: a local minimum for a warm start
+    clip = read_bvh(shared_data / "mocap" / "01_01.bvh")
+    result = retarget_clip(clip, standard("expmap"), frames=slice(0, 5))
+    assert result.residuals_mm[1:].max() < 30.0
+
+
+def test_maps_are_chosen_by_name_and_unknown_skeletons_are_refused(shared_data):
+    skeleton = standard()
+    assert choose_joint_map(skeleton, read_bvh(shared_data / "mocap" / "131_01.bvh")) \
+        == JOINT_MAPS["cmu-131"]
+    assert choose_joint_map(skeleton, read_bvh(shared_data / "mocap" / "01_01.bvh")) \
+        == JOINT_MAPS["cmu"]
+    clip = read_bvh(shared_data / "mocap" / "dataset-1_bow_normal_001.bvh")
+    assert choose_joint_map(skeleton, clip) == JOINT_MAPS["bandai"]
+    clip.joint_names = [f"bone{k}" for k in range(clip.n_joints)]
+    with pytest.raises(InputError, match="no built-in joint map.*Hips"):
+        retarget_clip(clip, skeleton)
+    with pytest.raises(InputError, match="joint_map gives no clip joint for"):
+        retarget_clip(clip, skeleton, joint_map={"pelvis": "bone1"})
