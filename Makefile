@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget lint clean
 
 install: $(STAMP)
 
@@ -26,13 +26,16 @@ test: install
 test-all: install
 	$(PY) -m pytest -m ''
 
-bench: bench-smc bench-kinematics
+bench: bench-smc bench-kinematics bench-retarget
 
 bench-smc: install-bench
 	$(PY) benchmarks/bench_smc.py
 
 bench-kinematics: install
 	$(PY) benchmarks/bench_kinematics.py
+
+bench-retarget: install
+	$(PY) benchmarks/bench_retarget.py
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks

@@ -165,6 +165,13 @@ class _Solver:
             jacobian = (batch[1:] - batch[0]).reshape(len(x), -1) / self.step  # (D, 3J)
             hessian = jacobian @ jacobian.T
             gradient = jacobian @ residual
+            if bounded:  # DOFs held at a limit by the gradient stay there (active set)
+                held = ((x <= self.lower) & (gradient > 0)) | ((x >= self.upper) & (gradient < 0))
+                if held.any():
+                    hessian[held, :] = 0.0
+                    hessian[:, held] = 0.0
+                    hessian[held, held] = 1.0
+                    gradient = np.where(held, 0.0, gradient)
             while True:
                 system = hessian + damping * (np.diag(np.diag(hessian)) + 1e-9 * np.eye(len(x)))
                 delta = -np.linalg.solve(system, gradient)
