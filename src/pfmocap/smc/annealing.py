@@ -61,17 +61,23 @@ def find_beta(log_likelihoods: np.ndarray, target: float) -> float:
     fraction of particles tied at the maximum as β → ∞; when the target lies
     outside that range the nearer end is returned (a tiny β, or ``_BETA_MAX``).
     """
+    if np.any(log_likelihoods == np.inf):
+        raise DegenerateWeightsError("a log-likelihood is +inf; annealing needs finite values")
     finite = log_likelihoods[np.isfinite(log_likelihoods)]
     if finite.size == 0:
         raise DegenerateWeightsError(
             f"every one of the {log_likelihoods.size} particles has log-likelihood -inf")
-    spread = float(np.std(finite))
+    shifted = finite - finite.max()
+    magnitude = float(np.max(np.abs(shifted)))
+    spread = magnitude * float(np.std(shifted / magnitude)) if magnitude > 0 else 0.0
     if spread == 0.0:
         return _BETA_MAX if finite.size == log_likelihoods.size else 1.0
     low = 1e-12 / spread
     if survival_rate(log_likelihoods, low) <= target:
         return low
     high = 1.0 / spread
+    if not np.isfinite(high) or high <= 0.0:
+        return _BETA_MAX
     while survival_rate(log_likelihoods, high) > target:
         high *= 4.0
         if high > _BETA_MAX:
@@ -187,7 +193,7 @@ def anneal(log_likelihood: Callable[[np.ndarray], np.ndarray], particles: np.nda
         if ll[top] > best_ll:
             best, best_ll = x[top].copy(), float(ll[top])
         beta = find_beta(ll, survival_rate)
-        weights = Weights.from_log(beta * ll, where=f" in annealing layer {layer}")
+        weights = Weights.from_log(beta * (ll - ll[top]), where=f" in annealing layer {layer}")
         betas.append(beta)
         rates.append(weights.ess / n)
         if layer == n_layers - 1:
@@ -224,6 +230,8 @@ class AnnealedParticleFilter:
                  variance_decay: float = 0.5, boundary: str = "reflect",
                  resampling: str = "systematic") -> None:
         check_filter_settings(n_particles, resampling)
+        if n_particles < 2:
+            raise InputError(f"annealing needs at least 2 particles, got {n_particles}")
         check_annealing_settings(n_layers, survival_rate, variance_decay, boundary)
         self.model = model
         self.n_particles = int(n_particles)
@@ -243,6 +251,7 @@ class AnnealedParticleFilter:
         scheme = get_scheme(self.resampling)
         x_prev: np.ndarray | None = None
         ancestors: np.ndarray | None = None
+        limits: tuple[np.ndarray, np.ndarray] | None = None
         d: int | None = None
         for t, y in enumerate(observations):
             if x_prev is None:
@@ -250,6 +259,10 @@ class AnnealedParticleFilter:
                 d = x.shape[1]
             else:
                 x = checked_particles(model.transition(rng, t, x_prev), n, "transition()", t, d)
+            if limits is None and self.bounds is not None:
+                limits = _as_bounds(self.bounds, x.shape[1])
+            if limits is not None:  # the motion model's draws obey the bounds too
+                x = apply_bounds(x.copy(), *limits, mode=self.boundary)
             result = anneal(lambda p, t=t, y=y: model.log_likelihood(t, p, y), x,
                             self.noise_std, self.n_layers, self.survival_rate,
                             bounds=self.bounds, variance_decay=self.variance_decay,

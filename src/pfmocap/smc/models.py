@@ -103,7 +103,7 @@ class LinearGaussianModel(StateSpaceModel):
         return x
 
     def log_likelihood(self, t: int, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        whitened_y = self.noise.whitener @ np.asarray(y, dtype=np.float64)
+        whitened_y = self.noise.whitener @ np.atleast_1d(np.asarray(y, dtype=np.float64))
         squared = _whitened_residual_norms(np.ascontiguousarray(x), self._whitened_H, whitened_y)
         return self.noise.log_norm - 0.5 * squared
 
@@ -111,6 +111,7 @@ class LinearGaussianModel(StateSpaceModel):
         return self.process.log_pdf(x - x_prev @ self.F.T)
 
     def _optimal_mean(self, x_prev: np.ndarray, y: np.ndarray) -> np.ndarray:
+        y = np.atleast_1d(np.asarray(y, dtype=np.float64))
         return x_prev @ self._optimal_state_gain.T + self._optimal_obs_gain @ y
 
     def proposal(self, rng: np.random.Generator, t: int, x_prev: np.ndarray,

@@ -104,7 +104,7 @@ def multinomial(w: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
 
 def residual(w: np.ndarray, rng: np.random.Generator, n: int) -> np.ndarray:
     """⌊n·wᵢ⌋ copies of each particle, then multinomial on the residual weights."""
-    expected = w * (n / w.sum())
+    expected = (w / w.sum()) * n
     counts = np.floor(expected).astype(np.int64)
     out = np.empty(n, dtype=np.int64)
     written = _repeat_counts(counts, out)

@@ -61,7 +61,10 @@ def _marginal(model: StateSpaceModel, result: FilterResult) -> SmoothingResult:
             stop = min(start + rows, x_next.shape[0])
             L = _pair_log_transition(model, t + 1, x_next[start:stop], x)
             log_denominator = logsumexp(L + log_W[None, :], axis=1)
-            terms = L + (log_w_next[start:stop] - log_denominator)[:, None]
+            with np.errstate(invalid="ignore"):  # -inf - -inf: a dead, unreachable particle
+                row_weights = log_w_next[start:stop] - log_denominator
+            row_weights[np.isneginf(log_w_next[start:stop])] = -np.inf
+            terms = L + row_weights[:, None]
             accumulated = np.logaddexp(accumulated, logsumexp(terms, axis=0))
         log_smoothed = log_W + accumulated
         log_smoothed -= logsumexp(log_smoothed)
@@ -114,6 +117,9 @@ def backward_smoothing(result: FilterResult, method: str = "marginal",
     if result.history is None:
         raise InputError("smoothing needs the particles of every step: run the filter with "
                          "keep_history=True")
+    if np.isnan(result.log_evidence):
+        raise InputError("this run's weights are not filtering weights (an annealed particle "
+                         "filter); smooth a ParticleFilter run instead")
     model = result.model
     if not overrides(model, "log_transition"):
         raise ModelError(f"smoothing needs {type(model).__name__}.log_transition(t, x, x_prev)")

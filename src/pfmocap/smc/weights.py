@@ -91,7 +91,11 @@ def _weight_summary(w: np.ndarray) -> tuple[int, float, float]:
 
 
 def check_weights(weights: np.ndarray) -> np.ndarray:
-    """Return ``weights`` as float64 if they are finite, non-negative and not all zero."""
+    """``weights`` divided by their largest, if they are finite, non-negative and not all zero.
+
+    The division keeps sums finite and exact for weights near the ends of the
+    float range (1e-300 or 1e300); every use here is invariant to scale.
+    """
     w = np.ascontiguousarray(weights, dtype=np.float64)
     if w.ndim != 1 or w.size == 0:
         raise InputError(f"weights must be a non-empty 1-D array, got shape {w.shape}")
@@ -100,9 +104,9 @@ def check_weights(weights: np.ndarray) -> np.ndarray:
         raise InputError(f"{bad} of {w.size} weights are NaN or infinite")
     if smallest < 0:
         raise InputError(f"weights must be non-negative, the smallest is {smallest:g}")
-    if total == 0.0:
+    if total == 0.0 or w.max() == 0.0:
         raise DegenerateWeightsError(f"all {w.size} weights are zero")
-    return w
+    return w / w.max()
 
 
 _SMALL_DIMENSION = 16
@@ -131,12 +135,12 @@ def _shifted_moments(x: np.ndarray, W: np.ndarray,
 def weighted_mean_cov(x: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weighted mean (d,) and covariance (d, d) of particles x (N, d) with Σ W = 1.
 
-    Moments are taken about c = x₀ (a member of the sample, so |m - c| is of
-    the order of the spread and nothing cancels): cov = Σ Wᵢ (xᵢ-c)(xᵢ-c)ᵀ -
+    Moments are taken about c = the heaviest particle (so |m - c| is of the
+    order of the spread and little cancels): cov = Σ Wᵢ (xᵢ-c)(xᵢ-c)ᵀ -
     (m-c)(m-c)ᵀ. One numba pass for small d; BLAS for large d.
     """
     x = np.ascontiguousarray(x, dtype=np.float64)
-    reference = x[0].copy()
+    reference = x[int(np.argmax(W))].copy()
     if x.shape[1] <= _SMALL_DIMENSION:
         offset, lower = _shifted_moments(x, np.ascontiguousarray(W), reference)
         second = np.tril(lower) + np.tril(lower, -1).T
