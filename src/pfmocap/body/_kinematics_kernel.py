@@ -9,7 +9,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-FREE, BALL_EULER, BALL_EXPMAP, SADDLE, HINGE, FIXED = range(6)
+FREE, FREE_EULER, EULER, BALL_EXPMAP, HINGE, FIXED = range(6)
 
 
 @numba.njit(cache=True, inline="always")
@@ -45,13 +45,22 @@ def _times_elementary(M: np.ndarray, axis: int, angle: float) -> None:
 @numba.njit(cache=True)
 def forward_kinematics_kernel(states: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
                               kinds: np.ndarray, starts: np.ndarray, orders: np.ndarray,
-                              hinge_axes: np.ndarray, transforms: np.ndarray) -> None:
-    """Fill transforms (N, J, 4, 4) with the world transform of every joint of every pose."""
+                              factor_dofs: np.ndarray, factor_signs: np.ndarray,
+                              n_factors: np.ndarray, hinge_axes: np.ndarray,
+                              rest: np.ndarray, has_rest: np.ndarray,
+                              transforms: np.ndarray) -> None:
+    """Fill transforms (N, J, 4, 4) with the world transform of every joint of every pose.
+
+    Joint j's frame is parent · T(offset) · C · R(q): C the constant rest rotation,
+    R(q) its DOF rotation (an exponential map, a hinge, or a product of signed
+    elementary rotations R_{orders[k]}(sign_k · q[factor_dofs[k]])).
+    """
     n_poses = states.shape[0]
     n_joints = parents.size
     R = np.empty((n_joints, 3, 3))
     t = np.empty((n_joints, 3))
     L = np.empty((3, 3))
+    M = np.empty((3, 3))
     for n in range(n_poses):
         x = states[n]
         for j in range(n_joints):
@@ -67,9 +76,17 @@ def forward_kinematics_kernel(states: np.ndarray, parents: np.ndarray, offsets: 
                 for a in range(3):
                     for b in range(3):
                         L[a, b] = 1.0 if a == b else 0.0
-                count = 3 if kind == BALL_EULER else (2 if kind == SADDLE else 0)
-                for k in range(count):
-                    _times_elementary(L, orders[j, k], x[s + k])
+                for k in range(n_factors[j]):
+                    angle = factor_signs[j, k] * x[s + factor_dofs[j, k]]
+                    _times_elementary(L, orders[j, k], angle)
+            if has_rest[j]:
+                for a in range(3):
+                    for b in range(3):
+                        M[a, b] = rest[j, a, 0] * L[0, b] + rest[j, a, 1] * L[1, b] \
+                            + rest[j, a, 2] * L[2, b]
+                for a in range(3):
+                    for b in range(3):
+                        L[a, b] = M[a, b]
             p = parents[j]
             if p < 0:
                 for a in range(3):

@@ -17,16 +17,16 @@ from functools import cached_property
 import numpy as np
 
 from pfmocap.body._kinematics_kernel import (
-    BALL_EULER,
     BALL_EXPMAP,
+    EULER,
     FIXED,
     FREE,
+    FREE_EULER,
     HINGE,
-    SADDLE,
     forward_kinematics_kernel,
 )
 from pfmocap.errors import InputError
-from pfmocap.geometry.rotations import elementary_rotation, euler_to_matrix
+from pfmocap.geometry.rotations import elementary_rotation
 
 _AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
 KINDS = ("free", "ball", "saddle", "hinge", "fixed")
@@ -36,10 +36,16 @@ KINDS = ("free", "ball", "saddle", "hinge", "fixed")
 class Joint:
     """How a joint moves: ``kind`` is free (the root), ball, saddle, hinge or fixed.
 
-    ``parameterisation`` of a ball is "expmap" or "euler"; ``order`` names the
-    Euler axes of a ball (3 letters) or saddle (2), intrinsic, upper case;
-    ``axis`` is a hinge's axis ("x", "-z", or a 3-vector). ``names`` give each
-    DOF's suffix ("flex", "abd", …) and ``lower`` / ``upper`` its limits.
+    ``parameterisation`` of a ball is "expmap" or "euler" (the root's rotation
+    is an exponential map unless it has an ``order`` or ``factors``); ``order``
+    names the Euler axes of a ball (3 letters) or saddle (2), intrinsic, upper
+    case; ``factors`` may instead spell the Euler product out as (axis, DOF
+    index, sign) triples, R = Π R_axis(sign · q[index]), for layouts such as
+    bodytrack's inverted ZXY angles. ``axis`` is a hinge's axis ("x", "-z", or
+    a 3-vector). ``rest_rotation`` (9 numbers, row-major) is a constant rotation
+    between the parent's frame and the joint's, applied before the DOF rotation.
+    ``names`` give each DOF's suffix ("flex", …) and ``lower`` / ``upper`` its
+    limits.
     """
 
     name: str
@@ -52,6 +58,21 @@ class Joint:
     parameterisation: str = "euler"
     order: str = ""
     axis: str | tuple[float, float, float] = "x"
+    factors: tuple[tuple[str, int, float], ...] = ()
+    rest_rotation: tuple[float, ...] | None = None
+
+    def euler_factors(self) -> tuple[tuple[int, int, float], ...]:
+        """(axis index, DOF index within the joint, sign) of each elementary rotation."""
+        if self.factors:
+            return tuple(("xyz".index(a.lower()), int(k), float(s)) for a, k, s in self.factors)
+        first = 3 if self.kind == "free" else 0
+        return tuple(("xyz".index(a), first + k, 1.0) for k, a in enumerate(self.order.lower()))
+
+    def uses_euler(self) -> bool:
+        """Whether the joint's rotation is a product of elementary rotations."""
+        if self.kind == "free":  # the root turns by an exponential map unless axes are given
+            return bool(self.order or self.factors)
+        return self.kind == "saddle" or (self.kind == "ball" and self.parameterisation == "euler")
 
     @property
     def size(self) -> int:
@@ -174,12 +195,12 @@ class Skeleton:
                 raise InputError(f"joint {joint.name}: the root and only the root is free")
             if not len(joint.names) == len(joint.lower) == len(joint.upper) == joint.size:
                 raise InputError(f"joint {joint.name}: give {joint.size} DOF names and limits")
-            if joint.kind == "saddle" and len(joint.order) != 2 or \
-                    joint.kind == "ball" and joint.parameterisation == "euler" and \
-                    len(joint.order) != 3:
-                raise InputError(f"joint {joint.name}: an Euler order of {joint.size} axes needed")
+            rotation_dofs = 3 if joint.kind == "free" else joint.size
+            if joint.uses_euler() and not joint.factors and len(joint.order) != rotation_dofs:
+                raise InputError(f"joint {joint.name}: an Euler order of {rotation_dofs} axes "
+                                 "needed")
             if joint.kind == "ball" and joint.parameterisation not in ("euler", "expmap"):
-                raise InputError(f"joint {joint.name}: a ball is 'euler' or 'expmap'")
+                raise InputError(f"joint {joint.name}: a rotation is 'euler' or 'expmap'")
             start = len(dofs)
             dofs += [Dof(f"{joint.name}.{suffix}", j, lo, hi)
                      for suffix, lo, hi in zip(joint.names, joint.lower, joint.upper, strict=True)]
@@ -238,20 +259,21 @@ class Skeleton:
         rotations = []
         for j, joint in enumerate(self.joints):
             q = states[:, self.layout.slices[j]]
-            if joint.kind == "free":
-                rotations.append(_expmap_matrices(q[:, 3:]))
+            if joint.uses_euler():
+                rotation = identity
+                for axis, dof, sign in joint.euler_factors():
+                    rotation = rotation @ elementary_rotation(axis, sign * q[:, dof])
+            elif joint.kind == "free":
+                rotation = _expmap_matrices(np.ascontiguousarray(q[:, 3:]))
             elif joint.kind == "hinge":
-                rotations.append(_hinge_matrices(self._hinge_axes[j], q[:, 0]))
-            elif joint.kind == "saddle":
-                first, second = ("xyz".index(c) for c in joint.order.lower())
-                rotations.append(elementary_rotation(first, q[:, 0])
-                                 @ elementary_rotation(second, q[:, 1]))
-            elif joint.kind == "ball" and joint.parameterisation == "expmap":
-                rotations.append(_expmap_matrices(np.ascontiguousarray(q)))
+                rotation = _hinge_matrices(self._hinge_axes[j], q[:, 0])
             elif joint.kind == "ball":
-                rotations.append(euler_to_matrix(q, joint.order.upper()))
+                rotation = _expmap_matrices(np.ascontiguousarray(q))
             else:
-                rotations.append(identity)
+                rotation = identity
+            if joint.rest_rotation is not None:
+                rotation = np.reshape(joint.rest_rotation, (3, 3)) @ rotation
+            rotations.append(rotation)
         return rotations
 
     def forward_kinematics(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -270,22 +292,37 @@ class Skeleton:
 
     @cached_property
     def _kernel_tables(self) -> tuple[np.ndarray, ...]:
-        kinds = []
-        orders = np.zeros((self.n_joints, 3), np.int64)
-        axes = np.zeros((self.n_joints, 3))
-        codes = {"free": FREE, "saddle": SADDLE, "hinge": HINGE, "fixed": FIXED}
+        J = self.n_joints
+        kinds = np.empty(J, np.int64)
+        orders = np.zeros((J, 3), np.int64)
+        factor_dofs = np.zeros((J, 3), np.int64)
+        factor_signs = np.zeros((J, 3))
+        n_factors = np.zeros(J, np.int64)
+        axes = np.zeros((J, 3))
+        rest = np.tile(np.eye(3), (J, 1, 1))
+        has_rest = np.zeros(J, np.bool_)
         for j, joint in enumerate(self.joints):
-            if joint.kind == "ball":
-                kinds.append(BALL_EXPMAP if joint.parameterisation == "expmap" else BALL_EULER)
+            if joint.kind == "free":
+                kinds[j] = FREE_EULER if joint.uses_euler() else FREE
+            elif joint.kind == "hinge":
+                kinds[j], axes[j] = HINGE, self._hinge_axes[j]
+            elif joint.kind == "fixed":
+                kinds[j] = FIXED
+            elif joint.uses_euler():
+                kinds[j] = EULER
             else:
-                kinds.append(codes[joint.kind])
-            for k, letter in enumerate(joint.order.lower()):
-                orders[j, k] = "xyz".index(letter)
-            if joint.kind == "hinge":
-                axes[j] = self._hinge_axes[j]
+                kinds[j] = BALL_EXPMAP
+            if joint.uses_euler():
+                factors = joint.euler_factors()
+                n_factors[j] = len(factors)
+                for k, (axis, dof, sign) in enumerate(factors):
+                    orders[j, k], factor_dofs[j, k], factor_signs[j, k] = axis, dof, sign
+            if joint.rest_rotation is not None:
+                rest[j] = np.reshape(joint.rest_rotation, (3, 3))
+                has_rest[j] = True
         starts = np.array([block.start for block in self.layout.slices], dtype=np.int64)
-        return (self.parents.astype(np.int64), self.offsets, np.array(kinds, dtype=np.int64),
-                starts, orders, axes)
+        return (self.parents.astype(np.int64), self.offsets, kinds, starts, orders, factor_dofs,
+                factor_signs, n_factors, axes, rest, has_rest)
 
     def forward_kinematics_numpy(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The readable reference of :meth:`forward_kinematics`: vectorised numpy over N,
@@ -303,7 +340,8 @@ class Skeleton:
                 world_t.append(offsets[j] + states[:, self.layout.slices[j]][:, :3])
             else:
                 parent_R = world_R[joint.parent]
-                world_R.append(parent_R if joint.kind == "fixed" else parent_R @ local[j])
+                fixed = joint.kind == "fixed" and joint.rest_rotation is None
+                world_R.append(parent_R if fixed else parent_R @ local[j])
                 world_t.append(parent_R @ offsets[j] + world_t[joint.parent])
         transforms = np.empty((n, self.n_joints, 4, 4))
         transforms[..., :3, :3] = np.stack(world_R, axis=1)
