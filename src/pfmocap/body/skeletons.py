@@ -1,4 +1,4 @@
-"""The skeletons pfmocap ships: the standard tracking skeleton (more to come).
+"""The skeletons pfmocap ships: the standard tracking skeleton and PARSEC bodytrack's.
 
 World at rest: z up, the subject faces -y, their left is +x (so BVH files,
 whose subjects face +z with y up, land facing -y). The rest pose is a T-pose.
@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from pfmocap.body.skeleton import Joint, Skeleton
+from pfmocap.errors import InputError
 
 # Limits are the normal active ranges of the American Academy of Orthopaedic
 # Surgeons ("Joint motion: method of measuring and recording", AAOS 1965), in
@@ -111,3 +112,113 @@ def standard(parameterisation: str = "euler") -> Skeleton:
 HUMANEVA_JOINTS = ("pelvis", "thorax", "head", "l_shoulder", "l_elbow", "l_wrist",
                    "r_shoulder", "r_elbow", "r_wrist", "l_hip", "l_knee", "l_ankle",
                    "r_hip", "r_knee", "r_ankle")
+
+
+# bodytrack's constant frame changes (BodyGeometry.h of PARSEC bodytrack), row-major
+_X180 = (1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)
+_Y180 = (-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0)
+_X_MINUS_90 = (1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0)
+_X_PLUS_90 = (1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0)
+_SHOULDER = (0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+# bodytrack builds E(a, b, c) = Rz(c) Rx(a) Ry(b) and uses its inverse at every joint but
+# the root: Ry(-b) Rx(-a) Rz(-c)
+_INVERSE_ZXY = (("y", 1, -1.0), ("x", 0, -1.0), ("z", 2, -1.0))
+
+#: For each of our state's DOFs, its index among bodytrack's 31 values (parents first here).
+BODYTRACK_ORDER = np.array([3, 4, 5, 0, 1, 2, 6, 7, 8, 9, 10, 11, 12, 13, 26, 27, 14, 15,
+                            16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 28, 29, 30])
+
+
+def bodytrack(lengths_mm: np.ndarray, lower: np.ndarray | None = None,
+              upper: np.ndarray | None = None) -> Skeleton:
+    """The 31-DOF skeleton of PARSEC bodytrack, posed exactly as its reference code.
+
+    ``lengths_mm`` are the 18 lengths of ``BodyShapeParameters.txt``; ``lower``
+    and ``upper`` the limits of ``PoseParameters.txt`` in the file's order
+    (radians, millimetres), default ±π and ±100 m — bodytrack's own code never
+    enforces them (``BodyPose::Valid`` returns true) and its ``InitialPose.txt``
+    lies outside 14 of them. World z up, millimetres in the files, metres
+    here; joint names follow bodytrack's left/right. Convert file poses with
+    :func:`from_bodytrack_pose`. The tree (BodyGeometry::ComputeGeometry):
+    pelvis → hips → knees → ankles; pelvis → thorax (pivoting at the pelvis)
+    → neck → clavicles (pivoting at the neck) → shoulders → elbows → wrists;
+    neck → head → head top.
+    """
+    L = np.asarray(lengths_mm, dtype=np.float64) / 1000.0
+    if L.shape != (18,):
+        raise InputError(f"bodytrack needs its 18 lengths, got shape {L.shape}")
+    low = np.full(31, -np.pi) if lower is None else np.asarray(lower, dtype=np.float64)
+    high = np.full(31, np.pi) if upper is None else np.asarray(upper, dtype=np.float64)
+    if lower is None:
+        low[3:6] = -1e5
+    if upper is None:
+        high[3:6] = 1e5
+    scale = np.ones(31)
+    scale[3:6] = 1e-3
+    ours_low, ours_high = low[BODYTRACK_ORDER] * scale[BODYTRACK_ORDER], \
+        high[BODYTRACK_ORDER] * scale[BODYTRACK_ORDER]
+    cursor = iter(range(31))
+
+    def limits(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        k = [next(cursor) for _ in range(n)]
+        return tuple(float(ours_low[i]) for i in k), tuple(float(ours_high[i]) for i in k)
+
+    def ball(name: str, parent: int, offset: tuple[float, float, float],
+             rest: tuple[float, ...]) -> Joint:
+        lo, hi = limits(3)
+        return Joint(name, parent, offset, "ball", ("x", "y", "z"), lo, hi,
+                     factors=_INVERSE_ZXY, rest_rotation=rest)
+
+    def saddle(name: str, parent: int, rest: tuple[float, ...],
+               factors: tuple[tuple[str, int, float], ...], names: tuple[str, str]) -> Joint:
+        lo, hi = limits(2)
+        return Joint(name, parent, (0.0, 0.0, 0.0), "saddle", names, lo, hi, factors=factors,
+                     rest_rotation=rest)
+
+    def hinge(name: str, parent: int, offset: tuple[float, float, float]) -> Joint:
+        lo, hi = limits(1)
+        return Joint(name, parent, offset, "hinge", ("flex",), lo, hi, axis="-y")
+
+    root_lo, root_hi = limits(6)
+    joints = [
+        Joint("pelvis", -1, (0.0, 0.0, 0.0), "free", ("tx", "ty", "tz", "rx", "ry", "rz"),
+              root_lo, root_hi, factors=(("z", 5, 1.0), ("x", 3, 1.0), ("y", 4, 1.0))),
+        ball("l_hip", 0, (0.0, L[1], 0.0), _Y180),
+        hinge("l_knee", 1, (0.0, 0.0, L[2])),
+        Joint("l_ankle", 2, (0.0, 0.0, L[3]), "fixed"),
+        ball("r_hip", 0, (0.0, -L[5], 0.0), _Y180),
+        hinge("r_knee", 4, (0.0, 0.0, L[6])),
+        Joint("r_ankle", 5, (0.0, 0.0, L[7]), "fixed"),
+        saddle("thorax", 0, _X180, (("y", 0, -1.0), ("z", 1, -1.0)), ("y", "z")),
+        Joint("neck", 7, (0.0, 0.0, -L[0]), "fixed"),
+        saddle("l_clavicle", 8, _X_MINUS_90, (("y", 1, -1.0), ("x", 0, -1.0)), ("x", "y")),
+        ball("l_shoulder", 9, (0.0, 0.0, -L[9]), _SHOULDER),
+        hinge("l_elbow", 10, (0.0, 0.0, -L[10])),
+        Joint("l_wrist", 11, (0.0, 0.0, -L[11]), "fixed"),
+        saddle("r_clavicle", 8, _X_PLUS_90, (("y", 1, -1.0), ("x", 0, -1.0)), ("x", "y")),
+        ball("r_shoulder", 13, (0.0, 0.0, -L[13]), _SHOULDER),
+        hinge("r_elbow", 14, (0.0, 0.0, -L[14])),
+        Joint("r_wrist", 15, (0.0, 0.0, -L[15]), "fixed"),
+        ball("head", 8, (0.0, 0.0, 0.0), _X180),
+        Joint("head_top", 17, (0.0, 0.0, L[17]), "fixed"),
+    ]
+    return Skeleton(joints)
+
+
+def from_bodytrack_pose(values: np.ndarray) -> np.ndarray:
+    """States (…, 31) of :func:`bodytrack` from poses in the file's order and units."""
+    values = np.asarray(values, dtype=np.float64)
+    if values.shape[-1] != 31:
+        raise InputError(f"a bodytrack pose has 31 values, got shape {values.shape}")
+    state = values[..., BODYTRACK_ORDER].copy()
+    state[..., :3] /= 1000.0
+    return state
+
+
+def to_bodytrack_pose(states: np.ndarray) -> np.ndarray:
+    """Poses in bodytrack's order and units (mm) from states (…, 31) of :func:`bodytrack`."""
+    states = np.asarray(states, dtype=np.float64)
+    values = np.empty_like(states)
+    values[..., BODYTRACK_ORDER] = states
+    values[..., 3:6] *= 1000.0
+    return values

@@ -1,0 +1,88 @@
+"""Files of the PARSEC bodytrack benchmark: body shape, pose limits, poses.
+
+Formats (see ``../shared/data/README.md``): ``BodyShapeParameters.txt`` holds
+10 parts × (bottom radius, top radius, x-scale, y-scale) then 18 lengths, in
+millimetres; ``PoseParameters.txt`` 31 noise σ, 31 minima, 31 maxima;
+``InitialPose.txt`` and ``poses.txt`` one pose of 31 values per line (angles
+in radians, translation in millimetres).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.errors import InputError
+
+N_POSE_VALUES = 31
+PART_NAMES = ("torso", "l_thigh", "l_shin", "r_thigh", "r_shin", "l_upper_arm", "l_forearm",
+              "r_upper_arm", "r_forearm", "head")
+
+
+@dataclass(frozen=True)
+class BodytrackShape:
+    """The primitive body of bodytrack: ``parts`` (10, 4) and ``lengths`` (18,), millimetres."""
+
+    parts: np.ndarray
+    lengths: np.ndarray
+
+
+@dataclass(frozen=True)
+class BodytrackPoseParameters:
+    """Per-DOF annealing noise σ and limits, in the file's order and units."""
+
+    sigma: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+
+def _numbers(path: str | os.PathLike, what: str) -> tuple[Path, list[list[float]]]:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise InputError(f"cannot read the bodytrack {what} file {path}: {error.strerror}") \
+            from None
+    rows = []
+    for number, line in enumerate(text.splitlines(), 1):
+        try:
+            rows.append([float(v) for v in line.split()])
+        except ValueError:
+            raise InputError(f"{path}, line {number}: a value that is not a number") from None
+    return path, rows
+
+
+def read_body_shape(path: str | os.PathLike) -> BodytrackShape:
+    """Read ``BodyShapeParameters.txt``: 40 part parameters, then 18 lengths."""
+    path, rows = _numbers(path, "body shape")
+    values = np.array([v for row in rows for v in row])
+    if values.size != 58:
+        raise InputError(f"{path}: expected 58 numbers (10 parts × 4, then 18 lengths), "
+                         f"found {values.size}")
+    return BodytrackShape(parts=values[:40].reshape(10, 4), lengths=values[40:])
+
+
+def read_pose_parameters(path: str | os.PathLike) -> BodytrackPoseParameters:
+    """Read ``PoseParameters.txt``: 31 σ, 31 minima, 31 maxima."""
+    path, rows = _numbers(path, "pose parameters")
+    values = np.array([v for row in rows for v in row])
+    if values.size != 3 * N_POSE_VALUES:
+        raise InputError(f"{path}: expected 93 numbers (31 σ, 31 minima, 31 maxima), "
+                         f"found {values.size}")
+    sigma, lower, upper = values.reshape(3, N_POSE_VALUES)
+    return BodytrackPoseParameters(sigma=sigma, lower=lower, upper=upper)
+
+
+def read_poses(path: str | os.PathLike) -> np.ndarray:
+    """Read ``InitialPose.txt`` or a ``poses.txt``: (T, 31), one pose per non-empty line."""
+    path, rows = _numbers(path, "pose")
+    poses = [row for row in rows if row]
+    for number, row in enumerate(poses, 1):
+        if len(row) != N_POSE_VALUES:
+            raise InputError(f"{path}: pose {number} has {len(row)} values, expected 31")
+    if not poses:
+        raise InputError(f"{path}: no pose in the file")
+    return np.array(poses)
