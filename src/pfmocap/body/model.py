@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.errors import InputError
+from pfmocap.io.files import atomic_output
 
 MESH_FORMATS = (".obj", ".ply", ".glb")
 
@@ -107,14 +107,6 @@ class BodyModel(ABC):
             raise InputError(f"{path}: mesh format must be one of {', '.join(MESH_FORMATS)}")
         vertices = self.vertices(beta, np.atleast_2d(state))[0]
         mesh = trimesh.Trimesh(vertices=vertices, faces=self.faces, process=False)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix,
-                                             dir=path.parent)
-        os.close(handle)
-        try:
+        with atomic_output(path) as temporary:
             mesh.export(temporary, file_type=path.suffix.lower().lstrip("."))
-            os.replace(temporary, path)
-        except BaseException:
-            Path(temporary).unlink(missing_ok=True)
-            raise
         return path

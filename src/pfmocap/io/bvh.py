@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +19,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.rotations import elementary_rotation
+from pfmocap.io.files import atomic_output
 
 _CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 #: Candidate units (metres per file unit) for ``scale=None``, with their names.
@@ -302,13 +302,6 @@ def write_bvh(clip: BvhClip, path: str | os.PathLike) -> Path:
     _format_joint(clip, int(roots[0]), 0, lines)
     lines += ["MOTION", f"Frames: {clip.n_frames}", f"Frame Time: {clip.frame_time:.7g}"]
     lines += [" ".join(f"{v:.6f}" for v in row) for row in clip.motion]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write("\n".join(lines) + "\n")
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as temporary:
+        temporary.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
