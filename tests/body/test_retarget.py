@@ -71,3 +71,24 @@ def test_maps_are_chosen_by_name_and_unknown_skeletons_are_refused(shared_data):
         retarget_clip(clip, skeleton)
     with pytest.raises(InputError, match="joint_map gives no clip joint for"):
         retarget_clip(clip, skeleton, joint_map={"pelvis": "bone1"})
+
+
+def test_a_root_in_euler_angles_retargets_as_well(shared_data):
+    from dataclasses import replace
+
+    from pfmocap.body.skeleton import Skeleton
+
+    clip = read_bvh(shared_data / "mocap" / "dataset-1_walk_normal_001.bvh")
+    standard_skeleton = standard("expmap")
+    euler_root = Skeleton([replace(standard_skeleton.joints[0], order="ZXY")]
+                          + standard_skeleton.joints[1:])
+    result = retarget_clip(clip, euler_root, frames=slice(0, 30))
+    assert result.mean_residual_mm < 15.0
+
+
+def test_frame_selections_that_select_nothing_are_refused(shared_data):
+    clip = read_bvh(shared_data / "mocap" / "dataset-1_walk_normal_001.bvh")
+    with pytest.raises(InputError, match="slice or an index array"):
+        retarget_clip(clip, standard(), frames=3)
+    with pytest.raises(InputError, match="selects no frame"):
+        retarget_clip(clip, standard(), frames=slice(5, 5))

@@ -142,3 +142,19 @@ def test_compiled_kernel_agrees_with_the_numpy_reference(skeleton):
     single_T, single_p = skeleton.forward_kinematics(states[7])
     assert single_T.shape == (21, 4, 4)
     np.testing.assert_allclose(single_p, fast_p[7])
+
+
+@pytest.mark.parametrize("joint, message", [
+    (Joint("ball", 0, (0, 0, 1), "ball", ("a", "b", "c"), (0,) * 3, (1,) * 3,
+           factors=(("x", 0, 1.0), ("y", 3, 1.0), ("z", 2, 1.0))), "factor index 3"),
+    (Joint("ball", 0, (0, 0, 1), "ball", ("a", "b", "c"), (0,) * 3, (1,) * 3, order="XYQ"),
+     "Euler axes are x, y or z"),
+    (Joint("ball", 0, (0, 0, 1), "ball", ("a", "b", "c"), (0,) * 3, (1,) * 3, order="XXY"),
+     "twice in a row"),
+    (Joint("knee", 0, (0, 0, 1), "hinge", ("flex",), (0,), (1,), axis=(0.0, 0.0, 0.0)),
+     "zero length"),
+])
+def test_bad_rotation_definitions_are_refused(joint, message):
+    root = Joint("root", -1, (0, 0, 0), "free", tuple("abcdef"), (0,) * 6, (1,) * 6)
+    with pytest.raises(InputError, match=message):
+        Skeleton([root, joint])

@@ -155,3 +155,13 @@ def test_any_leading_shape_and_single_items():
 def test_bad_input_raises_a_clear_error(call):
     with pytest.raises(InputError):
         call()
+
+
+@pytest.mark.parametrize("order", [o for o in ORDERS if o[0].lower() != o[2].lower()])
+@pytest.mark.parametrize("distance", [4.4e-4, 3e-4, 1e-6])
+def test_near_but_not_at_gimbal_lock_the_angles_stay_exact(order, distance):
+    angles = np.array([0.3, np.pi / 2 - distance, 0.5])
+    R = euler_to_matrix(angles, order)
+    np.testing.assert_allclose(euler_to_matrix(matrix_to_euler(R, order), order), R, atol=1e-12)
+    np.testing.assert_allclose(matrix_to_euler(R, order), Rotation.from_matrix(R).as_euler(order),
+                               atol=1e-6)

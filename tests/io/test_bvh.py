@@ -171,3 +171,50 @@ def test_malformed_files_name_the_file_and_line(tmp_path, broken, message):
 def test_missing_file_is_a_clear_error(tmp_path):
     with pytest.raises(InputError, match="cannot read BVH file"):
         read_bvh(tmp_path / "nope.bvh")
+
+
+def test_tolerant_layouts_of_the_motion_header(tmp_path):
+    text = "\ufeff" + GOOD.replace("MOTION\n", "MOTION\n\n").replace("Frame Time:", "Frame  Time:")
+    text = text.replace("ROOT hips", "ROOT MOTIONhips")
+    path = tmp_path / "tolerant.bvh"
+    path.write_text(text, encoding="utf-8")
+    clip = read_bvh(path)
+    assert clip.n_frames == 2 and clip.joint_names[0] == "MOTIONhips"
+    assert clip.fps == pytest.approx(25.0)
+
+
+def test_a_crouching_first_frame_does_not_change_the_unit(tmp_path):
+    rows = ["0 90 0 0 0 0 90 0 0"] + ["0 160 0 0 0 0 0 0 0"] * 9  # frame 0: leg lifted
+    text = GOOD.replace("-40", "-80").split("MOTION")[0] + "MOTION\nFrames: 10\nFrame Time: 0.04\n"
+    path = tmp_path / "crouch.bvh"
+    path.write_text(text + "\n".join(rows) + "\n")
+    assert read_bvh(path).scale == 0.01
+
+
+def test_unreadable_headers_and_arguments(tmp_path):
+    empty = tmp_path / "empty.bvh"
+    empty.write_text(GOOD.replace("Frames: 2", "Frames: 0"))
+    with pytest.raises(InputError, match="without frames"):
+        read_bvh(empty)
+    assert read_bvh(empty, scale=0.01).n_frames == 0
+    bad_time = tmp_path / "time.bvh"
+    bad_time.write_text(GOOD.replace("Frame Time: 0.04", "Frame Time: 0.03.3"))
+    with pytest.raises(PfmocapError, match="line 18: expected 'Frame Time"):
+        read_bvh(bad_time)
+    with pytest.raises(InputError, match="up_axis"):
+        read_bvh(bad_time, up_axis="Y")
+
+
+def test_write_refuses_joints_out_of_hierarchy_order(tmp_path):
+    path = tmp_path / "leg.bvh"
+    path.write_text(GOOD)
+    clip = read_bvh(path)
+    clip.parents = np.array([-1, 0])
+    clip.joint_names = ["hips", "knee"]
+    write_bvh(clip, tmp_path / "ok.bvh")
+    from pfmocap.io.bvh import BvhClip
+
+    shuffled = BvhClip(["r", "a", "b", "a1"], np.array([-1, 0, 0, 1]), np.zeros((4, 3)),
+                       [[], [], ["Zrotation"], []], np.zeros((1, 1)), 0.04, 1.0)
+    with pytest.raises(InputError, match="depth-first"):
+        write_bvh(shuffled, tmp_path / "bad.bvh")

@@ -16,7 +16,7 @@ import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.errors import InputError
-from pfmocap.geometry.rotations import matrix_to_expmap, reparameterise_expmap
+from pfmocap.geometry.rotations import matrix_to_euler, matrix_to_expmap, reparameterise_expmap
 from pfmocap.io.bvh import BvhClip
 
 _LIMBS = {"clavicle": "Shoulder", "shoulder": "UpperArm", "elbow": "LowerArm", "wrist": "Hand",
@@ -101,7 +101,8 @@ def fit_skeleton(skeleton: Skeleton, clip: BvhClip, joint_map: dict[str, str],
     template = skeleton.offsets
     offsets = template.copy()
     parents = skeleton.parents
-    offsets[0] = template[0] * np.median(positions[:, 0, 2]) / template[0, 2]
+    if template[0, 2] != 0.0:  # a root standing at its height keeps the subject's pelvis height
+        offsets[0] = template[0] * np.median(positions[:, 0, 2]) / template[0, 2]
     for p in range(skeleton.n_joints):
         children = np.flatnonzero(parents == p)
         if children.size == 0:
@@ -138,8 +139,9 @@ class _Solver:
         self.step = step
         self.expmap_blocks = [layout.slices[j] for j, joint in enumerate(skeleton.joints)
                               if joint.kind == "ball" and joint.parameterisation == "expmap"]
-        root = layout.slices[0]
-        self.expmap_blocks.append(slice(root.start + 3, root.stop))
+        if not skeleton.joints[0].uses_euler():
+            root = layout.slices[0]
+            self.expmap_blocks.append(slice(root.start + 3, root.stop))
         self.probe = np.vstack([np.zeros(layout.size), step * np.eye(layout.size)])
 
     def _project(self, x: np.ndarray, bounded: bool) -> np.ndarray:
@@ -217,9 +219,14 @@ def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] |
     missing = [name for name in skeleton.joint_names if name not in joint_map]
     if missing:
         raise InputError(f"joint_map gives no clip joint for {', '.join(missing)}")
+    if isinstance(frames, int | np.integer):
+        raise InputError("frames selects several frames: a slice or an index array, not "
+                         f"{frames!r}")
     fitted = fit_skeleton(skeleton, clip, joint_map)
     columns = [clip.joint_index(joint_map[name]) for name in fitted.joint_names]
     targets = clip.positions(frames)[:, columns]
+    if len(targets) == 0:
+        raise InputError(f"{clip.source or 'the clip'}: frames {frames!r} selects no frame")
     solver = _Solver(fitted)
     layout = fitted.layout
     x = fitted.rest_state()
@@ -227,7 +234,12 @@ def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] |
     torso = [fitted.joint_index(n) for n in ("pelvis", "l_hip", "r_hip", "spine", "thorax")
              if n in fitted.joint_names]
     root_rotation = _kabsch(rest[torso] - rest[0], targets[0][torso] - targets[0][0])
-    x[3:6] = matrix_to_expmap(root_rotation)
+    root = fitted.joints[0]
+    if not root.uses_euler():
+        x[3:6] = matrix_to_expmap(root_rotation)
+    elif not root.factors:
+        x[3:6] = matrix_to_euler(root_rotation, root.order.upper())
+    # a root with explicit factors starts unturned; the first frame's 200 iterations turn it
     x[:3] = targets[0][0] - rest[0]
     x = np.clip(x, layout.lower, layout.upper)
     states = np.empty((len(targets), layout.size))

@@ -201,6 +201,7 @@ class Skeleton:
                                  "needed")
             if joint.kind == "ball" and joint.parameterisation not in ("euler", "expmap"):
                 raise InputError(f"joint {joint.name}: a rotation is 'euler' or 'expmap'")
+            self._check_rotation(joint)
             start = len(dofs)
             dofs += [Dof(f"{joint.name}.{suffix}", j, lo, hi)
                      for suffix, lo, hi in zip(joint.names, joint.lower, joint.upper, strict=True)]
@@ -208,6 +209,23 @@ class Skeleton:
         self.layout = DofLayout(dofs, slices)
         self._hinge_axes = {j: _axis_vector(joint.axis) for j, joint in enumerate(self.joints)
                             if joint.kind == "hinge"}
+
+    @staticmethod
+    def _check_rotation(joint: Joint) -> None:
+        """Raise unless the joint's Euler axes, factor indices and hinge axis make sense."""
+        letters = [a for a, _, _ in joint.factors] if joint.factors else list(joint.order)
+        if any(letter.lower() not in "xyz" or len(letter) != 1 for letter in letters):
+            raise InputError(f"joint {joint.name}: Euler axes are x, y or z, got {letters}")
+        if any(a.lower() == b.lower() for a, b in zip(letters, letters[1:], strict=False)):
+            raise InputError(f"joint {joint.name}: the same Euler axis twice in a row, {letters}")
+        first = 3 if joint.kind == "free" else 0
+        for _, index, _ in joint.factors:
+            if not first <= int(index) < joint.size:
+                raise InputError(f"joint {joint.name}: Euler factor index {index} is outside "
+                                 f"its rotation DOFs {first}…{joint.size - 1}")
+        if joint.kind == "hinge" and not isinstance(joint.axis, str) and \
+                not np.linalg.norm(joint.axis) > 0:
+            raise InputError(f"joint {joint.name}: a hinge axis of zero length")
 
     @property
     def joint_names(self) -> list[str]:

@@ -17,7 +17,7 @@ from pfmocap.errors import InputError
 
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 _SMALL_ANGLE = 1e-4  # below this θ the Taylor series replace sin θ / θ and friends
-_GIMBAL_TOLERANCE = 1e-7
+_GIMBAL_TOLERANCE = 1e-9  # |cos β| (Tait–Bryan) or |sin β| (proper) below this: locked
 
 
 def _vectors(v: np.ndarray, size: int, name: str) -> np.ndarray:
@@ -76,21 +76,22 @@ def _intrinsic_angles(R: np.ndarray, i: int, j: int, k: int) -> np.ndarray:
     """Angles (α, β, γ) with R = R_i(α) R_j(β) R_k(γ); γ = 0 at gimbal lock."""
     if i != k:  # Tait–Bryan
         sign = 1.0 if (i, j, k) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
-        sin_beta = np.clip(sign * R[..., i, k], -1.0, 1.0)
-        beta = np.arcsin(sin_beta)
+        cos_beta = np.hypot(R[..., i, i], R[..., i, j])  # |cos β| from the first row
+        beta = np.arctan2(sign * R[..., i, k], cos_beta)
         alpha = np.arctan2(-sign * R[..., j, k], R[..., k, k])
         gamma = np.arctan2(-sign * R[..., i, j], R[..., i, i])
-        locked = np.abs(np.abs(sin_beta) - 1.0) < _GIMBAL_TOLERANCE
+        locked = cos_beta < _GIMBAL_TOLERANCE
         if np.any(locked):
             alpha = np.where(locked, np.arctan2(sign * R[..., k, j], R[..., j, j]), alpha)
             gamma = np.where(locked, 0.0, gamma)
     else:  # proper Euler: i, j, then the remaining axis m
         m = 3 - i - j
         sign = 1.0 if (i, j, m) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
-        beta = np.arccos(np.clip(R[..., i, i], -1.0, 1.0))
+        sin_beta = np.hypot(R[..., i, j], R[..., i, m])
+        beta = np.arctan2(sin_beta, R[..., i, i])
         alpha = np.arctan2(R[..., j, i], -sign * R[..., m, i])
         gamma = np.arctan2(R[..., i, j], sign * R[..., i, m])
-        locked = np.abs(np.sin(beta)) < _GIMBAL_TOLERANCE
+        locked = sin_beta < _GIMBAL_TOLERANCE
         if np.any(locked):
             alpha = np.where(locked, np.arctan2(sign * R[..., m, j], R[..., j, j]), alpha)
             gamma = np.where(locked, 0.0, gamma)

@@ -200,10 +200,19 @@ def _parse_joint(tokens: _Tokens, name: str, parent: int, clip_parts: dict) -> N
         token, line = tokens.next("JOINT, End Site or }")
 
 
-def infer_scale(clip: BvhClip) -> float:
-    """The unit of :data:`KNOWN_UNITS` that gives the first frame the most human height."""
-    raw = BvhClip(clip.joint_names, clip.parents, clip.offsets, clip.channels, clip.motion[:1],
-                  clip.frame_time, 1.0, clip.up_axis, clip.end_sites, clip.source).height()
+def infer_scale(clip: BvhClip, n_samples: int = 20) -> float:
+    """The unit of :data:`KNOWN_UNITS` that makes the subject most human-sized.
+
+    The size is the tallest vertical extent over up to ``n_samples`` frames
+    spread over the clip, so a crouching first frame does not mislead it.
+    """
+    if clip.n_frames == 0:
+        raise InputError(f"{clip.source}: a clip without frames; pass scale= to read it")
+    frames = np.unique(np.linspace(0, clip.n_frames - 1, min(n_samples, clip.n_frames)).astype(int))
+    unit_clip = BvhClip(clip.joint_names, clip.parents, clip.offsets, clip.channels,
+                        clip.motion[frames], clip.frame_time, 1.0, clip.up_axis, clip.end_sites,
+                        clip.source)
+    raw = max(unit_clip.height(k) for k in range(len(frames)))
     if raw <= 0.0:
         raise InputError(f"{clip.source}: the skeleton has no height, cannot infer its unit; "
                          "pass scale=")
@@ -213,15 +222,18 @@ def infer_scale(clip: BvhClip) -> float:
 def read_bvh(path: str | os.PathLike, scale: float | None = None, up_axis: str = "y") -> BvhClip:
     """Read a BVH file; ``scale`` is metres per file unit (None: inferred, see ``clip.scale``)."""
     path = Path(path)
+    if up_axis not in ("y", "z"):
+        raise InputError(f"up_axis must be 'y' or 'z', got {up_axis!r}")
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        text = path.read_text(encoding="utf-8-sig", errors="replace")
     except OSError as error:
         raise InputError(f"cannot read BVH file {path}: {error.strerror}") from None
     source = str(path)
-    head, separator, motion_text = text.partition("MOTION")
-    tokens = _Tokens(head, source)
-    if not separator:
+    motion_match = re.search(r"^[ \t]*MOTION[ \t]*\r?$", text, flags=re.M)
+    if not motion_match:
         raise BvhFormatError(f"{source}: no MOTION section")
+    head, motion_text = text[:motion_match.start()], text[motion_match.end():]
+    tokens = _Tokens(head, source)
     tokens.expect("HIERARCHY")
     tokens.expect("ROOT")
     root, _ = tokens.next("the root joint's name")
@@ -242,16 +254,23 @@ def read_bvh(path: str | os.PathLike, scale: float | None = None, up_axis: str =
 
 def _parse_motion(text: str, source: str, first_line: int,
                   n_channels: int) -> tuple[float, np.ndarray]:
-    lines = text.split("\n")
-    frames_match = re.match(r"\s*Frames:\s*(\d+)\s*$", lines[1] if len(lines) > 1 else "")
+    numbered = [(first_line + k, line) for k, line in enumerate(text.splitlines())
+                if k > 0 and line.strip()]
+    frames_line, frames_text = numbered[0] if numbered else (first_line + 1, "")
+    frames_match = re.fullmatch(r"\s*Frames:\s*(\d+)\s*", frames_text)
     if not frames_match:
-        raise BvhFormatError(f"{source}, line {first_line + 1}: expected 'Frames: <count>'")
-    time_match = re.match(r"\s*Frame Time:\s*([0-9.eE+-]+)\s*$", lines[2] if len(lines) > 2 else "")
-    if not time_match or float(time_match.group(1)) <= 0:
+        raise BvhFormatError(f"{source}, line {frames_line}: expected 'Frames: <count>'")
+    time_line, time_text = numbered[1] if len(numbered) > 1 else (frames_line + 1, "")
+    time_match = re.fullmatch(r"\s*Frame\s+Time:\s*(\S+)\s*", time_text)
+    try:
+        frame_time = float(time_match.group(1)) if time_match else 0.0
+    except ValueError:
+        frame_time = 0.0
+    if not frame_time > 0:
         raise BvhFormatError(
-            f"{source}, line {first_line + 2}: expected 'Frame Time: <seconds>' above 0")
+            f"{source}, line {time_line}: expected 'Frame Time: <seconds>' above 0")
     n_frames = int(frames_match.group(1))
-    rows = [(first_line + k, line) for k, line in enumerate(lines) if k >= 3 and line.strip()]
+    rows = numbered[2:]
     if len(rows) < n_frames:
         raise BvhFormatError(f"{source}: the header says {n_frames} frames but the file has "
                              f"{len(rows)}")
@@ -272,7 +291,7 @@ def _parse_motion(text: str, source: str, first_line: int,
             except ValueError:
                 raise BvhFormatError(f"{source}, line {number}: frame {frame} has a value that "
                                      "is not a number") from None
-    return float(time_match.group(1)), values.reshape(n_frames, n_channels)
+    return frame_time, values.reshape(n_frames, n_channels)
 
 
 def _format_joint(clip: BvhClip, j: int, depth: int, out: list[str]) -> None:
@@ -292,12 +311,25 @@ def _format_joint(clip: BvhClip, j: int, depth: int, out: list[str]) -> None:
     out.append(f"{pad}}}")
 
 
+def _depth_first(parents: np.ndarray) -> list[int]:
+    order: list[int] = []
+    stack = [int(j) for j in np.flatnonzero(parents < 0)][::-1]
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack += [int(c) for c in np.flatnonzero(parents == j)][::-1]
+    return order
+
+
 def write_bvh(clip: BvhClip, path: str | os.PathLike) -> Path:
     """Write ``clip`` as BVH (file units, its own axes), atomically: temp file, then rename."""
     path = Path(path)
     roots = np.flatnonzero(clip.parents < 0)
     if roots.size != 1:
         raise InputError(f"a BVH file holds one root joint; the clip has {roots.size}")
+    if _depth_first(clip.parents) != list(range(clip.n_joints)):
+        raise InputError("write_bvh needs the joints in depth-first order (as BVH files list "
+                         "them), so that the motion columns follow the hierarchy")
     lines = ["HIERARCHY"]
     _format_joint(clip, int(roots[0]), 0, lines)
     lines += ["MOTION", f"Frames: {clip.n_frames}", f"Frame Time: {clip.frame_time:.7g}"]
