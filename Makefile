@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body lint clean
 
 install: $(STAMP)
 
@@ -26,7 +26,7 @@ test: install
 test-all: install
 	$(PY) -m pytest -m ''
 
-bench: bench-smc bench-kinematics bench-retarget
+bench: bench-smc bench-kinematics bench-retarget bench-body
 
 bench-smc: install-bench
 	$(PY) benchmarks/bench_smc.py
@@ -36,6 +36,9 @@ bench-kinematics: install
 
 bench-retarget: install
 	$(PY) benchmarks/bench_retarget.py
+
+bench-body: install
+	$(PY) benchmarks/bench_body.py
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks

@@ -103,8 +103,14 @@ class PrimitiveBodyModel(BodyModel):
     def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
         local = self.local_vertices(beta)
-        frames = transforms[:, self.vertex_joint]  # (N, V, 4, 4)
-        return np.einsum("nvij,vj->nvi", frames[..., :3, :3], local) + frames[..., :3, 3]
+        k = self._vertices_per_part
+        out = np.empty((transforms.shape[0], local.shape[0], 3))
+        for part, joint in enumerate(self.vertex_joint[::k]):  # one rigid frame per part
+            block = slice(part * k, (part + 1) * k)
+            frame = transforms[:, joint]
+            out[:, block] = local[block] @ np.swapaxes(frame[:, :3, :3], 1, 2) \
+                + frame[:, None, :3, 3]
+        return out
 
     def measurements(self, beta: np.ndarray) -> dict[str, float]:
         parts, L = split_shape(self.check_shape(beta))

@@ -1,0 +1,40 @@
+"""Posing speed of the body models: vertices posed per second for N = 1, 64, 512 bodies.
+
+    make bench-body                # or: python benchmarks/bench_body.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.body import load_body_model
+
+SHAPE = (Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bodytrack"
+         / "sequenceB_1" / "BodyShapeParameters.txt")
+
+
+def main() -> None:
+    model = load_body_model("bodytrack", SHAPE)
+    beta = model.default_shape()
+    n_vertices = model.local_vertices(beta).shape[0]
+    print("| model | vertices | bodies | median time (ms) | vertices/s |")
+    print("|---|---:|---:|---:|---:|")
+    for n in (1, 64, 512):
+        states = np.random.default_rng(0).normal(0.0, 0.3, (n, model.skeleton.layout.size))
+        model.vertices(beta, states)
+        times = []
+        for _ in range(15):
+            start = time.perf_counter()
+            model.vertices(beta, states)
+            times.append(time.perf_counter() - start)
+        median = statistics.median(times)
+        print(f"| {model.name} | {n_vertices} | {n} | {median * 1e3:.2f} "
+              f"| {n * n_vertices / median:,.0f} |")
+
+
+if __name__ == "__main__":
+    main()
