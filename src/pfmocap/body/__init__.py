@@ -7,14 +7,17 @@ import os
 from pfmocap.body.model import BodyModel
 from pfmocap.errors import InputError
 
-MODELS = ("bodytrack",)
+MODELS = ("pca", "bodytrack")
 
 
-def load_body_model(name: str, path: str | os.PathLike | None = None) -> BodyModel:
-    """A body model by name: "bodytrack" (needs ``path``, a BodyShapeParameters.txt).
-
-    The data-driven "pca" and the needle-based "needle" models are not built yet.
+def load_body_model(name: str = "pca", path: str | os.PathLike | None = None) -> BodyModel:
+    """A body model by name: "pca" (the default, data-driven) or "bodytrack" (needs
+    ``path``, a BodyShapeParameters.txt). The needle-based model is not built yet.
     """
+    if name == "pca":
+        from pfmocap.body.pca import PcaBodyModel
+
+        return PcaBodyModel()
     if name == "bodytrack":
         if path is None:
             raise InputError("the bodytrack model needs path= to a BodyShapeParameters.txt")
@@ -22,7 +25,7 @@ def load_body_model(name: str, path: str | os.PathLike | None = None) -> BodyMod
 
         return PrimitiveBodyModel.from_file(path)
     raise InputError(f"unknown body model {name!r}; available: {', '.join(MODELS)} "
-                     "(the 'pca' and 'needle' models are not built yet)")
+                     "(the 'needle' model is not built yet)")
 
 
 __all__ = ["BodyModel", "load_body_model"]

@@ -1,0 +1,134 @@
+"""The data-driven body model: a linear shape space learnt from a population (anny), skinned.
+
+Rest surface v(β) = v̄ + Σₖ βₖ Vₖ and joints j(β) = j̄ + Σₖ βₖ Jₖ, with β in
+population standard deviations (prior N(0, I)), built by
+``tools/build_body_model.py`` from anny 0.6.2 (code Apache-2.0, NAVER LABS;
+body data CC0, MakeHuman) in pfmocap's T-pose. The surface follows the
+standard skeleton by linear blend skinning (4 joints per vertex):
+v' = Σ wᵢ (Gᵢ(x) G⁰ᵢ⁻¹) v, with G⁰ᵢ the joint's rest transform.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from importlib import resources
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from pfmocap.body.model import BodyModel, GaussianShapePrior
+from pfmocap.body.skeleton import Skeleton
+from pfmocap.body.skeletons import standard
+from pfmocap.errors import InputError
+
+DATA_FILE = "pca_body.npz"
+_CHUNK = 16  # bodies skinned at a time (bounds the temporary arrays)
+
+
+def load_pca_data() -> dict[str, np.ndarray]:
+    """The shipped arrays, loaded with numpy alone."""
+    with resources.files("pfmocap.body").joinpath("data", DATA_FILE).open("rb") as stream:
+        with np.load(stream) as data:
+            return {name: data[name] for name in data.files}
+
+
+class PcaBodyModel(BodyModel):
+    """The default body model: anny's population in a PCA shape space on the standard skeleton."""
+
+    name = "pca"
+
+    def __init__(self, parameterisation: str = "expmap") -> None:
+        data = load_pca_data()
+        self.mean_vertices = data["mean_vertices"].astype(np.float64)
+        self.components = data["components"].astype(np.float64)
+        self.joint_mean = data["joint_mean"].astype(np.float64)
+        self.joint_components = data["joint_components"].astype(np.float64)
+        self._faces = data["faces"].astype(np.int64)
+        self.skin_weights = data["skin_weights"].astype(np.float64)
+        self.skin_joints = data["skin_joints"].astype(np.int64)
+        self.template = standard(parameterisation)
+        if list(data["joint_names"]) != self.template.joint_names:
+            raise InputError(f"{DATA_FILE} was built for other joints: {list(data['joint_names'])}")
+        k = self.components.shape[0]
+        self.shape_prior = GaussianShapePrior(np.zeros(k), np.ones(k))
+        self.skeleton = self.skeleton_for(np.zeros(k))
+
+    @property
+    def n_shape(self) -> int:
+        return self.components.shape[0]
+
+    @property
+    def faces(self) -> np.ndarray:
+        return self._faces
+
+    def rest_vertices(self, beta: np.ndarray) -> np.ndarray:
+        """The unposed surface (V, 3) of shape β, in the T-pose."""
+        beta = self.check_shape(beta)
+        return self.mean_vertices + np.tensordot(beta, self.components, axes=1)
+
+    def rest_joints(self, beta: np.ndarray) -> np.ndarray:
+        beta = self.check_shape(beta)
+        return self.joint_mean + np.tensordot(beta, self.joint_components, axes=1)
+
+    def skeleton_for(self, beta: np.ndarray) -> Skeleton:
+        joints = self.rest_joints(beta)
+        parents = self.template.parents
+        offsets = joints - np.where(parents[:, None] >= 0, joints[np.maximum(parents, 0)], 0.0)
+        return self.template.with_offsets(offsets)
+
+    def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+        rest = self.rest_vertices(beta)
+        rest_joints = self.rest_joints(beta)
+        transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
+        rotation = transforms[..., :3, :3]  # (N, J, 3, 3)
+        # G G⁰⁻¹ v = R (v - j⁰) + t: fold -R j⁰ into the translation
+        translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation, rest_joints)
+        out = np.zeros((rotation.shape[0],) + rest.shape)
+        for start in range(0, rotation.shape[0], _CHUNK):
+            block = slice(start, start + _CHUNK)
+            for slot in range(self.skin_joints.shape[1]):
+                joints = self.skin_joints[:, slot]
+                moved = np.einsum("nvab,vb->nva", rotation[block][:, joints], rest) \
+                    + translation[block][:, joints]
+                out[block] += self.skin_weights[:, slot, None] * moved
+        return out
+
+    @cached_property
+    def _owner(self) -> np.ndarray:
+        """The joint with the largest skin weight of each vertex."""
+        return self.skin_joints[np.arange(len(self.skin_joints)),
+                                np.argmax(self.skin_weights, axis=1)]
+
+    def _owned_by(self, *joints: str) -> np.ndarray:
+        return np.isin(self._owner, [self.template.joint_index(n) for n in joints])
+
+    @cached_property
+    def _torso_vertices(self) -> np.ndarray:
+        """Vertices owned mostly by the pelvis, spine or thorax (arms excluded)."""
+        return self._owned_by("pelvis", "spine", "thorax")
+
+    def measurements(self, beta: np.ndarray) -> dict[str, float]:
+        v = self.rest_vertices(beta)
+        j = self.rest_joints(beta)
+        name = self.template.joint_index
+
+        def girth(height: float, selection: np.ndarray, slab: float = 0.01) -> float:
+            points = v[selection & (np.abs(v[:, 2] - height) < slab)][:, :2]
+            return float(ConvexHull(points).area) if len(points) >= 3 else float("nan")
+
+        def length(a: str, b: str) -> float:
+            return float(0.5 * (np.linalg.norm(j[name("l_" + a)] - j[name("l_" + b)])
+                                + np.linalg.norm(j[name("r_" + a)] - j[name("r_" + b)])))
+
+        hip_z, knee_z = j[name("l_hip"), 2], j[name("l_knee"), 2]
+        left_leg = self._owned_by("l_hip", "l_knee")
+        return {
+            "height": float(v[:, 2].max() - v[:, 2].min()),
+            "thigh": length("hip", "knee"), "shin": length("knee", "ankle"),
+            "upper_arm": length("shoulder", "elbow"), "forearm": length("elbow", "wrist"),
+            "torso": float(np.linalg.norm(j[name("neck")] - j[name("pelvis")])),
+            "chest_girth": girth(j[name("thorax"), 2], self._torso_vertices),
+            "waist_girth": girth(j[name("spine"), 2], self._torso_vertices),
+            "hip_girth": girth(hip_z, self._owned_by("pelvis", "spine", "l_hip", "r_hip")),
+            "thigh_girth": girth(hip_z - 0.25 * (hip_z - knee_z), left_leg),
+        }

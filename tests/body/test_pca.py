@@ -1,0 +1,92 @@
+"""The shipped data-driven body model: loads with numpy alone, reproduces anny bodies, poses."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pfmocap.body import load_body_model
+
+FIXTURE = Path(__file__).with_name("fixtures") / "anny_tposed_bodies.npz"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_body_model("pca")
+
+
+def test_loads_with_numpy_alone_and_is_small():
+    code = ("import sys, pfmocap.body as b; m = b.load_body_model(); "
+            "print(m.n_shape, 'torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    n_shape, torch_loaded = out.stdout.split()
+    assert 25 <= int(n_shape) <= 40 and torch_loaded == "False"
+    from pfmocap.body import pca
+
+    data_file = Path(pca.__file__).with_name("data") / pca.DATA_FILE
+    assert data_file.stat().st_size < 10e6
+
+
+def test_held_out_anny_bodies_are_reproduced_within_5_mm(model):
+    fixture = np.load(FIXTURE)
+    for vertices, joints in zip(fixture["vertices"], fixture["joints"], strict=True):
+        offset = (vertices - model.mean_vertices).reshape(-1)
+        basis = model.components.reshape(model.n_shape, -1)
+        beta, *_ = np.linalg.lstsq(basis.T, offset, rcond=None)
+        error = np.linalg.norm(model.rest_vertices(beta) - vertices, axis=1)
+        assert error.max() < 0.005, error.max()
+        assert np.linalg.norm(model.rest_joints(beta) - joints, axis=1).max() < 0.005
+
+
+def test_default_adults_and_the_first_component(model):
+    beta = model.default_shape()
+    assert np.array_equal(beta, np.zeros(model.n_shape))
+    height = model.measurements(beta)["height"]
+    assert 1.55 < height < 1.95
+    for sign in (-2.0, 2.0):
+        shifted = beta.copy()
+        shifted[0] = sign
+        assert abs(model.measurements(shifted)["height"] - height) > 0.05
+    samples = model.shape_prior.sample(np.random.default_rng(0), 20)
+    heights = [model.measurements(b)["height"] for b in samples]
+    assert 1.3 < min(heights) and max(heights) < 2.2  # a standard normal over the population
+
+
+def test_joints_move_with_the_shape(model):
+    beta = np.zeros(model.n_shape)
+    beta[0] = 2.0
+    taller = model.skeleton_for(beta)
+    assert not np.allclose(taller.offsets, model.skeleton.offsets)
+    state = np.zeros((1, model.skeleton.layout.size))
+    np.testing.assert_allclose(model.joints(beta, state)[0], model.rest_joints(beta), atol=1e-12)
+
+
+def test_rest_state_gives_the_rest_surface_and_an_elbow_moves_only_the_arm(model):
+    beta = model.default_shape()
+    state = np.zeros((1, model.skeleton.layout.size))
+    rest = model.vertices(beta, state)[0]
+    np.testing.assert_allclose(rest, model.rest_vertices(beta), atol=1e-6)
+    state[0, model.skeleton.layout.index("l_elbow.flex")] = 1.2
+    moved = np.linalg.norm(model.vertices(beta, state)[0] - rest, axis=1) > 1e-6
+    assert moved.sum() > 500
+    assert (rest[moved, 0] > 0.25).all()  # only left-arm vertices (the arm lies along +x)
+    legs = rest[:, 2] < model.rest_joints(beta)[model.skeleton.joint_index("l_hip"), 2] - 0.1
+    assert not moved[legs].any()
+
+
+def test_measurements_are_human(model):
+    m = model.measurements(model.default_shape())
+    assert 0.7 < m["chest_girth"] < 1.3 and 0.6 < m["waist_girth"] < 1.2
+    assert 0.35 < m["thigh_girth"] < 0.8 and 0.3 < m["thigh"] < 0.5
+
+
+def test_exported_mesh_reloads(model, tmp_path):
+    trimesh = pytest.importorskip("trimesh")
+    beta = model.default_shape()
+    state = np.zeros(model.skeleton.layout.size)
+    path = model.export_mesh(beta, state, tmp_path / "body.ply")
+    loaded = trimesh.load(path, process=False)
+    np.testing.assert_allclose(np.asarray(loaded.vertices), model.vertices(beta, state[None])[0],
+                               atol=1e-5)

@@ -1,0 +1,212 @@
+"""Build pfmocap's data-driven body model (``src/pfmocap/body/data/pca_body.npz``) from anny.
+
+Offline only: needs torch and the ``anny`` package (``pip install torch==2.13.0``
+first, then ``pip install anny==0.6.2``); ``import pfmocap`` never needs them.
+
+1. Sample a population of adult phenotypes (seeded) and take each body's rest
+   mesh, turned from anny's A-pose into pfmocap's T-pose with anny's own
+   skinning (upper arms then forearms turned to horizontal).
+2. Principal components of the vertex positions; keep the fewest that
+   reproduce held-out bodies within ``--max-error-mm`` at every vertex.
+   Coefficients β are in population standard deviations (β = 0: the mean
+   adult, prior N(0, I)).
+3. The standard skeleton's joints, taken from anny's bone heads, regressed on
+   the same coefficients (exact when the joints are linear in them).
+4. Skin weights folded from anny's 104 bones onto the 21 standard joints (twist,
+   finger, toe, eye and jaw bones into their mapped ancestors), 4 per vertex.
+
+    ANNY_CACHE_DIR=/tmp/anny WARP_CACHE_PATH=/tmp/warp python tools/build_body_model.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).resolve().parents[1] / "src" / "pfmocap" / "body" / "data" / "pca_body.npz"
+
+#: anny bone whose head is each standard joint (names of pfmocap.body.skeletons.standard()).
+JOINT_BONES = {
+    "pelvis": "root", "spine": "spine03", "thorax": "spine01", "neck": "neck01", "head": "head",
+    **{f"{s}_{ours}": f"{theirs}.{side}" for s, side in (("l", "L"), ("r", "R"))
+       for ours, theirs in (("clavicle", "clavicle"), ("shoulder", "upperarm01"),
+                            ("elbow", "lowerarm01"), ("wrist", "wrist"), ("hip", "upperleg01"),
+                            ("knee", "lowerleg01"), ("ankle", "foot"), ("toe", "toe3-1"))},
+}
+STANDARD_JOINTS = ("pelvis", "spine", "thorax", "neck", "head", "l_clavicle", "l_shoulder",
+                   "l_elbow", "l_wrist", "r_clavicle", "r_shoulder", "r_elbow", "r_wrist",
+                   "l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe")
+
+
+def _align(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation taking direction a to direction b."""
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    axis = np.cross(a, b)
+    s, c = np.linalg.norm(axis), float(a @ b)
+    if s < 1e-12:
+        return np.eye(3)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]) / s
+    angle = np.arctan2(s, c)
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def sample_phenotypes(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
+    """Adults: age 0.67–1 (≈16 to 90 years), height 0.2–0.6, the rest uniform on [0, 1]."""
+    return {"gender": rng.uniform(0, 1, n), "age": rng.uniform(0.67, 1.0, n),
+            "muscle": rng.uniform(0, 1, n), "weight": rng.uniform(0, 1, n),
+            "height": rng.uniform(0.2, 0.6, n), "proportions": rng.uniform(0, 1, n)}
+
+
+def t_posed_bodies(model, phenotypes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (B, V, 3) and bone heads (B, 104, 3) of each body in the T-pose."""
+    import torch
+
+    names = list(model.bone_labels)
+    kwargs = {k: torch.tensor(v, dtype=torch.float64) for k, v in phenotypes.items()}
+    rest = model(phenotype_kwargs=kwargs)
+    fake = dict(rest)
+    fake["bone_poses"] = rest["rest_bone_poses"]
+    params = model.get_pose_parameterization(fake, "local-ref").clone()
+
+    def pose():
+        out = model(pose_parameters=params, phenotype_kwargs=kwargs, pose_parameterization="local-ref")
+        return out, out["bone_poses"].numpy()
+
+    for side, outward in (("L", np.array([1.0, 0, 0])), ("R", np.array([-1.0, 0, 0]))):
+        upper, lower = names.index(f"upperarm01.{side}"), names.index(f"lowerarm01.{side}")
+        wrist = names.index(f"wrist.{side}")
+        _, poses = pose()
+        lifts = []
+        for b in range(len(poses)):  # upper arm: turn about its head, in world axes
+            lift = _align(poses[b, lower, :3, 3] - poses[b, upper, :3, 3], outward)
+            block = params[b, upper].numpy().copy()
+            block[:3, :3] = lift @ block[:3, :3]
+            params[b, upper] = torch.tensor(block)
+            lifts.append(lift)
+        _, poses = pose()
+        for b in range(len(poses)):  # forearm: its rotation lives in the turned parent frame
+            straighten = _align(poses[b, wrist, :3, 3] - poses[b, lower, :3, 3], outward)
+            block = params[b, lower].numpy().copy()
+            block[:3, :3] = lifts[b].T @ straighten @ lifts[b] @ block[:3, :3]
+            params[b, lower] = torch.tensor(block)
+    out, poses = pose()
+    return out["vertices"].numpy(), poses[:, :, :3, 3]
+
+
+def fold_skin_weights(model, n_keep: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Weights (V, n_keep) and joint indices of the standard skeleton, from anny's 104 bones."""
+    names = list(model.bone_labels)
+    parents = np.asarray(model.bone_parents)
+    mapped = {names.index(bone): STANDARD_JOINTS.index(joint) for joint, bone in JOINT_BONES.items()}
+    owner = np.empty(len(names), dtype=int)
+    for bone in range(len(names)):
+        b = bone
+        while b not in mapped:
+            b = parents[b]
+            if b < 0:
+                raise RuntimeError(f"anny bone {names[bone]} has no mapped ancestor")
+        owner[bone] = mapped[b]
+    weights = model.vertex_bone_weights.numpy()
+    bones = model.vertex_bone_indices.numpy()
+    folded = np.zeros((weights.shape[0], len(STANDARD_JOINTS)))
+    np.add.at(folded, (np.repeat(np.arange(weights.shape[0]), weights.shape[1]),
+                       owner[bones].reshape(-1)), weights.reshape(-1))
+    order = np.argsort(-folded, axis=1)[:, :n_keep]
+    kept = np.take_along_axis(folded, order, axis=1)
+    kept /= kept.sum(axis=1, keepdims=True)
+    return kept, order
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--train", type=int, default=1200)
+    parser.add_argument("--test", type=int, default=200)
+    parser.add_argument("--max-error-mm", type=float, default=5.0)
+    parser.add_argument("--max-components", type=int, default=60)
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--out", type=Path, default=OUT)
+    args = parser.parse_args()
+
+    import anny
+
+    start = time.perf_counter()
+    model = anny.Anny()
+    names = list(model.bone_labels)
+    joint_bones = [names.index(JOINT_BONES[j]) for j in STANDARD_JOINTS]
+    rng = np.random.default_rng(args.seed)
+    vertices, joints = [], []
+    total = args.train + args.test
+    for first in range(0, total, 50):
+        batch = {k: v for k, v in sample_phenotypes(rng, min(50, total - first)).items()}
+        v, heads = t_posed_bodies(model, batch)
+        vertices.append(v.astype(np.float64))
+        joints.append(heads[:, joint_bones])
+        print(f"  bodies {first + len(v)}/{total}  ({time.perf_counter() - start:.0f} s)", flush=True)
+    vertices, joints = np.concatenate(vertices), np.concatenate(joints)
+    train_v, test_v = vertices[:args.train], vertices[args.train:]
+    train_j, test_j = joints[:args.train], joints[args.train:]
+
+    mean = train_v.mean(axis=0)
+    centred = (train_v - mean).reshape(args.train, -1)
+    _, singular, basis = np.linalg.svd(centred, full_matrices=False)
+    sd = singular / np.sqrt(args.train - 1)
+    test_centred = (test_v - mean).reshape(args.test, -1)
+    chosen = None
+    for k in range(1, args.max_components + 1):
+        coefficients = test_centred @ basis[:k].T
+        error = np.linalg.norm((coefficients @ basis[:k] - test_centred).reshape(args.test, -1, 3),
+                               axis=-1)
+        if error.max() * 1000 < args.max_error_mm:
+            chosen = k
+            break
+    if chosen is None:
+        raise SystemExit(f"no K ≤ {args.max_components} reproduces the held-out bodies within "
+                         f"{args.max_error_mm} mm")
+    k = chosen
+    betas = centred @ basis[:k].T / sd[:k]  # training shapes in units of standard deviation
+    components = (basis[:k] * sd[:k, None]).reshape(k, -1, 3)  # vertices per unit β
+    design = np.hstack([np.ones((args.train, 1)), betas])
+    solution, *_ = np.linalg.lstsq(design, train_j.reshape(args.train, -1), rcond=None)
+    joint_mean = solution[0].reshape(-1, 3)
+    joint_components = solution[1:].reshape(k, -1, 3)
+    test_betas = test_centred @ basis[:k].T / sd[:k]
+    joint_error = np.linalg.norm(joint_mean + np.einsum("nk,kjc->njc", test_betas,
+                                                         joint_components) - test_j, axis=-1)
+    weights, weight_joints = fold_skin_weights(model)
+    faces = model.get_triangular_faces().numpy().astype(np.int32)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        args.out, mean_vertices=mean.astype(np.float32), components=components.astype(np.float32),
+        joint_mean=joint_mean.astype(np.float32),
+        joint_components=joint_components.astype(np.float32), faces=faces,
+        skin_weights=weights.astype(np.float32), skin_joints=weight_joints.astype(np.int8),
+        joint_names=np.array(STANDARD_JOINTS), source=np.array("anny 0.6.2 (NAVER LABS, "
+                                                                "Apache-2.0; MakeHuman data, CC0)"))
+    size = args.out.stat().st_size / 1e6
+    print(f"components kept: {k} (of {len(sd)}); held-out vertex error max "
+          f"{error.max() * 1000:.2f} mm, mean {error.mean() * 1000:.3f} mm")
+    print(f"held-out joint error from the regression: max {joint_error.max() * 1000:.2f} mm, "
+          f"mean {joint_error.mean() * 1000:.3f} mm")
+    print(f"variance explained by {k} components: {np.sum(sd[:k]**2) / np.sum(sd**2):.6f}")
+    print(f"wrote {args.out} ({size:.2f} MB) in {time.perf_counter() - start:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
+
+
+def write_fixture(path: Path, n: int = 3, seed: int = 77) -> None:
+    """A few held-out T-posed anny bodies for the default tests (no torch needed there)."""
+    import anny
+
+    model = anny.Anny()
+    names = list(model.bone_labels)
+    phenotypes = sample_phenotypes(np.random.default_rng(seed), n)
+    vertices, heads = t_posed_bodies(model, phenotypes)
+    joint_bones = [names.index(JOINT_BONES[j]) for j in STANDARD_JOINTS]
+    np.savez_compressed(path, vertices=vertices.astype(np.float32),
+                        joints=heads[:, joint_bones].astype(np.float32),
+                        **{f"phenotype_{k}": v for k, v in phenotypes.items()})
