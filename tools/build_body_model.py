@@ -72,7 +72,8 @@ def t_posed_bodies(model, phenotypes: dict[str, np.ndarray]) -> tuple[np.ndarray
     params = model.get_pose_parameterization(fake, "local-ref").clone()
 
     def pose():
-        out = model(pose_parameters=params, phenotype_kwargs=kwargs, pose_parameterization="local-ref")
+        out = model(pose_parameters=params, phenotype_kwargs=kwargs,
+                    pose_parameterization="local-ref")
         return out, out["bone_poses"].numpy()
 
     for side, outward in (("L", np.array([1.0, 0, 0])), ("R", np.array([-1.0, 0, 0]))):
@@ -100,7 +101,8 @@ def fold_skin_weights(model, n_keep: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Weights (V, n_keep) and joint indices of the standard skeleton, from anny's 104 bones."""
     names = list(model.bone_labels)
     parents = np.asarray(model.bone_parents)
-    mapped = {names.index(bone): STANDARD_JOINTS.index(joint) for joint, bone in JOINT_BONES.items()}
+    mapped = {names.index(bone): STANDARD_JOINTS.index(joint)
+              for joint, bone in JOINT_BONES.items()}
     owner = np.empty(len(names), dtype=int)
     for bone in range(len(names)):
         b = bone
@@ -140,11 +142,12 @@ def main() -> None:
     vertices, joints = [], []
     total = args.train + args.test
     for first in range(0, total, 50):
-        batch = {k: v for k, v in sample_phenotypes(rng, min(50, total - first)).items()}
+        batch = sample_phenotypes(rng, min(50, total - first))
         v, heads = t_posed_bodies(model, batch)
         vertices.append(v.astype(np.float64))
         joints.append(heads[:, joint_bones])
-        print(f"  bodies {first + len(v)}/{total}  ({time.perf_counter() - start:.0f} s)", flush=True)
+        elapsed = time.perf_counter() - start
+        print(f"  bodies {first + len(v)}/{total}  ({elapsed:.0f} s)", flush=True)
     vertices, joints = np.concatenate(vertices), np.concatenate(joints)
     train_v, test_v = vertices[:args.train], vertices[args.train:]
     train_j, test_j = joints[:args.train], joints[args.train:]
