@@ -18,16 +18,20 @@ SHAPE = (Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bodyt
 
 
 def main() -> None:
-    model = load_body_model("bodytrack", SHAPE)
-    beta = model.default_shape()
-    n_vertices = model.local_vertices(beta).shape[0]
     print("| model | vertices | bodies | median time (ms) | vertices/s |")
     print("|---|---:|---:|---:|---:|")
+    for model in (load_body_model("pca"), load_body_model("bodytrack", SHAPE)):
+        run(model)
+
+
+def run(model) -> None:
+    beta = model.default_shape()
+    n_vertices = model.vertices(beta, model.skeleton.rest_state(1)).shape[1]
     for n in (1, 64, 512):
         states = np.random.default_rng(0).normal(0.0, 0.3, (n, model.skeleton.layout.size))
         model.vertices(beta, states)
         times = []
-        for _ in range(15):
+        for _ in range(15 if n < 512 else 5):
             start = time.perf_counter()
             model.vertices(beta, states)
             times.append(time.perf_counter() - start)
