@@ -5,13 +5,12 @@
 
 from __future__ import annotations
 
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 
 from pfmocap.body import load_body_model
+from timing import median_time
 
 SHAPE = (Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bodytrack"
          / "sequenceB_1" / "BodyShapeParameters.txt")
@@ -29,13 +28,7 @@ def run(model) -> None:
     n_vertices = model.vertices(beta, model.skeleton.rest_state(1)).shape[1]
     for n in (1, 64, 512):
         states = np.random.default_rng(0).normal(0.0, 0.3, (n, model.skeleton.layout.size))
-        model.vertices(beta, states)
-        times = []
-        for _ in range(15 if n < 512 else 5):
-            start = time.perf_counter()
-            model.vertices(beta, states)
-            times.append(time.perf_counter() - start)
-        median = statistics.median(times)
+        median = median_time(lambda s=states: model.vertices(beta, s), 15 if n < 512 else 5)
         print(f"| {model.name} | {n_vertices} | {n} | {median * 1e3:.2f} "
               f"| {n * n_vertices / median:,.0f} |")
 

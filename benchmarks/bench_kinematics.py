@@ -5,12 +5,10 @@
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
 
 from pfmocap.body.skeletons import standard
+from timing import median_time
 
 
 def main() -> None:
@@ -21,13 +19,7 @@ def main() -> None:
         for n in (10**3, 10**4):
             rng = np.random.default_rng(0)
             states = rng.normal(0.0, 0.3, (n, skeleton.layout.size))
-            skeleton.forward_kinematics(states)
-            times = []
-            for _ in range(15):
-                start = time.perf_counter()
-                skeleton.forward_kinematics(states)
-                times.append(time.perf_counter() - start)
-            median = statistics.median(times)
+            median = median_time(lambda s=states, k=skeleton: k.forward_kinematics(s), 15)
             print(f"| standard, {skeleton.n_joints} joints, {skeleton.layout.size} DOF "
                   f"| {parameterisation} | {n:,} | {median * 1e3:.1f} | {median / n * 1e6:.2f} |")
 

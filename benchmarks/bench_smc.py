@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import argparse
 import platform
-import statistics
 import time
-from collections.abc import Callable
 
 import numpy as np
 
 from pfmocap.smc import ParticleFilter, resample
 from pfmocap.smc.models import LinearGaussianModel
+from timing import median_times
 
 
 def benchmark_model() -> LinearGaussianModel:
@@ -28,25 +27,6 @@ def benchmark_model() -> LinearGaussianModel:
     Q = 0.5 * np.eye(4)
     H = np.array([[1.0, 0, 0.5, 0], [0, 1.0, 0, 0.5]])
     return LinearGaussianModel(F, Q, H, 2.0 * np.eye(2), np.zeros(4), np.eye(4))
-
-
-def wall_time(fn: Callable[[], object]) -> float:
-    """Wall time of one call of ``fn``."""
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
-
-
-def median_times(fns: list[Callable[[], object]], repeats: int) -> list[float]:
-    """Median wall time of each function, run interleaved (A B A B …) after a warm-up,
-    so that a noisy machine slows every contender alike."""
-    for fn in fns:
-        fn()
-    times: list[list[float]] = [[] for _ in fns]
-    for _ in range(repeats):
-        for fn, record in zip(fns, times, strict=True):
-            record.append(wall_time(fn))
-    return [statistics.median(record) for record in times]
 
 
 def run_pfmocap(model: LinearGaussianModel, y: np.ndarray, n: int) -> None:
