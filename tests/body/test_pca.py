@@ -90,3 +90,11 @@ def test_exported_mesh_reloads(model, tmp_path):
     loaded = trimesh.load(path, process=False)
     np.testing.assert_allclose(np.asarray(loaded.vertices), model.vertices(beta, state[None])[0],
                                atol=1e-5)
+
+
+def test_compiled_skinning_agrees_with_the_numpy_reference(model):
+    rng = np.random.default_rng(4)
+    beta = rng.normal(size=model.n_shape)
+    states = rng.normal(0.0, 0.3, (3, model.skeleton.layout.size))
+    np.testing.assert_allclose(model.vertices(beta, states), model.vertices_numpy(beta, states),
+                               atol=1e-12)

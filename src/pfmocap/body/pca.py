@@ -13,6 +13,7 @@ from __future__ import annotations
 from functools import cached_property
 from importlib import resources
 
+import numba
 import numpy as np
 from scipy.spatial import ConvexHull
 
@@ -22,7 +23,25 @@ from pfmocap.body.skeletons import standard
 from pfmocap.errors import InputError
 
 DATA_FILE = "pca_body.npz"
-_CHUNK = 16  # bodies skinned at a time (bounds the temporary arrays)
+
+
+@numba.njit(cache=True)
+def skin_kernel(rest: np.ndarray, weights: np.ndarray, joints: np.ndarray,
+                rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Linear blend skinning: out[n, v] = Σₖ wᵥₖ (R[n, jᵥₖ] restᵥ + t[n, jᵥₖ])."""
+    n_bodies, n_vertices, n_slots = rotation.shape[0], rest.shape[0], weights.shape[1]
+    out = np.zeros((n_bodies, n_vertices, 3))
+    for n in range(n_bodies):
+        for v in range(n_vertices):
+            x, y, z = rest[v, 0], rest[v, 1], rest[v, 2]
+            for k in range(n_slots):
+                w, j = weights[v, k], joints[v, k]
+                if w == 0.0:
+                    continue
+                for a in range(3):
+                    out[n, v, a] += w * (rotation[n, j, a, 0] * x + rotation[n, j, a, 1] * y
+                                         + rotation[n, j, a, 2] * z + translation[n, j, a])
+    return out
 
 
 def load_pca_data() -> dict[str, np.ndarray]:
@@ -83,14 +102,21 @@ class PcaBodyModel(BodyModel):
         rotation = transforms[..., :3, :3]  # (N, J, 3, 3)
         # G G⁰⁻¹ v = R (v - j⁰) + t: fold -R j⁰ into the translation
         translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation, rest_joints)
+        return skin_kernel(rest, self.skin_weights, self.skin_joints,
+                           np.ascontiguousarray(rotation), np.ascontiguousarray(translation))
+
+    def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """The readable reference of :meth:`vertices` (numpy, one influence slot at a time)."""
+        rest = self.rest_vertices(beta)
+        transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
+        rotation = transforms[..., :3, :3]
+        translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation,
+                                                         self.rest_joints(beta))
         out = np.zeros((rotation.shape[0],) + rest.shape)
-        for start in range(0, rotation.shape[0], _CHUNK):
-            block = slice(start, start + _CHUNK)
-            for slot in range(self.skin_joints.shape[1]):
-                joints = self.skin_joints[:, slot]
-                moved = np.einsum("nvab,vb->nva", rotation[block][:, joints], rest) \
-                    + translation[block][:, joints]
-                out[block] += self.skin_weights[:, slot, None] * moved
+        for slot in range(self.skin_joints.shape[1]):
+            joints = self.skin_joints[:, slot]
+            moved = np.einsum("nvab,vb->nva", rotation[:, joints], rest) + translation[:, joints]
+            out += self.skin_weights[:, slot, None] * moved
         return out
 
     @cached_property
