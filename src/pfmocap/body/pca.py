@@ -95,23 +95,23 @@ class PcaBodyModel(BodyModel):
         offsets = joints - np.where(parents[:, None] >= 0, joints[np.maximum(parents, 0)], 0.0)
         return self.template.with_offsets(offsets)
 
-    def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
-        rest = self.rest_vertices(beta)
-        rest_joints = self.rest_joints(beta)
+    def _skinning(self, beta: np.ndarray,
+                  states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rest surface (V, 3) and each joint's skinning rotation (N, J, 3, 3) and
+        translation (N, J, 3): G G⁰⁻¹ v = R (v - j⁰) + t, with -R j⁰ folded into t."""
         transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
-        rotation = transforms[..., :3, :3]  # (N, J, 3, 3)
-        # G G⁰⁻¹ v = R (v - j⁰) + t: fold -R j⁰ into the translation
-        translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation, rest_joints)
-        return skin_kernel(rest, self.skin_weights, self.skin_joints,
-                           np.ascontiguousarray(rotation), np.ascontiguousarray(translation))
+        rotation = np.ascontiguousarray(transforms[..., :3, :3])
+        translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation,
+                                                         self.rest_joints(beta))
+        return self.rest_vertices(beta), rotation, np.ascontiguousarray(translation)
+
+    def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+        rest, rotation, translation = self._skinning(beta, states)
+        return skin_kernel(rest, self.skin_weights, self.skin_joints, rotation, translation)
 
     def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """The readable reference of :meth:`vertices` (numpy, one influence slot at a time)."""
-        rest = self.rest_vertices(beta)
-        transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
-        rotation = transforms[..., :3, :3]
-        translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation,
-                                                         self.rest_joints(beta))
+        rest, rotation, translation = self._skinning(beta, states)
         out = np.zeros((rotation.shape[0],) + rest.shape)
         for slot in range(self.skin_joints.shape[1]):
             joints = self.skin_joints[:, slot]
