@@ -16,6 +16,7 @@ first, then ``pip install anny==0.6.2``); ``import pfmocap`` never needs them.
    finger, toe, eye and jaw bones into their mapped ancestors), 4 per vertex.
 
     ANNY_CACHE_DIR=/tmp/anny WARP_CACHE_PATH=/tmp/warp python tools/build_body_model.py
+    ... python tools/build_body_model.py --fixture tests/body/fixtures/anny_bodies.npz
 """
 
 from __future__ import annotations
@@ -62,6 +63,14 @@ def sample_phenotypes(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]
 
 def t_posed_bodies(model, phenotypes: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (B, V, 3) and bone heads (B, 104, 3) of each body in the T-pose."""
+    out = t_posed_output(model, phenotypes)
+    return out["vertices"], out["bone_poses"][:, :, :3, 3]
+
+
+def t_posed_output(model, phenotypes: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """anny's output for each body turned into the T-pose: ``vertices`` (B, V, 3) and
+    ``bone_poses`` (B, 104, 4, 4) posed, ``rest_vertices`` and ``rest_bone_poses`` of its
+    A-pose rest."""
     import torch
 
     names = list(model.bone_labels)
@@ -94,11 +103,14 @@ def t_posed_bodies(model, phenotypes: dict[str, np.ndarray]) -> tuple[np.ndarray
             block[:3, :3] = lifts[b].T @ straighten @ lifts[b] @ block[:3, :3]
             params[b, lower] = torch.tensor(block)
     out, poses = pose()
-    return out["vertices"].numpy(), poses[:, :, :3, 3]
+    return {"vertices": out["vertices"].numpy(), "bone_poses": poses,
+            "rest_vertices": out["rest_vertices"].numpy(),
+            "rest_bone_poses": out["rest_bone_poses"].numpy()}
 
 
-def fold_skin_weights(model, n_keep: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """Weights (V, n_keep) and joint indices of the standard skeleton, from anny's 104 bones."""
+def bone_owners(model) -> np.ndarray:
+    """For each of anny's bones, the standard joint it is folded into (its nearest mapped
+    ancestor, or itself)."""
     names = list(model.bone_labels)
     parents = np.asarray(model.bone_parents)
     mapped = {names.index(bone): STANDARD_JOINTS.index(joint)
@@ -111,6 +123,32 @@ def fold_skin_weights(model, n_keep: int = 4) -> tuple[np.ndarray, np.ndarray]:
             if b < 0:
                 raise RuntimeError(f"anny bone {names[bone]} has no mapped ancestor")
         owner[bone] = mapped[b]
+    return owner
+
+
+def posed_like_pfmocap(model, phenotypes: dict[str, np.ndarray],
+                       skinning: np.ndarray) -> np.ndarray:
+    """anny's own posed mesh (B, V, 3) for pfmocap's skinning transforms (B, 21, 4, 4).
+
+    Every anny bone moves with the standard joint it is folded into: its world pose
+    is that joint's transform from the T-pose (G G⁰⁻¹) applied to its T-posed pose,
+    given to anny in its "world" parameterisation; anny then skins its own mesh.
+    """
+    import torch
+
+    t_posed = t_posed_output(model, phenotypes)["bone_poses"]
+    owner = bone_owners(model)
+    world = np.einsum("bnij,bnjk->bnik", skinning[:, owner], t_posed)
+    kwargs = {k: torch.tensor(v, dtype=torch.float64) for k, v in phenotypes.items()}
+    out = model(pose_parameters=torch.tensor(world), phenotype_kwargs=kwargs,
+                pose_parameterization="world")
+    return out["vertices"].numpy()
+
+
+def fold_skin_weights(model, n_keep: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """Weights (V, n_keep) and joint indices of the standard skeleton, from anny's 104 bones
+    (at most 6 standard joints influence one vertex, so 6 slots lose nothing)."""
+    owner = bone_owners(model)
     weights = model.vertex_bone_weights.numpy()
     bones = model.vertex_bone_indices.numpy()
     folded = np.zeros((weights.shape[0], len(STANDARD_JOINTS)))
@@ -119,7 +157,40 @@ def fold_skin_weights(model, n_keep: int = 4) -> tuple[np.ndarray, np.ndarray]:
     order = np.argsort(-folded, axis=1)[:, :n_keep]
     kept = np.take_along_axis(folded, order, axis=1)
     kept /= kept.sum(axis=1, keepdims=True)
+    order[kept == 0] = 0
     return kept, order
+
+
+def slot_offsets(model, out: dict[str, np.ndarray], slot_joints: np.ndarray,
+                 slot_weights: np.ndarray) -> np.ndarray:
+    """Where each skin slot's joint puts the T-posed vertex, minus the vertex: (B, V, S, 3).
+
+    anny poses its A-pose rest by LBS over its own bones, and T-posing turns the bones
+    of one standard joint differently from another's (the upper arm is lifted, the
+    spine is not). A vertex skinned by several joints is therefore a different point
+    for each of them: pᵥₖ = Σ_{b ∈ joint k} w_b A_b vᴬ / Wᵥₖ, with A_b = B_b B⁰_b⁻¹.
+    pfmocap skins pᵥₖ = vᵥ + dᵥₖ per slot, which makes its posing equal to anny's
+    (plain LBS from the T-posed vertex alone is off by up to 16 mm in the armpits).
+    """
+    owner = bone_owners(model)
+    weights = model.vertex_bone_weights.numpy()
+    bones = model.vertex_bone_indices.numpy()
+    n_vertices, n_slots = slot_joints.shape
+    # the slot of each anny influence: where its owner sits among the vertex's slots
+    matches = (owner[bones][:, :, None] == slot_joints[:, None, :]) & (slot_weights[:, None, :] > 0)
+    slot_of = np.argmax(matches, axis=2)
+    transforms = out["bone_poses"] @ np.linalg.inv(out["rest_bone_poses"])
+    rest = out["rest_vertices"]
+    points = np.zeros((len(rest), n_vertices, n_slots, 3))
+    for i in range(bones.shape[1]):
+        bone = transforms[:, bones[:, i]]
+        moved = np.einsum("bvij,bvj->bvi", bone[..., :3, :3], rest) + bone[..., :3, 3]
+        np.add.at(points, (slice(None), np.arange(n_vertices), slot_of[:, i]),
+                  weights[None, :, i, None] * moved)
+    total = np.where(slot_weights > 0, slot_weights, 1.0)
+    points /= total[None, :, :, None]
+    offsets = points - out["vertices"][:, :, None, :]
+    return np.where(slot_weights[None, :, :, None] > 0, offsets, 0.0)
 
 
 def main() -> None:
@@ -130,7 +201,12 @@ def main() -> None:
     parser.add_argument("--max-components", type=int, default=60)
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--fixture", type=Path, default=None,
+                        help="write the test fixture of anny meshes here (after building)")
     args = parser.parse_args()
+    if args.fixture is not None:
+        write_fixture(args.fixture)
+        return
 
     import anny
 
@@ -138,17 +214,23 @@ def main() -> None:
     model = anny.Anny()
     names = list(model.bone_labels)
     joint_bones = [names.index(JOINT_BONES[j]) for j in STANDARD_JOINTS]
+    weights, weight_joints = fold_skin_weights(model)
+    blended = (weights > 0) & ((weights > 0).sum(axis=1, keepdims=True) > 1)
+    offset_slots = np.flatnonzero(blended.reshape(-1))  # flat v·S + k of the blended slots
     rng = np.random.default_rng(args.seed)
-    vertices, joints = [], []
+    vertices, joints, offsets = [], [], []
     total = args.train + args.test
     for first in range(0, total, 50):
         batch = sample_phenotypes(rng, min(50, total - first))
-        v, heads = t_posed_bodies(model, batch)
-        vertices.append(v.astype(np.float64))
-        joints.append(heads[:, joint_bones])
+        out = t_posed_output(model, batch)
+        vertices.append(out["vertices"].astype(np.float64))
+        joints.append(out["bone_poses"][:, joint_bones][..., :3, 3])
+        slot = slot_offsets(model, out, weight_joints, weights)
+        offsets.append(slot.reshape(len(slot), -1, 3)[:, offset_slots])
         elapsed = time.perf_counter() - start
-        print(f"  bodies {first + len(v)}/{total}  ({elapsed:.0f} s)", flush=True)
+        print(f"  bodies {first + len(slot)}/{total}  ({elapsed:.0f} s)", flush=True)
     vertices, joints = np.concatenate(vertices), np.concatenate(joints)
+    offsets = np.concatenate(offsets)
     train_v, test_v = vertices[:args.train], vertices[args.train:]
     train_j, test_j = joints[:args.train], joints[args.train:]
 
@@ -178,7 +260,13 @@ def main() -> None:
     test_betas = test_centred @ basis[:k].T / sd[:k]
     joint_error = np.linalg.norm(joint_mean + np.einsum("nk,kjc->njc", test_betas,
                                                          joint_components) - test_j, axis=-1)
-    weights, weight_joints = fold_skin_weights(model)
+    solution, *_ = np.linalg.lstsq(design, offsets[:args.train].reshape(args.train, -1),
+                                   rcond=None)
+    offset_mean = solution[0].reshape(-1, 3)
+    offset_components = solution[1:].reshape(k, -1, 3)
+    offset_error = np.linalg.norm(offset_mean + np.einsum("nk,kjc->njc", test_betas,
+                                                          offset_components)
+                                  - offsets[args.train:], axis=-1)
     faces = model.get_triangular_faces().numpy().astype(np.int32)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(
@@ -186,6 +274,8 @@ def main() -> None:
         joint_mean=joint_mean.astype(np.float32),
         joint_components=joint_components.astype(np.float32), faces=faces,
         skin_weights=weights.astype(np.float32), skin_joints=weight_joints.astype(np.int8),
+        offset_slots=offset_slots.astype(np.int32), offset_mean=offset_mean.astype(np.float32),
+        offset_components=offset_components.astype(np.float32),
         joint_names=np.array(STANDARD_JOINTS), source=np.array("anny 0.6.2 (NAVER LABS, "
                                                                 "Apache-2.0; MakeHuman data, CC0)"))
     size = args.out.stat().st_size / 1e6
@@ -193,23 +283,55 @@ def main() -> None:
           f"{error.max() * 1000:.2f} mm, mean {error.mean() * 1000:.3f} mm")
     print(f"held-out joint error from the regression: max {joint_error.max() * 1000:.2f} mm, "
           f"mean {joint_error.mean() * 1000:.3f} mm")
+    print(f"blended skin slots: {len(offset_slots)}; their offsets reach "
+          f"{np.linalg.norm(offsets, axis=-1).max() * 1000:.1f} mm; held-out error of their "
+          f"regression: max {offset_error.max() * 1000:.3f} mm")
     print(f"variance explained by {k} components: {np.sum(sd[:k]**2) / np.sum(sd**2):.6f}")
     print(f"wrote {args.out} ({size:.2f} MB) in {time.perf_counter() - start:.0f} s")
 
 
-if __name__ == "__main__":
-    main()
+def fixture_states(layout, rng: np.random.Generator) -> np.ndarray:
+    """Two poses of the standard skeleton: a hand-set one (elbow, shoulder, spine twist,
+    hip, knee) and a random one within the limits."""
+    states = np.zeros((2, layout.size))
+    for name, angle in (("l_elbow.flex", 60), ("r_shoulder.y", -50), ("l_shoulder.z", 30),
+                        ("spine.z", 20), ("thorax.x", 15), ("l_hip.x", -40),
+                        ("l_knee.flex", 70), ("pelvis.rz", 30)):
+        states[0, layout.index(name)] = np.radians(angle)
+    states[1] = np.clip(rng.normal(0.0, 0.35, layout.size), layout.lower, layout.upper)
+    states[1, :3] = (0.1, -0.2, 0.05)
+    return states
 
 
 def write_fixture(path: Path, n: int = 3, seed: int = 77) -> None:
-    """A few held-out T-posed anny bodies for the default tests (no torch needed there)."""
+    """A few held-out anny bodies for the default tests (no torch needed there): their
+    T-posed meshes and joints, and anny's own meshes in two poses of pfmocap's skeleton,
+    posed through the shipped model's skinning transforms for the fitted shape."""
     import anny
 
+    from pfmocap.body import load_body_model
+
     model = anny.Anny()
+    ours = load_body_model("pca")
     names = list(model.bone_labels)
-    phenotypes = sample_phenotypes(np.random.default_rng(seed), n)
+    rng = np.random.default_rng(seed)
+    phenotypes = sample_phenotypes(rng, n)
     vertices, heads = t_posed_bodies(model, phenotypes)
+    states = fixture_states(ours.skeleton.layout, rng)
+    basis = ours.components.reshape(ours.n_shape, -1)
+    posed = []
+    for b in range(n):
+        beta, *_ = np.linalg.lstsq(basis.T, (vertices[b] - ours.mean_vertices).reshape(-1),
+                                   rcond=None)
+        one = {k: np.repeat(v[b:b + 1], len(states)) for k, v in phenotypes.items()}
+        posed.append(posed_like_pfmocap(model, one, ours.skinning_transforms(beta, states)))
     joint_bones = [names.index(JOINT_BONES[j]) for j in STANDARD_JOINTS]
     np.savez_compressed(path, vertices=vertices.astype(np.float32),
                         joints=heads[:, joint_bones].astype(np.float32),
+                        states=states, posed_vertices=np.array(posed, dtype=np.float32),
                         **{f"phenotype_{k}": v for k, v in phenotypes.items()})
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
+
+
+if __name__ == "__main__":
+    main()

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from pfmocap.body import load_body_model
+from pfmocap.body.pca import skin_kernel
 
-FIXTURE = Path(__file__).with_name("fixtures") / "anny_tposed_bodies.npz"
+FIXTURE = Path(__file__).with_name("fixtures") / "anny_bodies.npz"
+BUILDER = Path(__file__).resolve().parents[2] / "tools" / "build_body_model.py"
 
 
 @pytest.fixture(scope="module")
@@ -29,12 +31,68 @@ def test_loads_with_numpy_alone_and_is_small():
     assert data_file.stat().st_size < 10e6
 
 
+def fitted_shape(model, vertices: np.ndarray) -> np.ndarray:
+    """β of the shape space closest to a T-posed mesh (least squares over its vertices)."""
+    basis = model.components.reshape(model.n_shape, -1)
+    beta, *_ = np.linalg.lstsq(basis.T, (vertices - model.mean_vertices).reshape(-1), rcond=None)
+    return beta
+
+
+def assert_poses_like_anny(model, t_posed, states, anny_posed) -> None:
+    """The shipped model, posed, against anny's own posed mesh of the same body and pose.
+
+    Skinning anny's exact T-posed body with the shipped weights, joints and blend offsets
+    agrees within 2 mm at every vertex; the whole model (shape space included) differs by
+    no more than the shape space's own error at rest (held-out max 4.06 mm) plus 1 mm.
+    """
+    beta = fitted_shape(model, t_posed)
+    rest = model.rest_vertices(beta)
+    transforms = model.skinning_transforms(beta, states)
+    exact_points = t_posed[:, None, :] + (model.skin_points(beta) - rest[:, None, :])
+    skinned = skin_kernel(exact_points, model.skin_weights, model.skin_joints,
+                          np.ascontiguousarray(transforms[..., :3, :3]),
+                          np.ascontiguousarray(transforms[..., :3, 3]))
+    rest_error = np.linalg.norm(rest - t_posed, axis=1).max()
+    for ours_skinned, ours, theirs in zip(skinned, model.vertices(beta, states), anny_posed,
+                                          strict=True):
+        assert np.linalg.norm(ours_skinned - theirs, axis=1).max() < 0.002
+        error = np.linalg.norm(ours - theirs, axis=1)
+        assert error.mean() < 0.0005 and error.max() < rest_error + 0.001
+
+
+def test_posing_reproduces_anny_own_posed_meshes(model):
+    fixture = np.load(FIXTURE)
+    for t_posed, posed in zip(fixture["vertices"], fixture["posed_vertices"], strict=True):
+        assert_poses_like_anny(model, t_posed.astype(float), fixture["states"], posed)
+
+
+def test_posing_against_anny_itself(model):
+    """Runs only where anny (and torch) are installed: fresh bodies and poses."""
+    pytest.importorskip("anny", reason="anny is not installed (pip install torch==2.13.0 "
+                        "anny==0.6.2); tests/body/fixtures/anny_bodies.npz checks the same")
+    import importlib.util
+
+    import anny
+
+    spec = importlib.util.spec_from_file_location("build_body_model", BUILDER)
+    builder = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(builder)
+    reference = anny.Anny()
+    rng = np.random.default_rng(123)
+    phenotypes = builder.sample_phenotypes(rng, 2)
+    t_posed, _ = builder.t_posed_bodies(reference, phenotypes)
+    states = builder.fixture_states(model.skeleton.layout, rng)
+    for b in range(2):
+        one = {k: np.repeat(v[b:b + 1], len(states)) for k, v in phenotypes.items()}
+        skinning = model.skinning_transforms(fitted_shape(model, t_posed[b]), states)
+        posed = builder.posed_like_pfmocap(reference, one, skinning)
+        assert_poses_like_anny(model, t_posed[b], states, posed)
+
+
 def test_held_out_anny_bodies_are_reproduced_within_5_mm(model):
     fixture = np.load(FIXTURE)
     for vertices, joints in zip(fixture["vertices"], fixture["joints"], strict=True):
-        offset = (vertices - model.mean_vertices).reshape(-1)
-        basis = model.components.reshape(model.n_shape, -1)
-        beta, *_ = np.linalg.lstsq(basis.T, offset, rcond=None)
+        beta = fitted_shape(model, vertices)
         error = np.linalg.norm(model.rest_vertices(beta) - vertices, axis=1)
         assert error.max() < 0.005, error.max()
         assert np.linalg.norm(model.rest_joints(beta) - joints, axis=1).max() < 0.005

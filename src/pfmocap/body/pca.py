@@ -26,18 +26,19 @@ DATA_FILE = "pca_body.npz"
 
 
 @numba.njit(cache=True)
-def skin_kernel(rest: np.ndarray, weights: np.ndarray, joints: np.ndarray,
+def skin_kernel(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
                 rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """Linear blend skinning: out[n, v] = Σₖ wᵥₖ (R[n, jᵥₖ] restᵥ + t[n, jᵥₖ])."""
-    n_bodies, n_vertices, n_slots = rotation.shape[0], rest.shape[0], weights.shape[1]
+    """Linear blend skinning: out[n, v] = Σₖ wᵥₖ (R[n, jᵥₖ] pᵥₖ + t[n, jᵥₖ]), with pᵥₖ the
+    rest point of vertex v for its k-th joint (V, S, 3)."""
+    n_bodies, n_vertices, n_slots = rotation.shape[0], points.shape[0], weights.shape[1]
     out = np.zeros((n_bodies, n_vertices, 3))
     for n in range(n_bodies):
         for v in range(n_vertices):
-            x, y, z = rest[v, 0], rest[v, 1], rest[v, 2]
             for k in range(n_slots):
                 w, j = weights[v, k], joints[v, k]
                 if w == 0.0:
                     continue
+                x, y, z = points[v, k, 0], points[v, k, 1], points[v, k, 2]
                 for a in range(3):
                     out[n, v, a] += w * (rotation[n, j, a, 0] * x + rotation[n, j, a, 1] * y
                                          + rotation[n, j, a, 2] * z + translation[n, j, a])
@@ -65,6 +66,10 @@ class PcaBodyModel(BodyModel):
         self._faces = data["faces"].astype(np.int64)
         self.skin_weights = data["skin_weights"].astype(np.float64)
         self.skin_joints = data["skin_joints"].astype(np.int64)
+        self.offset_slots = data["offset_slots"].astype(np.int64)
+        self.offset_mean = data["offset_mean"].astype(np.float64)
+        self.offset_components = data["offset_components"].astype(np.float64)
+        self._last_points: tuple[bytes, np.ndarray] | None = None
         self.template = standard(parameterisation)
         if list(data["joint_names"]) != self.template.joint_names:
             raise InputError(f"{DATA_FILE} was built for other joints: {list(data['joint_names'])}")
@@ -85,6 +90,26 @@ class PcaBodyModel(BodyModel):
         beta = self.check_shape(beta)
         return self.mean_vertices + np.tensordot(beta, self.components, axes=1)
 
+    def skin_points(self, beta: np.ndarray) -> np.ndarray:
+        """Each vertex's rest point for each of its skin joints (V, S, 3).
+
+        They differ from the rest vertex only where several joints blend: there anny's
+        T-posing moved the vertex differently for each (see tools/build_body_model.py),
+        and skinning each joint's own point reproduces anny's posing exactly.
+        """
+        beta = self.check_shape(beta)
+        key = beta.tobytes()
+        if self._last_points is not None and self._last_points[0] == key:
+            return self._last_points[1]
+        n_vertices, n_slots = self.skin_weights.shape
+        points = np.repeat(self.rest_vertices(beta)[:, None, :], n_slots, axis=1)
+        flat = points.reshape(-1, 3)
+        flat[self.offset_slots] += self.offset_mean + np.tensordot(beta, self.offset_components,
+                                                                   axes=1)
+        points.flags.writeable = False
+        self._last_points = (key, points)  # tracking poses one shape many times
+        return points
+
     def rest_joints(self, beta: np.ndarray) -> np.ndarray:
         beta = self.check_shape(beta)
         return self.joint_mean + np.tensordot(beta, self.joint_components, axes=1)
@@ -97,25 +122,33 @@ class PcaBodyModel(BodyModel):
 
     def _skinning(self, beta: np.ndarray,
                   states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Rest surface (V, 3) and each joint's skinning rotation (N, J, 3, 3) and
+        """Skin points (V, S, 3) and each joint's skinning rotation (N, J, 3, 3) and
         translation (N, J, 3): G G⁰⁻¹ v = R (v - j⁰) + t, with -R j⁰ folded into t."""
         transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
         rotation = np.ascontiguousarray(transforms[..., :3, :3])
         translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation,
                                                          self.rest_joints(beta))
-        return self.rest_vertices(beta), rotation, np.ascontiguousarray(translation)
+        return self.skin_points(beta), rotation, np.ascontiguousarray(translation)
+
+    def skinning_transforms(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Each joint's rigid motion from the rest (T-)pose, G G⁰⁻¹, as (N, J, 4, 4)."""
+        _, rotation, translation = self._skinning(beta, states)
+        out = np.zeros(rotation.shape[:2] + (4, 4))
+        out[..., :3, :3], out[..., :3, 3], out[..., 3, 3] = rotation, translation, 1.0
+        return out
 
     def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
-        rest, rotation, translation = self._skinning(beta, states)
-        return skin_kernel(rest, self.skin_weights, self.skin_joints, rotation, translation)
+        points, rotation, translation = self._skinning(beta, states)
+        return skin_kernel(points, self.skin_weights, self.skin_joints, rotation, translation)
 
     def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """The readable reference of :meth:`vertices` (numpy, one influence slot at a time)."""
-        rest, rotation, translation = self._skinning(beta, states)
-        out = np.zeros((rotation.shape[0],) + rest.shape)
+        points, rotation, translation = self._skinning(beta, states)
+        out = np.zeros((rotation.shape[0], points.shape[0], 3))
         for slot in range(self.skin_joints.shape[1]):
             joints = self.skin_joints[:, slot]
-            moved = np.einsum("nvab,vb->nva", rotation[:, joints], rest) + translation[:, joints]
+            moved = (np.einsum("nvab,vb->nva", rotation[:, joints], points[:, slot])
+                     + translation[:, joints])
             out += self.skin_weights[:, slot, None] * moved
         return out
 
