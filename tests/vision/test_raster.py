@@ -1,0 +1,54 @@
+"""Triangle filling against a plain reference, OpenCV's polygon filling and areas by hand."""
+
+import cv2
+import numpy as np
+import pytest
+
+from pfmocap.errors import InputError
+from pfmocap.vision.raster import intersection_over_union, rasterise, rasterise_numpy
+
+
+def test_kernel_equals_the_reference_on_random_triangles():
+    rng = np.random.default_rng(0)
+    pixels = rng.uniform(-20, 100, (60, 2))
+    faces = rng.integers(0, 60, (40, 3))
+    np.testing.assert_array_equal(rasterise(pixels, faces, (90, 70)),
+                                  rasterise_numpy(pixels, faces, (90, 70)))
+
+
+def test_square_area_by_hand_and_agrees_with_opencv():
+    # the square [10.5, 50.5] × [20.5, 40.5] holds the pixel centres 11..50 × 21..40
+    square = np.array([[10.5, 20.5], [50.5, 20.5], [50.5, 40.5], [10.5, 40.5]])
+    mask = rasterise(square, np.array([[0, 1, 2], [0, 2, 3]]), (64, 48))
+    assert mask.sum() == 40 * 20 and mask[21:41, 11:51].all()
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        triangle = rng.uniform(5, 200, (3, 2))
+        ours = rasterise(triangle, np.array([[0, 1, 2]]), (210, 210))
+        theirs = np.zeros((210, 210), np.uint8)
+        cv2.fillConvexPoly(theirs, np.round(triangle * 16).astype(np.int32), 1, cv2.LINE_8,
+                           shift=4)
+        # OpenCV fills every pixel the edges touch: a superset, by at most a one-pixel rim
+        perimeter = np.linalg.norm(triangle - np.roll(triangle, 1, axis=0), axis=1).sum()
+        theirs = theirs.astype(bool)
+        assert not (ours & ~theirs).any() and (theirs & ~ours).sum() < perimeter
+
+
+def test_batches_and_points_behind_the_camera():
+    triangle = np.array([[[1.0, 1], [30, 1], [1, 30]], [[1.0, 1], [np.nan, 1], [1, 30]]])
+    masks = rasterise(triangle, np.array([[0, 1, 2]]), (32, 32))
+    assert masks.shape == (2, 32, 32) and masks[0].sum() > 400 and masks[1].sum() == 0
+
+
+def test_bad_input_is_named():
+    with pytest.raises(InputError, match="faces index"):
+        rasterise(np.zeros((3, 2)), np.array([[0, 1, 3]]), (8, 8))
+    with pytest.raises(InputError, match="pixels"):
+        rasterise(np.zeros((3, 3)), np.array([[0, 1, 2]]), (8, 8))
+
+
+def test_intersection_over_union_by_hand():
+    a, b = np.zeros((10, 10), bool), np.zeros((10, 10), bool)
+    a[:, :6], b[:, 4:] = True, True  # 60 and 60 pixels sharing 20
+    assert intersection_over_union(a, b) == pytest.approx(20 / 100)
+    assert intersection_over_union(a & False, b & False) == 1.0
