@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pfmocap.body import load_body_model
-from pfmocap.body.pca import skin_kernel
+from pfmocap.body.skinning import skin_kernel
 
 FIXTURE = Path(__file__).with_name("fixtures") / "anny_bodies.npz"
 BUILDER = Path(__file__).resolve().parents[2] / "tools" / "build_body_model.py"

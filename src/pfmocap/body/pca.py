@@ -13,36 +13,16 @@ from __future__ import annotations
 from functools import cached_property
 from importlib import resources
 
-import numba
 import numpy as np
 from scipy.spatial import ConvexHull
 
 from pfmocap.body.model import BodyModel, GaussianShapePrior
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.body.skeletons import standard
+from pfmocap.body.skinning import as_homogeneous, joint_motions, skin_kernel, skin_numpy
 from pfmocap.errors import InputError
 
 DATA_FILE = "pca_body.npz"
-
-
-@numba.njit(cache=True)
-def skin_kernel(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
-                rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    """Linear blend skinning: out[n, v] = Σₖ wᵥₖ (R[n, jᵥₖ] pᵥₖ + t[n, jᵥₖ]), with pᵥₖ the
-    rest point of vertex v for its k-th joint (V, S, 3)."""
-    n_bodies, n_vertices, n_slots = rotation.shape[0], points.shape[0], weights.shape[1]
-    out = np.zeros((n_bodies, n_vertices, 3))
-    for n in range(n_bodies):
-        for v in range(n_vertices):
-            for k in range(n_slots):
-                w, j = weights[v, k], joints[v, k]
-                if w == 0.0:
-                    continue
-                x, y, z = points[v, k, 0], points[v, k, 1], points[v, k, 2]
-                for a in range(3):
-                    out[n, v, a] += w * (rotation[n, j, a, 0] * x + rotation[n, j, a, 1] * y
-                                         + rotation[n, j, a, 2] * z + translation[n, j, a])
-    return out
 
 
 def load_pca_data() -> dict[str, np.ndarray]:
@@ -122,35 +102,26 @@ class PcaBodyModel(BodyModel):
 
     def _skinning(self, beta: np.ndarray,
                   states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Skin points (V, S, 3) and each joint's skinning rotation (N, J, 3, 3) and
-        translation (N, J, 3): G G⁰⁻¹ v = R (v - j⁰) + t, with -R j⁰ folded into t."""
-        transforms, _ = self.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
-        rotation = np.ascontiguousarray(transforms[..., :3, :3])
-        translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation,
-                                                         self.rest_joints(beta))
-        return self.skin_points(beta), rotation, np.ascontiguousarray(translation)
+        """Skin points (V, S, 3) and each joint's rotation (N, J, 3, 3) and translation."""
+        rotation, translation = joint_motions(self.skeleton_for(beta), self.rest_joints(beta),
+                                              states)
+        return self.skin_points(beta), rotation, translation
 
     def skinning_transforms(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """Each joint's rigid motion from the rest (T-)pose, G G⁰⁻¹, as (N, J, 4, 4)."""
         _, rotation, translation = self._skinning(beta, states)
-        out = np.zeros(rotation.shape[:2] + (4, 4))
-        out[..., :3, :3], out[..., :3, 3], out[..., 3, 3] = rotation, translation, 1.0
-        return out
+        return as_homogeneous(rotation, translation)
 
     def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
-        points, rotation, translation = self._skinning(beta, states)
-        return skin_kernel(points, self.skin_weights, self.skin_joints, rotation, translation)
+        return skin_kernel(*self._skinning_inputs(beta, states))
 
     def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
-        """The readable reference of :meth:`vertices` (numpy, one influence slot at a time)."""
+        """The readable reference of :meth:`vertices`."""
+        return skin_numpy(*self._skinning_inputs(beta, states))
+
+    def _skinning_inputs(self, beta, states):
         points, rotation, translation = self._skinning(beta, states)
-        out = np.zeros((rotation.shape[0], points.shape[0], 3))
-        for slot in range(self.skin_joints.shape[1]):
-            joints = self.skin_joints[:, slot]
-            moved = (np.einsum("nvab,vb->nva", rotation[:, joints], points[:, slot])
-                     + translation[:, joints])
-            out += self.skin_weights[:, slot, None] * moved
-        return out
+        return points, self.skin_weights, self.skin_joints, rotation, translation
 
     @cached_property
     def _owner(self) -> np.ndarray:

@@ -1,0 +1,62 @@
+"""Linear blend skinning, shared by the surface models.
+
+Each vertex v has up to S skin slots k, each a joint jᵥₖ, a weight wᵥₖ and a rest
+point pᵥₖ (the vertex itself, or where that joint's rest motion put it — see the
+pca model): v' = Σₖ wᵥₖ (Rⱼ pᵥₖ + tⱼ), with (Rⱼ, tⱼ) = Gⱼ G⁰ⱼ⁻¹ the joint's rigid
+motion from the rest pose.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pfmocap.body.skeleton import Skeleton
+
+
+@numba.njit(cache=True)
+def skin_kernel(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
+                rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """Linear blend skinning: out[n, v] = Σₖ wᵥₖ (R[n, jᵥₖ] pᵥₖ + t[n, jᵥₖ]), with pᵥₖ the
+    rest point of vertex v for its k-th joint (V, S, 3)."""
+    n_bodies, n_vertices, n_slots = rotation.shape[0], points.shape[0], weights.shape[1]
+    out = np.zeros((n_bodies, n_vertices, 3))
+    for n in range(n_bodies):
+        for v in range(n_vertices):
+            for k in range(n_slots):
+                w, j = weights[v, k], joints[v, k]
+                if w == 0.0:
+                    continue
+                x, y, z = points[v, k, 0], points[v, k, 1], points[v, k, 2]
+                for a in range(3):
+                    out[n, v, a] += w * (rotation[n, j, a, 0] * x + rotation[n, j, a, 1] * y
+                                         + rotation[n, j, a, 2] * z + translation[n, j, a])
+    return out
+
+
+def skin_numpy(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
+               rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """The readable reference of :func:`skin_kernel` (numpy, one slot at a time)."""
+    out = np.zeros((rotation.shape[0], points.shape[0], 3))
+    for slot in range(joints.shape[1]):
+        j = joints[:, slot]
+        moved = np.einsum("nvab,vb->nva", rotation[:, j], points[:, slot]) + translation[:, j]
+        out += weights[:, slot, None] * moved
+    return out
+
+
+def joint_motions(skeleton: Skeleton, rest_joints: np.ndarray,
+                  states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's rigid motion from the rest pose, as rotations (N, J, 3, 3) and
+    translations (N, J, 3): G G⁰⁻¹ x = R (x − j⁰) + g, with −R j⁰ folded into t."""
+    transforms, _ = skeleton.forward_kinematics(np.atleast_2d(states))
+    rotation = np.ascontiguousarray(transforms[..., :3, :3])
+    translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation, rest_joints)
+    return rotation, np.ascontiguousarray(translation)
+
+
+def as_homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """(…, 3, 3) rotations and (…, 3) translations as (…, 4, 4) transforms."""
+    out = np.zeros(rotation.shape[:-2] + (4, 4))
+    out[..., :3, :3], out[..., :3, 3], out[..., 3, 3] = rotation, translation, 1.0
+    return out
