@@ -5,7 +5,7 @@ first, then ``pip install anny==0.6.2``); ``import pfmocap`` never needs them.
 
 1. Sample a population of adult phenotypes (seeded) and take each body's rest
    mesh, turned from anny's A-pose into pfmocap's T-pose with anny's own
-   skinning (upper arms then forearms turned to horizontal).
+   skinning (upper arms then forearms turned to horizontal), soles on z = 0.
 2. Principal components of the vertex positions; keep the fewest that
    reproduce held-out bodies within ``--max-error-mm`` at every vertex.
    Coefficients β are in population standard deviations (β = 0: the mean
@@ -68,9 +68,9 @@ def t_posed_bodies(model, phenotypes: dict[str, np.ndarray]) -> tuple[np.ndarray
 
 
 def t_posed_output(model, phenotypes: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """anny's output for each body turned into the T-pose: ``vertices`` (B, V, 3) and
-    ``bone_poses`` (B, 104, 4, 4) posed, ``rest_vertices`` and ``rest_bone_poses`` of its
-    A-pose rest."""
+    """anny's output for each body turned into the T-pose and lifted to stand on z = 0:
+    ``vertices`` (B, V, 3) and ``bone_poses`` (B, 104, 4, 4) posed, ``rest_vertices`` and
+    ``rest_bone_poses`` of its A-pose rest (in anny's own frame, origin near the pelvis)."""
     import torch
 
     names = list(model.bone_labels)
@@ -103,7 +103,13 @@ def t_posed_output(model, phenotypes: dict[str, np.ndarray]) -> dict[str, np.nda
             block[:3, :3] = lifts[b].T @ straighten @ lifts[b] @ block[:3, :3]
             params[b, lower] = torch.tensor(block)
     out, poses = pose()
-    return {"vertices": out["vertices"].numpy(), "bone_poses": poses,
+    # stand each body on the floor (z = 0), as pfmocap's rest poses do
+    vertices = out["vertices"].numpy().copy()
+    lift = -vertices[:, :, 2].min(axis=1)
+    vertices[:, :, 2] += lift[:, None]
+    poses = poses.copy()
+    poses[:, :, 2, 3] += lift[:, None]
+    return {"vertices": vertices, "bone_poses": poses,
             "rest_vertices": out["rest_vertices"].numpy(),
             "rest_bone_poses": out["rest_bone_poses"].numpy()}
 

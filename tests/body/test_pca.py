@@ -43,7 +43,7 @@ def assert_poses_like_anny(model, t_posed, states, anny_posed) -> None:
 
     Skinning anny's exact T-posed body with the shipped weights, joints and blend offsets
     agrees within 2 mm at every vertex; the whole model (shape space included) differs by
-    no more than the shape space's own error at rest (held-out max 4.06 mm) plus 1 mm.
+    no more than the shape space's own error at rest (held-out max 4.05 mm) plus 1 mm.
     """
     beta = fitted_shape(model, t_posed)
     rest = model.rest_vertices(beta)
