@@ -13,7 +13,10 @@ first, then ``pip install anny==0.6.2``); ``import pfmocap`` never needs them.
 3. The standard skeleton's joints, taken from anny's bone heads, regressed on
    the same coefficients (exact when the joints are linear in them).
 4. Skin weights folded from anny's 104 bones onto the 21 standard joints (twist,
-   finger, toe, eye and jaw bones into their mapped ancestors), 4 per vertex.
+   finger, toe, eye and jaw bones into their mapped ancestors), up to 6 per vertex,
+   with each blended joint's own rest point of the vertex.
+5. A tracking proxy: the mean mesh decimated to about 3000 triangles on a subset of
+   its vertices (needs ``pip install fast-simplification``).
 
     ANNY_CACHE_DIR=/tmp/anny WARP_CACHE_PATH=/tmp/warp python tools/build_body_model.py
     ... python tools/build_body_model.py --fixture tests/body/fixtures/anny_bodies.npz
@@ -199,6 +202,43 @@ def slot_offsets(model, out: dict[str, np.ndarray], slot_joints: np.ndarray,
     return np.where(slot_weights[None, :, :, None] > 0, offsets, 0.0)
 
 
+def tracking_proxy(vertices: np.ndarray, faces: np.ndarray,
+                   triangles: int = 3000) -> tuple[np.ndarray, np.ndarray]:
+    """A decimated copy of the outer surface for fast likelihoods: quadric decimation
+    (fast-simplification) to about ``triangles`` triangles, each new vertex snapped to the
+    nearest vertex of the full mesh, so that the proxy is a subset of the full mesh's
+    vertices (it follows the shape and the skinning exactly). Returns the subset's vertex
+    indices and its faces (indices into the subset)."""
+    import fast_simplification
+    from scipy.spatial import cKDTree
+
+    from pfmocap.body.needle import outer_surface
+
+    outer = outer_surface(faces)
+    decimated, decimated_faces = fast_simplification.simplify(
+        vertices.astype(np.float32), outer.astype(np.int32),
+        target_reduction=1 - triangles / len(outer))
+    snapped = cKDTree(vertices).query(decimated)[1][decimated_faces]
+    snapped = snapped[(snapped[:, 0] != snapped[:, 1]) & (snapped[:, 1] != snapped[:, 2])
+                      & (snapped[:, 0] != snapped[:, 2])]
+    subset, proxy_faces = np.unique(snapped, return_inverse=True)
+    return subset.astype(np.int32), proxy_faces.reshape(-1, 3).astype(np.int32)
+
+
+def add_tracking_proxy(path: Path) -> None:
+    """Add (or replace) the tracking proxy of an existing model file."""
+    with np.load(path) as data:
+        arrays = {name: data[name] for name in data.files}
+    subset, faces = tracking_proxy(arrays["mean_vertices"].astype(np.float64),
+                                   arrays["faces"])
+    arrays.update(proxy_vertices=subset, proxy_faces=faces)
+    temporary = path.with_name(path.stem + ".partial.npz")
+    np.savez_compressed(temporary, **arrays)
+    temporary.replace(path)
+    print(f"tracking proxy: {len(faces)} triangles on {len(subset)} vertices; wrote {path} "
+          f"({path.stat().st_size / 1e6:.2f} MB)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--train", type=int, default=1200)
@@ -209,9 +249,14 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=OUT)
     parser.add_argument("--fixture", type=Path, default=None,
                         help="write the test fixture of anny meshes here (after building)")
+    parser.add_argument("--proxy-only", action="store_true",
+                        help="only (re)build the tracking proxy of the existing --out file")
     args = parser.parse_args()
     if args.fixture is not None:
         write_fixture(args.fixture)
+        return
+    if args.proxy_only:
+        add_tracking_proxy(args.out)
         return
 
     import anny
@@ -284,6 +329,7 @@ def main() -> None:
         offset_components=offset_components.astype(np.float32),
         joint_names=np.array(STANDARD_JOINTS), source=np.array("anny 0.6.2 (NAVER LABS, "
                                                                 "Apache-2.0; MakeHuman data, CC0)"))
+    add_tracking_proxy(args.out)
     size = args.out.stat().st_size / 1e6
     print(f"components kept: {k} (of {len(sd)}); held-out vertex error max "
           f"{error.max() * 1000:.2f} mm, mean {error.mean() * 1000:.3f} mm")

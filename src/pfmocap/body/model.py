@@ -7,6 +7,7 @@
     model.joints(beta, states)       (N, J, 3)
     model.measurements(beta)         height, segment lengths, girths
     model.export_mesh(beta, state, path)
+    model.tracking_proxy()           a cheap surface with the same silhouettes
 """
 
 from __future__ import annotations
@@ -46,6 +47,16 @@ def ellipse_perimeter(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Perimeter of an ellipse with semi-axes a, b (Ramanujan's second approximation)."""
     h = ((a - b) / (a + b)) ** 2
     return np.pi * (a + b) * (1 + 3 * h / (10 + np.sqrt(4 - 3 * h)))
+
+
+class SurfaceProxy(ABC):
+    """A reduced surface of a body model: ``faces`` and ``vertices(beta, states)``."""
+
+    faces: np.ndarray
+
+    @abstractmethod
+    def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Posed proxy surface (N, V', 3) for shape β and states (N, D)."""
 
 
 class BodyModel(ABC):
@@ -97,6 +108,12 @@ class BodyModel(ABC):
     def joints(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """Joint positions (N, J, 3) of shape β in states (N, D)."""
         return self.skeleton_for(self.check_shape(beta)).joint_positions(states)
+
+    def tracking_proxy(self) -> BodyModel | SurfaceProxy:
+        """A surface cheap enough to project thousands of times a frame, with ``faces`` and
+        ``vertices(beta, states)``, whose silhouettes agree with this model's. Small models
+        are their own proxy."""
+        return self
 
     def export_mesh(self, beta: np.ndarray, state: np.ndarray, path: str | os.PathLike) -> Path:
         """Write the posed surface as OBJ, PLY or GLB (by suffix) via trimesh, atomically."""

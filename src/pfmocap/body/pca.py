@@ -16,7 +16,7 @@ from importlib import resources
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from pfmocap.body.model import BodyModel, GaussianShapePrior
+from pfmocap.body.model import BodyModel, GaussianShapePrior, SurfaceProxy
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.body.skeletons import standard
 from pfmocap.body.skinning import as_homogeneous, joint_motions, skin_kernel, skin_numpy
@@ -50,6 +50,8 @@ class PcaBodyModel(BodyModel):
         self.offset_mean = data["offset_mean"].astype(np.float64)
         self.offset_components = data["offset_components"].astype(np.float64)
         self._last_points: tuple[bytes, np.ndarray] | None = None
+        self.proxy_vertices = data["proxy_vertices"].astype(np.int64)
+        self.proxy_faces = data["proxy_faces"].astype(np.int64)
         self.template = standard(parameterisation)
         if list(data["joint_names"]) != self.template.joint_names:
             raise InputError(f"{DATA_FILE} was built for other joints: {list(data['joint_names'])}")
@@ -119,18 +121,25 @@ class PcaBodyModel(BodyModel):
         """The readable reference of :meth:`vertices`."""
         return skin_numpy(*self._skinning_inputs(beta, states))
 
-    def _skinning_inputs(self, beta, states):
+    def _skinning_inputs(self, beta, states, subset=slice(None)):
         points, rotation, translation = self._skinning(beta, states)
-        return points, self.skin_weights, self.skin_joints, rotation, translation
+        return (np.ascontiguousarray(points[subset]), self.skin_weights[subset],
+                self.skin_joints[subset], rotation, translation)
+
+    def tracking_proxy(self) -> PcaTrackingProxy:
+        """The mean mesh decimated to about 3000 triangles (built by the data builder) on a
+        subset of the vertices, so it follows shape and skinning exactly."""
+        return PcaTrackingProxy(self)
+
 
     @cached_property
-    def _owner(self) -> np.ndarray:
-        """The joint with the largest skin weight of each vertex."""
+    def owners(self) -> np.ndarray:
+        """The joint with the largest skin weight of each vertex (V,)."""
         return self.skin_joints[np.arange(len(self.skin_joints)),
                                 np.argmax(self.skin_weights, axis=1)]
 
     def _owned_by(self, *joints: str) -> np.ndarray:
-        return np.isin(self._owner, [self.template.joint_index(n) for n in joints])
+        return np.isin(self.owners, [self.template.joint_index(n) for n in joints])
 
     @cached_property
     def _torso_vertices(self) -> np.ndarray:
@@ -162,3 +171,18 @@ class PcaBodyModel(BodyModel):
             "hip_girth": girth(hip_z, self._owned_by("pelvis", "spine", "l_hip", "r_hip")),
             "thigh_girth": girth(hip_z - 0.25 * (hip_z - knee_z), left_leg),
         }
+
+
+class PcaTrackingProxy(SurfaceProxy):
+    """A subset of the pca model's vertices with decimated faces."""
+
+    def __init__(self, model: PcaBodyModel) -> None:
+        self.model = model
+        self.faces = model.proxy_faces
+        self._weights = np.ascontiguousarray(model.skin_weights[model.proxy_vertices])
+        self._joints = np.ascontiguousarray(model.skin_joints[model.proxy_vertices])
+
+    def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+        points, rotation, translation = self.model._skinning(beta, states)
+        subset = np.ascontiguousarray(points[self.model.proxy_vertices])
+        return skin_kernel(subset, self._weights, self._joints, rotation, translation)
