@@ -113,6 +113,7 @@ class NeedleBodyModel(BodyModel):
         self.shape_prior = GaussianShapePrior(np.zeros(sd.size), sd)
         self._faces = self._build_faces()
         self._skin_weights, self._skin_joints = self._build_skin()
+        self._last_shape: tuple[bytes, tuple] | None = None
 
     # shape parameters -------------------------------------------------------------------
     @property
@@ -222,11 +223,20 @@ class NeedleBodyModel(BodyModel):
             weights[block, 0] = 1 - weights[block, 1] - weights[block, 2]
         return weights, joints
 
+    def _skin_inputs(self, beta: np.ndarray) -> tuple[Skeleton, np.ndarray, np.ndarray]:
+        """The skeleton, rest joints and skin points of shape β (the last one is kept:
+        tracking poses one shape many times)."""
+        beta = self.check_shape(beta)
+        key = beta.tobytes()
+        if self._last_shape is None or self._last_shape[0] != key:
+            points = np.repeat(self.rest_vertices(beta)[:, None, :], 3, axis=1)
+            self._last_shape = (key, (self.skeleton_for(beta), self.rest_joints(beta),
+                                      np.ascontiguousarray(points)))
+        return self._last_shape[1]
+
     def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
-        rest = self.rest_vertices(beta)
-        rotation, translation = joint_motions(self.skeleton_for(beta), self.rest_joints(beta),
-                                              states)
-        points = np.ascontiguousarray(np.repeat(rest[:, None, :], 3, axis=1))
+        skeleton, joints, points = self._skin_inputs(beta)
+        rotation, translation = joint_motions(skeleton, joints, states)
         return skin_kernel(points, self._skin_weights, self._skin_joints, rotation, translation)
 
     # the low-dimensional views ----------------------------------------------------------
