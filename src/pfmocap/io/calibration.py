@@ -1,0 +1,237 @@
+"""Calibration files that users already have, read into a :class:`CameraRig`.
+
+* ``calibration.toml`` in the layout of aniposelib and Pose2Sim: one table per
+  camera with ``name``, ``size`` [width, height], ``matrix`` (3×3),
+  ``distortions`` (OpenCV's 4, 5 or 8), ``rotation`` (a Rodrigues vector,
+  world → camera) and ``translation``; an optional ``[metadata]`` table.
+  FreeMoCap writes translations in millimetres: ``unit="auto"`` takes a file
+  whose median camera distance from the origin exceeds 50 as millimetres.
+* EasyMocap's ``intri.yml`` / ``extri.yml`` (OpenCV FileStorage: ``names``,
+  ``K_<name>``, ``dist_<name>``; ``R_<name>`` Rodrigues or ``Rot_<name>``,
+  ``T_<name>``, metres).
+* PARSEC bodytrack's ``CameraN.cal`` (Bouguet's toolbox: fc, cc, alpha_c, kc,
+  R row-major, T in mm, omc): kc = (k1, k2, p1, p2, k3) in OpenCV's order, and
+  skew alpha_c·fc₁ in K — the same model exactly.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tomllib
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pfmocap.errors import InputError, PfmocapError
+from pfmocap.geometry.camera import Camera, CameraRig
+from pfmocap.io.files import atomic_output
+
+MILLIMETRE_DISTANCE = 50.0  # a median camera distance above this (in file units) means mm
+
+
+def _array(value, shape: tuple[int, ...], where: str, key: str) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputError(f"{where}: {key} is not numeric ({error})") from None
+    if array.size != int(np.prod(shape)) or (len(shape) > 1 and array.shape != shape):
+        raise InputError(f"{where}: {key} must have shape {shape}, got {array.shape}")
+    return array.reshape(shape)
+
+
+def _camera(where: str, name: str, **fields) -> Camera:
+    try:
+        return Camera(name, **fields)
+    except PfmocapError as error:
+        raise InputError(f"{where}: {error}") from None
+
+
+def rodrigues_to_matrix(vector: np.ndarray) -> np.ndarray:
+    """A rotation matrix from a Rodrigues (axis × angle) vector, as OpenCV's."""
+    matrix, _ = cv2.Rodrigues(np.asarray(vector, dtype=np.float64).reshape(3, 1))
+    return matrix
+
+
+def matrix_to_rodrigues(matrix: np.ndarray) -> np.ndarray:
+    vector, _ = cv2.Rodrigues(np.asarray(matrix, dtype=np.float64))
+    return vector.reshape(3)
+
+
+# calibration.toml --------------------------------------------------------------------------
+def read_calibration_toml(path: str | os.PathLike, unit: str = "auto") -> CameraRig:
+    """The cameras of an aniposelib / Pose2Sim / FreeMoCap ``calibration.toml``.
+
+    ``unit``: "m", "mm", or "auto" (millimetres when the cameras' median distance from
+    the origin is over 50 file units).
+    """
+    path = Path(path)
+    if unit not in ("m", "mm", "auto"):
+        raise InputError(f"unit must be 'm', 'mm' or 'auto', got {unit!r}")
+    try:
+        with path.open("rb") as stream:
+            document = tomllib.load(stream)
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such calibration file") from None
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: not valid TOML ({error})") from None
+    tables = {key: value for key, value in document.items()
+              if isinstance(value, dict) and key != "metadata"}
+    if not tables:
+        raise InputError(f"{path}: no camera tables (expected [cam_0], [cam_1], …)")
+    raw = []
+    for key, table in tables.items():
+        name = str(table.get("name", key))
+        where = f"{path}: camera {name!r}"
+        missing = [k for k in ("size", "matrix", "rotation", "translation") if k not in table]
+        if missing:
+            raise InputError(f"{where}: missing {', '.join(missing)}")
+        if table.get("fisheye", False):
+            raise InputError(f"{where}: fisheye calibrations are not supported")
+        size = _array(table["size"], (2,), where, "size")
+        raw.append((name, where, size, _array(table["matrix"], (3, 3), where, "matrix"),
+                    np.asarray(table.get("distortions", np.zeros(5)), dtype=np.float64),
+                    _array(table["rotation"], (3,), where, "rotation"),
+                    _array(table["translation"], (3,), where, "translation")))
+    scale = 1.0
+    if unit == "mm":
+        scale = 1e-3
+    elif unit == "auto":
+        distances = [np.linalg.norm(rodrigues_to_matrix(r).T @ t) for *_, r, t in raw]
+        scale = 1e-3 if np.median(distances) > MILLIMETRE_DISTANCE else 1.0
+    return CameraRig([_camera(where, name, size=(int(size[0]), int(size[1])), K=K,
+                              distortion=dist, R=rodrigues_to_matrix(r), t=t * scale)
+                      for name, where, size, K, dist, r, t in raw])
+
+
+def write_calibration_toml(rig: CameraRig, path: str | os.PathLike,
+                           metadata: dict | None = None) -> Path:
+    """Write a rig as ``calibration.toml`` (aniposelib / Pose2Sim layout, metres), atomically."""
+    import tomli_w
+
+    document = {}
+    for index, camera in enumerate(rig):
+        document[f"cam_{index}"] = {
+            "name": camera.name, "size": [int(v) for v in camera.size],
+            "matrix": camera.K.tolist(),
+            "distortions": camera.distortion[:5].tolist() if not camera.distortion[5:].any()
+            else camera.distortion.tolist(),
+            "rotation": matrix_to_rodrigues(camera.R).tolist(),
+            "translation": camera.t.tolist(), "fisheye": False,
+        }
+    document["metadata"] = {"adjusted": False, "error": 0.0, **(metadata or {})}
+    path = Path(path)
+    with atomic_output(path) as temporary, open(temporary, "wb") as stream:
+        tomli_w.dump(document, stream)
+    return path
+
+
+# EasyMocap ---------------------------------------------------------------------------------
+def _file_storage(path: Path) -> cv2.FileStorage:
+    if not path.is_file():
+        raise InputError(f"{path}: no such calibration file")
+    storage = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    if not storage.isOpened():
+        raise InputError(f"{path}: not an OpenCV FileStorage file")
+    return storage
+
+
+def _names(storage: cv2.FileStorage, path: Path) -> list[str]:
+    node = storage.getNode("names")
+    if node.empty():
+        raise InputError(f"{path}: missing the list 'names'")
+    return [node.at(i).string() for i in range(node.size())]
+
+
+def _matrix(storage: cv2.FileStorage, key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
+    node = storage.getNode(key)
+    if node.empty():
+        raise InputError(f"{where}: missing {key}")
+    return _array(node.mat(), shape, where, key)
+
+
+def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = None,
+                   image_size: tuple[int, int] | None = None) -> CameraRig:
+    """The cameras of EasyMocap's ``intri.yml`` and ``extri.yml`` (``extri`` defaults to the
+    file beside ``intri``). Image sizes come from ``H_<name>`` / ``W_<name>`` where present,
+    else ``image_size``, else twice the principal point (as Pose2Sim's converter does)."""
+    intri = Path(intri)
+    if intri.is_dir():
+        intri = intri / "intri.yml"
+    extri = intri.with_name("extri.yml") if extri is None else Path(extri)
+    intrinsics, extrinsics = _file_storage(intri), _file_storage(extri)
+    cameras = []
+    for name in _names(intrinsics, intri):
+        where_in, where_ex = f"{intri}: camera {name!r}", f"{extri}: camera {name!r}"
+        K = _matrix(intrinsics, f"K_{name}", (3, 3), where_in)
+        dist = intrinsics.getNode(f"dist_{name}")
+        dist = np.zeros(5) if dist.empty() else np.asarray(dist.mat(), dtype=float).reshape(-1)
+        if not extrinsics.getNode(f"Rot_{name}").empty():
+            R = _matrix(extrinsics, f"Rot_{name}", (3, 3), where_ex)
+        else:
+            R = rodrigues_to_matrix(_matrix(extrinsics, f"R_{name}", (3,), where_ex))
+        t = _matrix(extrinsics, f"T_{name}", (3,), where_ex)
+        height, width = intrinsics.getNode(f"H_{name}"), intrinsics.getNode(f"W_{name}")
+        if not height.empty() and not width.empty():
+            size = (int(width.real()), int(height.real()))
+        elif image_size is not None:
+            size = tuple(int(v) for v in image_size)
+        else:
+            size = (int(round(2 * K[0, 2])), int(round(2 * K[1, 2])))
+        cameras.append(_camera(f"{intri} and {extri.name}", name, size=size, K=K,
+                               distortion=dist, R=R, t=t))
+    return CameraRig(cameras)
+
+
+# PARSEC bodytrack --------------------------------------------------------------------------
+BODYTRACK_IMAGE_SIZE = (640, 480)
+
+
+def read_bodytrack_camera(path: str | os.PathLike, name: str | None = None,
+                          image_size: tuple[int, int] = BODYTRACK_IMAGE_SIZE) -> Camera:
+    """One ``CameraN.cal`` (25 numbers: fc, cc, alpha_c, kc, R, T in mm, omc)."""
+    path = Path(path)
+    name = name or path.stem
+    try:
+        values = np.array(path.read_text().split(), dtype=np.float64)
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such calibration file") from None
+    except ValueError:
+        raise InputError(f"{path}: camera {name!r}: not all values are numbers") from None
+    if values.size != 25:
+        raise InputError(f"{path}: camera {name!r}: expected 25 numbers (fc, cc, alpha_c, kc, "
+                         f"R, T, omc), got {values.size}")
+    fc, cc, alpha, kc = values[0:2], values[2:4], values[4], values[5:10]
+    K = np.array([[fc[0], alpha * fc[0], cc[0]], [0.0, fc[1], cc[1]], [0.0, 0.0, 1.0]])
+    return _camera(f"{path}", name, size=image_size, K=K, distortion=kc,
+                   R=values[10:19].reshape(3, 3), t=values[19:22] / 1000.0)
+
+
+def read_bodytrack_calibration(folder: str | os.PathLike) -> CameraRig:
+    """Every ``CameraN.cal`` of a bodytrack ``CALIB/`` folder, named ``CAMN`` in N order."""
+    folder = Path(folder)
+    files = sorted(folder.glob("Camera*.cal"),
+                   key=lambda p: int(re.sub(r"\D", "", p.stem) or 0))
+    if not files:
+        raise InputError(f"{folder}: no Camera*.cal files")
+    return CameraRig([read_bodytrack_camera(f, "CAM" + re.sub(r"\D", "", f.stem))
+                      for f in files])
+
+
+def read_calibration(path: str | os.PathLike) -> CameraRig:
+    """Any supported calibration, by what ``path`` is: a ``.toml`` file, EasyMocap's
+    ``intri.yml`` (or its folder), a bodytrack ``.cal`` or ``CALIB/`` folder."""
+    path = Path(path)
+    if path.suffix == ".toml":
+        return read_calibration_toml(path)
+    if path.suffix == ".cal":
+        return CameraRig([read_bodytrack_camera(path)])
+    if path.name == "intri.yml" or (path.is_dir() and (path / "intri.yml").is_file()):
+        return read_easymocap(path)
+    if path.is_dir() and any(path.glob("Camera*.cal")):
+        return read_bodytrack_calibration(path)
+    if path.is_dir() and (path / "calibration.toml").is_file():
+        return read_calibration_toml(path / "calibration.toml")
+    raise InputError(f"{path}: not a calibration this reads (calibration.toml, intri.yml + "
+                     "extri.yml, or bodytrack Camera*.cal)")
