@@ -5,7 +5,7 @@ import pytest
 
 from pfmocap.body.skeletons import bodytrack, from_bodytrack_pose, to_bodytrack_pose
 from pfmocap.errors import InputError
-from pfmocap.io.bodytrack import read_body_shape, read_poses
+from pfmocap.io.bodytrack import read_body_shape, read_pose_values
 
 LENGTHS = np.array([578.6, 98.8, 424.8, 449.1, 0, 113.0, 393.6, 464.7, 0, 241.3, 205.7, 220.3,
                     0, 176.9, 243.3, 247.9, 0, 268.0])
@@ -127,9 +127,9 @@ def test_real_poses_land_on_the_real_silhouettes(shared_data):
     skeleton = bodytrack(read_body_shape(folder / "BodyShapeParameters.txt").lengths)
     for path in (folder / "InitialPose.txt",
                  shared_data / "bodytrack" / "reference_output" / "poses_4000p_5l.txt"):
-        state = from_bodytrack_pose(read_poses(path)[0])
+        state = from_bodytrack_pose(read_pose_values(path)[0])
         assert (_on_foreground(shared_data, skeleton, state) > 0.9).all()
     # the same root with every joint at zero does not fit the person: the check can fail
-    stiff = from_bodytrack_pose(read_poses(folder / "InitialPose.txt")[0])
+    stiff = from_bodytrack_pose(read_pose_values(folder / "InitialPose.txt")[0])
     stiff[6:] = 0.0
     assert _on_foreground(shared_data, skeleton, stiff).min() < 0.8

@@ -7,7 +7,7 @@ from pfmocap.body import load_body_model
 from pfmocap.body.primitive import PrimitiveBodyModel
 from pfmocap.body.skeletons import from_bodytrack_pose
 from pfmocap.errors import InputError
-from pfmocap.io.bodytrack import read_poses
+from pfmocap.io.bodytrack import read_pose_values
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +18,7 @@ def model(shared_data):
 
 @pytest.fixture(scope="module")
 def initial_state(shared_data):
-    return from_bodytrack_pose(read_poses(shared_data / "bodytrack" / "sequenceB_1" /
+    return from_bodytrack_pose(read_pose_values(shared_data / "bodytrack" / "sequenceB_1" /
                                           "InitialPose.txt"))
 
 

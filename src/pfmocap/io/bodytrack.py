@@ -76,8 +76,9 @@ def read_pose_parameters(path: str | os.PathLike) -> BodytrackPoseParameters:
     return BodytrackPoseParameters(sigma=sigma, lower=lower, upper=upper)
 
 
-def read_poses(path: str | os.PathLike) -> np.ndarray:
-    """Read ``InitialPose.txt`` or a ``poses.txt``: (T, 31), one pose per non-empty line."""
+def read_pose_values(path: str | os.PathLike) -> np.ndarray:
+    """``InitialPose.txt`` or a ``poses.txt`` as written: (T, 31), one pose per non-empty
+    line, in bodytrack's order and units (radians, millimetres)."""
     path, rows = _numbers(path, "pose")
     poses = [row for row in rows if row]
     for number, row in enumerate(poses, 1):
@@ -86,3 +87,26 @@ def read_poses(path: str | os.PathLike) -> np.ndarray:
     if not poses:
         raise InputError(f"{path}: no pose in the file")
     return np.array(poses)
+
+
+def read_poses(path: str | os.PathLike) -> np.ndarray:
+    """``InitialPose.txt`` or a ``poses.txt`` as states (T, 31) of
+    :func:`pfmocap.body.skeletons.bodytrack`, in pfmocap's units (metres, radians)."""
+    from pfmocap.body.skeletons import from_bodytrack_pose
+
+    return from_bodytrack_pose(read_pose_values(path))
+
+
+def write_poses(path: str | os.PathLike, states: np.ndarray) -> Path:
+    """Write states (T, 31) of the bodytrack skeleton as a ``poses.txt`` in bodytrack's own
+    order and units, one pose a line, atomically."""
+    from pfmocap.body.skeletons import to_bodytrack_pose
+    from pfmocap.io.files import atomic_output
+
+    states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    if states.ndim != 2 or states.shape[1] != N_POSE_VALUES:
+        raise InputError(f"bodytrack poses have 31 values each, got shape {states.shape}")
+    path = Path(path)
+    with atomic_output(path) as temporary:
+        np.savetxt(temporary, to_bodytrack_pose(states), fmt="%.10g")
+    return path
