@@ -1,0 +1,260 @@
+"""Session folders: synchronised camera frames with their calibration, and the truth if known.
+
+```
+session/
+  session.toml        fps, first_frame, n_frames, cameras, [subject] notes
+  calibration.toml
+  frames/<camera>/000000.png …   or  frames/<camera>.mp4
+  masks/<camera>/000000.png …    optional foreground masks
+  background/<camera>.png        optional empty-scene plates
+  truth.npz                      optional: joint_names, positions (T, J, 3),
+                                 states (T, D), shape, model
+```
+
+Frame t of the session (0 … n_frames − 1) is image number first_frame + t. A
+PARSEC bodytrack sequence folder (``CAM*/``, ``FG*/``, ``CALIB/``) opens as a
+session too. Frames and masks are read when asked for, so long sessions don't
+load into memory.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.geometry.camera import CameraRig
+from pfmocap.io.calibration import read_bodytrack_calibration, read_calibration_toml
+from pfmocap.io.files import atomic_output
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")
+TRUTH_KEYS = ("joint_names", "positions", "states", "shape")
+BODYTRACK_FPS = 30.0  # bodytrack folders carry no frame rate
+
+
+def _numbered_images(folder: Path) -> dict[int, Path]:
+    """Image files of a folder by the number in their name (000012.png → 12)."""
+    images = {}
+    for path in folder.iterdir():
+        digits = re.findall(r"\d+", path.stem)
+        if path.suffix.lower() in IMAGE_SUFFIXES and digits:
+            images[int(digits[-1])] = path
+    return images
+
+
+class ImageSequence:
+    """One camera's frames (or masks): numbered image files, or a video read on demand."""
+
+    def __init__(self, source: Path, grey: bool = False) -> None:
+        self.source = source
+        self.grey = grey
+        self._images = _numbered_images(source) if source.is_dir() else None
+        self._video: cv2.VideoCapture | None = None
+        self._next = 0
+
+    def __contains__(self, number: int) -> bool:
+        if self._images is not None:
+            return number in self._images
+        return 0 <= number < self.video_length
+
+    @property
+    def numbers(self) -> list[int]:
+        return sorted(self._images) if self._images is not None else list(
+            range(self.video_length))
+
+    @property
+    def video_length(self) -> int:
+        return int(self._capture().get(cv2.CAP_PROP_FRAME_COUNT))
+
+    def _capture(self) -> cv2.VideoCapture:
+        if self._video is None:
+            self._video = cv2.VideoCapture(str(self.source))
+            if not self._video.isOpened():
+                raise InputError(f"{self.source}: cannot open the video")
+        return self._video
+
+    def read(self, number: int) -> np.ndarray | None:
+        """Image ``number``, or None where there is none."""
+        if self._images is not None:
+            path = self._images.get(number)
+            if path is None:
+                return None
+            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE if self.grey
+                               else cv2.IMREAD_UNCHANGED)
+            if image is None:
+                raise InputError(f"{path}: cannot read the image")
+            return image
+        capture = self._capture()
+        if number != self._next:
+            capture.set(cv2.CAP_PROP_POS_FRAMES, number)
+        ok, image = capture.read()
+        self._next = number + 1
+        if not ok:
+            return None
+        return cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) if self.grey else image
+
+
+@dataclass
+class Session:
+    """A loaded session: ``cameras``, ``n_frames``, ``fps``, lazy frame and mask access,
+    and ``truth`` (a mapping with the keys of truth.npz) when the session has one."""
+
+    path: Path
+    cameras: CameraRig
+    fps: float
+    n_frames: int
+    first_frame: int
+    frames_by_camera: dict[str, ImageSequence]
+    masks_by_camera: dict[str, ImageSequence] = field(default_factory=dict)
+    backgrounds: dict[str, Path] = field(default_factory=dict)
+    subject: dict = field(default_factory=dict)
+    truth_path: Path | None = None
+
+    def _camera_name(self, camera: int | str) -> str:
+        return self.cameras[camera].name
+
+    def _number(self, t: int) -> int:
+        if not 0 <= t < self.n_frames:
+            raise InputError(f"{self.path}: frame {t} is outside 0…{self.n_frames - 1}")
+        return self.first_frame + int(t)
+
+    def frame(self, t: int, camera: int | str) -> np.ndarray:
+        """The image of ``camera`` (index or name) at frame ``t``."""
+        name = self._camera_name(camera)
+        image = self.frames_by_camera[name].read(self._number(t))
+        if image is None:
+            raise InputError(f"{self.path}: camera {name!r} has no image for frame {t}")
+        return image
+
+    def mask(self, t: int, camera: int | str) -> np.ndarray | None:
+        """The foreground mask (bool) of ``camera`` at frame ``t``; None where there is none."""
+        masks = self.masks_by_camera.get(self._camera_name(camera))
+        image = None if masks is None else masks.read(self._number(t))
+        return None if image is None else image > 127
+
+    @property
+    def has_masks(self) -> bool:
+        return bool(self.masks_by_camera)
+
+    def background(self, camera: int | str) -> np.ndarray | None:
+        """The empty-scene plate of ``camera``, if the session has one."""
+        path = self.backgrounds.get(self._camera_name(camera))
+        if path is None:
+            return None
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise InputError(f"{path}: cannot read the image")
+        return image
+
+    @property
+    def truth(self) -> Mapping[str, np.ndarray] | None:
+        """truth.npz's arrays (joint_names, positions, states, shape, model), or None."""
+        if self.truth_path is None:
+            return None
+        with np.load(self.truth_path, allow_pickle=False) as data:
+            truth = {key: data[key] for key in data.files}
+        missing = [k for k in TRUTH_KEYS if k not in truth]
+        if missing:
+            raise InputError(f"{self.truth_path}: missing {', '.join(missing)}")
+        return truth
+
+
+def _session_toml(path: Path) -> dict:
+    try:
+        with path.open("rb") as stream:
+            return tomllib.load(stream)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"{path}: not valid TOML ({error})") from None
+
+
+def _frame_sources(folder: Path, names: list[str], what: str, grey: bool,
+                   required: bool) -> dict[str, ImageSequence]:
+    sources = {}
+    for name in names:
+        directory = folder / name
+        videos = [folder / f"{name}{suffix}" for suffix in VIDEO_SUFFIXES]
+        if directory.is_dir():
+            sources[name] = ImageSequence(directory, grey)
+        elif any(v.is_file() for v in videos):
+            sources[name] = ImageSequence(next(v for v in videos if v.is_file()), grey)
+        elif required:
+            raise InputError(f"{folder}: no {what} for camera {name!r} (expected "
+                             f"{name}/000000.png … or {name}.mp4)")
+    return sources
+
+
+def load_session(path: str | os.PathLike, fps: float | None = None) -> Session:
+    """Open a session folder, or a PARSEC bodytrack sequence folder."""
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError(f"{path}: no such session folder")
+    if not (path / "session.toml").is_file() and (path / "CALIB").is_dir():
+        return _load_bodytrack(path, fps)
+    if not (path / "session.toml").is_file():
+        raise InputError(f"{path}: not a session (no session.toml, and no bodytrack CALIB/)")
+    settings = _session_toml(path / "session.toml")
+    calibration = path / "calibration.toml"
+    if not calibration.is_file():
+        raise InputError(f"{path}: no calibration.toml")
+    rig = read_calibration_toml(calibration)
+    names = [str(n) for n in settings.get("cameras", rig.names)]
+    missing = [n for n in names if n not in rig.names]
+    if missing:
+        raise InputError(f"{path / 'session.toml'}: cameras {missing} are not in "
+                         f"calibration.toml ({rig.names})")
+    rig = CameraRig([rig[n] for n in names])
+    frames = _frame_sources(path / "frames", names, "frames", grey=False, required=True)
+    masks = _frame_sources(path / "masks", names, "masks", grey=True, required=False) \
+        if (path / "masks").is_dir() else {}
+    backgrounds = {n: p for n in names for p in [path / "background" / f"{n}.png"]
+                   if p.is_file()}
+    first = int(settings.get("first_frame", 0))
+    if "n_frames" in settings:
+        n_frames = int(settings["n_frames"])
+    else:
+        available = [set(s.numbers) for s in frames.values()]
+        n_frames = len(set.intersection(*available))
+    rate = fps if fps is not None else settings.get("fps")
+    if rate is None or float(rate) <= 0:
+        raise InputError(f"{path / 'session.toml'}: fps must be a positive number, got {rate}")
+    if n_frames <= 0:
+        raise InputError(f"{path}: the session has no frames")
+    truth = path / "truth.npz"
+    return Session(path, rig, float(rate), n_frames, first, frames, masks, backgrounds,
+                   dict(settings.get("subject", {})), truth if truth.is_file() else None)
+
+
+def _load_bodytrack(path: Path, fps: float | None) -> Session:
+    rig = read_bodytrack_calibration(path / "CALIB")
+    frames, masks = {}, {}
+    for camera in rig:
+        number = camera.name.removeprefix("CAM")
+        if not (path / f"CAM{number}").is_dir():
+            raise InputError(f"{path}: no CAM{number}/ folder for {camera.name}")
+        frames[camera.name] = ImageSequence(path / f"CAM{number}", grey=True)
+        if (path / f"FG{number}").is_dir():
+            masks[camera.name] = ImageSequence(path / f"FG{number}", grey=True)
+    numbers = sorted(set.intersection(*(set(s.numbers) for s in frames.values())))
+    if not numbers:
+        raise InputError(f"{path}: the CAM folders share no frame")
+    return Session(path, rig, fps or BODYTRACK_FPS, len(numbers), numbers[0], frames, masks)
+
+
+def write_session_toml(path: Path, fps: float, n_frames: int, cameras: list[str],
+                       first_frame: int = 0, subject: dict | None = None) -> Path:
+    """Write a session's ``session.toml``, atomically."""
+    import tomli_w
+
+    document = {"fps": float(fps), "first_frame": int(first_frame), "n_frames": int(n_frames),
+                "cameras": list(cameras), "subject": dict(subject or {})}
+    with atomic_output(path) as temporary, open(temporary, "wb") as stream:
+        tomli_w.dump(document, stream)
+    return path

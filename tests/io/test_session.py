@@ -1,0 +1,93 @@
+"""Session folders: written by hand here, and PARSEC bodytrack's real sequence folder."""
+
+import cv2
+import numpy as np
+import pytest
+
+from pfmocap.body import load_body_model
+from pfmocap.errors import InputError
+from pfmocap.geometry.rigs import ring_rig
+from pfmocap.io.bodytrack import read_poses
+from pfmocap.io.calibration import write_calibration_toml
+from pfmocap.io.session import load_session, write_session_toml
+
+
+@pytest.fixture()
+def session_folder(tmp_path):
+    rig = ring_rig(2, size=(64, 48), focal=60)
+    write_calibration_toml(rig, tmp_path / "calibration.toml")
+    write_session_toml(tmp_path / "session.toml", fps=50, n_frames=3, cameras=rig.names,
+                       first_frame=10, subject={"notes": "test"})
+    for camera in rig.names:
+        (tmp_path / "frames" / camera).mkdir(parents=True)
+        (tmp_path / "masks" / camera).mkdir(parents=True)
+        for number in range(10, 13):
+            image = np.full((48, 64, 3), number, np.uint8)
+            cv2.imwrite(str(tmp_path / "frames" / camera / f"{number:06d}.png"), image)
+            if number != 11 or camera != "cam2":  # one camera lacks a mask in one frame
+                mask = np.zeros((48, 64), np.uint8)
+                mask[10:20, 10:30] = 255
+                cv2.imwrite(str(tmp_path / "masks" / camera / f"{number:06d}.png"), mask)
+    (tmp_path / "background").mkdir()
+    cv2.imwrite(str(tmp_path / "background" / "cam1.png"), np.zeros((48, 64, 3), np.uint8))
+    np.savez(tmp_path / "truth.npz", joint_names=np.array(["a", "b"]),
+             positions=np.zeros((3, 2, 3)), states=np.zeros((3, 5)), shape=np.zeros(4),
+             model=np.array("pca"))
+    return tmp_path
+
+
+def test_a_session_folder(session_folder):
+    session = load_session(session_folder)
+    assert session.cameras.names == ["cam1", "cam2"] and session.n_frames == 3
+    assert session.fps == 50 and session.subject == {"notes": "test"}
+    assert session.frame(2, "cam2")[0, 0, 0] == 12  # frame t is image first_frame + t
+    assert session.mask(0, 0).sum() == 200 and session.mask(1, "cam2") is None
+    assert session.background("cam1").shape == (48, 64, 3) and session.background(1) is None
+    truth = session.truth
+    assert truth["positions"].shape == (3, 2, 3) and str(truth["model"]) == "pca"
+    with pytest.raises(InputError, match="frame 3 is outside"):
+        session.frame(3, 0)
+    with pytest.raises(InputError, match="no camera named 'cam9'"):
+        session.frame(0, "cam9")
+
+
+def test_frames_from_a_video(session_folder):
+    folder = session_folder / "frames"
+    writer = cv2.VideoWriter(str(folder / "cam1.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 50,
+                             (64, 48))
+    for number in range(13):
+        writer.write(np.full((48, 64, 3), 10 * number, np.uint8))
+    writer.release()
+    for path in (folder / "cam1").iterdir():
+        path.unlink()
+    (folder / "cam1").rmdir()
+    session = load_session(session_folder)
+    assert abs(session.frame(2, "cam1").mean() - 120) <= 5  # lossy codec
+    assert abs(session.frame(0, "cam1").mean() - 100) <= 5  # seeking back
+
+
+def test_bad_sessions_are_named(session_folder, tmp_path_factory):
+    empty = tmp_path_factory.mktemp("empty")
+    with pytest.raises(InputError, match="not a session"):
+        load_session(empty)
+    text = (session_folder / "session.toml").read_text().replace('"cam2"', '"cam7"')
+    (session_folder / "session.toml").write_text(text)
+    with pytest.raises(InputError, match=r"cameras \['cam7'\] are not in calibration.toml"):
+        load_session(session_folder)
+
+
+def test_bodytrack_folder_opens_and_its_reference_pose_lands_on_the_masks(shared_data):
+    folder = shared_data / "bodytrack" / "sequenceB_1"
+    session = load_session(folder)
+    assert session.cameras.names == ["CAM1", "CAM2", "CAM3", "CAM4"] and session.n_frames == 1
+    assert session.frame(0, 0).shape == (480, 640)
+    model = load_body_model("bodytrack", folder / "BodyShapeParameters.txt")
+    state = read_poses(shared_data / "bodytrack" / "reference_output" / "poses_4000p_5l.txt")
+    surface = model.vertices(model.default_shape(), state)[0]
+    for index, camera in enumerate(session.cameras):
+        pixels = np.round(camera.project(surface)).astype(int)
+        inside = (pixels[:, 0] >= 0) & (pixels[:, 0] < 640) & (pixels[:, 1] >= 0) \
+            & (pixels[:, 1] < 480)
+        mask = session.mask(0, index)
+        on_mask = mask[pixels[inside, 1], pixels[inside, 0]]
+        assert inside.mean() > 0.99 and on_mask.mean() > 0.8, (camera.name, on_mask.mean())
