@@ -39,3 +39,19 @@ def test_new_files_get_the_usual_permissions_and_old_ones_keep_theirs(tmp_path):
         assert kept.stat().st_mode & 0o777 == 0o640
     finally:
         os.umask(umask)
+
+
+def test_npz_files_are_byte_identical_and_load(tmp_path):
+    import time
+
+    import numpy as np
+
+    from pfmocap.io.files import write_npz
+
+    arrays = {"positions": np.arange(12.0).reshape(2, 2, 3), "names": np.array(["a", "bc"])}
+    first = write_npz(tmp_path / "a.npz", **arrays).read_bytes()
+    time.sleep(1.1)
+    assert write_npz(tmp_path / "b.npz", **arrays).read_bytes() == first
+    with np.load(tmp_path / "a.npz") as loaded:
+        np.testing.assert_array_equal(loaded["positions"], arrays["positions"])
+        assert list(loaded["names"]) == ["a", "bc"]

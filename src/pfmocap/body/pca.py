@@ -114,8 +114,17 @@ class PcaBodyModel(BodyModel):
         _, rotation, translation = self._skinning(beta, states)
         return as_homogeneous(rotation, translation)
 
-    def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
-        return skin_kernel(*self._skinning_inputs(beta, states))
+    def vertices(self, beta: np.ndarray, states: np.ndarray,
+                 offsets: np.ndarray | None = None) -> np.ndarray:
+        """Posed surface (N, V, 3); ``offsets`` (V, 3), if given, displace the rest surface
+        before skinning (clothing, say) and move with it."""
+        points, weights, joints, rotation, translation = self._skinning_inputs(beta, states)
+        if offsets is not None:
+            offsets = np.asarray(offsets, dtype=np.float64)
+            if offsets.shape != (points.shape[0], 3):
+                raise InputError(f"offsets must be ({points.shape[0]}, 3), got {offsets.shape}")
+            points = np.ascontiguousarray(points + offsets[:, None, :])
+        return skin_kernel(points, weights, joints, rotation, translation)
 
     def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """The readable reference of :meth:`vertices`."""

@@ -1,0 +1,1 @@
+"""Synthetic sessions: real motion capture rendered on a body model through a camera rig."""
