@@ -79,7 +79,8 @@ def parse_frames(text: str | None) -> slice:
             raise ValueError
         start, stop = (int(p) if p.strip() else None for p in parts)
     except ValueError:
-        raise InputError(f"--frames must be A:B (clip frames A to B-1, from 0), got {text!r}")
+        raise InputError(f"--frames must be A:B (clip frames A to B-1, from 0), "
+                         f"got {text!r}") from None
     if (start is not None and start < 0) or (stop is not None and start is not None
                                              and stop <= start):
         raise InputError(f"--frames {text!r} selects no frame")
