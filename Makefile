@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render lint clean
 
 install: $(STAMP)
 
@@ -26,7 +26,7 @@ test: install
 test-all: install
 	$(PY) -m pytest -m ''
 
-bench: bench-smc bench-kinematics bench-retarget bench-body
+bench: bench-smc bench-kinematics bench-retarget bench-body bench-render
 
 bench-smc: install-bench
 	$(PY) benchmarks/bench_smc.py
@@ -39,6 +39,9 @@ bench-retarget: install
 
 bench-body: install
 	$(PY) benchmarks/bench_body.py
+
+bench-render: install
+	$(PY) benchmarks/bench_render.py
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks
