@@ -194,6 +194,12 @@ def fit_rig(name: str, surface_points: np.ndarray, radius: float | None = None) 
     return named_rig(name, centre, distance, focal)
 
 
+def rig_distance(cameras: CameraRig) -> float:
+    """The cameras' horizontal distance from the middle of the rig, metres."""
+    centres = np.array([c.centre[:2] for c in cameras])
+    return round(float(np.linalg.norm(centres[0] - centres.mean(axis=0))), 3)
+
+
 def truth_cameras(truth) -> CameraRig:
     """The exact cameras a synthetic session was rendered with, from its truth."""
     from pfmocap.geometry.camera import Camera
@@ -234,8 +240,12 @@ def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = 
                 (partial / folder / camera.name).mkdir(parents=True, exist_ok=True)
     (partial / "background").mkdir(exist_ok=True)
     plates = []
+    camera_xy = np.array([c.centre[:2] for c in cameras])
+    room_centre = camera_xy.mean(axis=0)
+    half_size = max(6.0, float(np.abs(camera_xy - room_centre).max()) + 1.5)  # cameras inside
     for c, camera in enumerate(cameras):
-        plate = room_background(camera, np.random.default_rng([seed, 101, c]))
+        plate = room_background(camera, np.random.default_rng([seed, 101, c]), room_centre,
+                                half_size)
         plates.append(plate)
         picture = np.clip(plate * 255 + 0.5, 0, 255).astype(np.uint8)
         cv2.imwrite(str(partial / "background" / f"{camera.name}.png"),
@@ -272,7 +282,9 @@ def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = 
                        cameras=cameras.names, subject={
                            "source": "pfmocap synth", "clip": Path(clip_path).name,
                            "clip_frames": f"{frames.start or 0}:{frames.stop or ''}",
-                           "rig": rig, "noise": noise, "seed": seed, "shape_seed": shape_seed,
+                           "rig": rig, "rig_radius_m": rig_distance(cameras),
+                           "focal_px": round(float(cameras[0].K[0, 0]), 1), "noise": noise,
+                           "seed": seed, "shape_seed": shape_seed,
                            "height_m": round(float(model.measurements(beta)["height"]), 4),
                            "retarget_residual_mm": round(float(residual_mm), 2),
                            "notes": "data-driven body, all shape components, loose clothing "
