@@ -139,9 +139,12 @@ def _neighbour_mean(values: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return total / np.maximum(count, 1.0)
 
 
-def make_subject(shape_seed: int, height: float | None, seed: int) -> Subject:
+def make_subject(shape_seed: int, height: float | None, seed: int,
+                 beta: np.ndarray | None = None) -> Subject:
+    """The rendered subject: the shape of ``shape_seed`` and ``height`` (or ``beta``), its
+    clothes from ``seed``."""
     model = PcaBodyModel()
-    beta = subject_shape(model, shape_seed, height)
+    beta = subject_shape(model, shape_seed, height) if beta is None else np.asarray(beta)
     clothing = clothing_offsets(model, beta, np.random.default_rng([seed, 11]))
     names = model.skeleton.joint_names
     colours = np.array([PART_COLOURS[JOINT_CLOTHES[n.split("_")[-1]]] for n in names])
@@ -208,6 +211,25 @@ def truth_cameras(truth) -> CameraRig:
     return CameraRig([Camera(str(n), size, K, d, R, t) for n, K, R, t, d in zip(
         truth["camera_names"], truth["camera_K"], truth["camera_R"], truth["camera_t"],
         truth["camera_distortion"], strict=True)])
+
+
+def truth_silhouettes(session, t: int) -> list[np.ndarray]:
+    """The exact silhouettes (one bool (H, W) a camera) of frame ``t`` of a synthetic
+    session, rendered again from its truth."""
+    truth = session.truth
+    if truth is None or "camera_K" not in truth:
+        raise InputError(f"{session.path}: not a synthetic session with exact cameras")
+    subject = make_subject(0, None, int(session.subject.get("seed", 0)), beta=truth["shape"])
+    vertices = subject.model.vertices(subject.beta, truth["states"][t:t + 1],
+                                      subject.clothing)[0]
+    background = None
+    masks = []
+    for camera in truth_cameras(truth):
+        if background is None or background.shape[:2] != camera.size[::-1]:
+            background = np.zeros(camera.size[::-1] + (3,))
+        masks.append(render(camera, vertices, subject.model.faces, subject.face_labels,
+                            subject.colours, background, shadow=False).mask)
+    return masks
 
 
 def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = "humaneva4",

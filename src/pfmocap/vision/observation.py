@@ -1,0 +1,64 @@
+"""One frame's observation of every camera, computed once and shared by every particle.
+
+``observe(session, t)`` gives each camera's grey picture and foreground mask —
+the session's own mask where it has one, else background subtraction against
+the session's plate (``masks="auto"``), or one of them by name — and keeps the
+maps that likelihoods derive from them (edge maps, distance maps, pyramids)
+in a per-frame cache, so that each is computed once whatever the number of
+particles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.vision.edges import grey
+from pfmocap.vision.foreground import subtract_background
+
+MASK_SOURCES = ("auto", "session", "background")
+
+
+@dataclass
+class Observation:
+    """Frame ``t``: ``images`` (grey uint8, one a camera), ``masks`` (bool, or None where a
+    camera has none), and a cache of derived maps (:meth:`derived`)."""
+
+    t: int
+    images: list[np.ndarray]
+    masks: list[np.ndarray | None]
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n_cameras(self) -> int:
+        return len(self.images)
+
+    def derived(self, name: str, camera: int, compute: Callable[[], np.ndarray]):
+        """The map ``name`` of ``camera``, computed by ``compute()`` the first time."""
+        key = (name, camera)
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+
+def observe(session, t: int, masks: str = "auto") -> Observation:
+    """The observation of frame ``t`` of a session (see the module's docstring)."""
+    if masks not in MASK_SOURCES:
+        raise InputError(f"masks must be one of {', '.join(MASK_SOURCES)}, got {masks!r}")
+    images, found = [], []
+    for c in range(len(session.cameras)):
+        frame = session.frame(t, c)
+        images.append(grey(frame))
+        mask = session.mask(t, c) if masks in ("auto", "session") else None
+        if mask is None and masks in ("auto", "background"):
+            plate = session.background(c)
+            if plate is not None:
+                mask = subtract_background(frame, plate)
+        found.append(mask)
+    if all(m is None for m in found):
+        raise InputError(f"{session.path}: frame {t} has no foreground mask in any camera "
+                         f"(no masks/ and no background/ plates)")
+    return Observation(t, images, found)
