@@ -1,0 +1,284 @@
+"""PARSEC bodytrack's likelihood, as its reference implementation computes it.
+
+* Edge map of a grey picture: the 3 × 3 gradient (weights ±1/8, ±1/4), its
+  squared magnitude thresholded at 16 → 0 / 255 (border pixels 0), then a 7-tap
+  separable blur (the reference's kernel below; rows, then columns, truncated to
+  8 bits after each pass).
+* Each conic cylinder (bottom radius b at z = 0, top radius T at z = L, cross-
+  section scaled by (sx, sy)) projects as a quadrilateral: in the cylinder's
+  frame (scale undone), the direction r⊥ perpendicular to the ray from the eye to
+  the axis midpoint, within the cross-section plane; corners −b r⊥, −T r⊥ + L ẑ,
+  T r⊥ + L ẑ, b r⊥ (points 0…3), mapped back and projected.
+* Edge error: along sides 0→1 and 2→3, n + 1 samples with n = max(round(|side| / 5),
+  4), each adding (255 − E)² / 255² where it falls in the picture; divided by the
+  number of such samples over all parts and cameras.
+* Silhouette error: rows at n₁ + 1 fractions along side 0→1 (n₁ = max(round(|side| / 10),
+  4)), each row n₂ samples from side 0→1 towards side 3→2 (n₂ = max(round(|mid-line| / 10),
+  4)), each adding 1 where the mask is 0; divided by the number of samples in the
+  pictures.
+* log p(y | x) = −(edge error + silhouette error).
+
+Pixel lookups round as the reference does, int(v + 0.5) (truncation towards zero); sample
+k of a side of n steps is at start + k · (side / n).
+:func:`log_likelihood_reference` is the plain version; :class:`BodytrackLikelihood` runs
+a numba kernel over all particles, tested equal to it.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pfmocap.body.primitive import PART_PLACEMENT, PrimitiveBodyModel, split_shape
+from pfmocap.errors import InputError
+from pfmocap.geometry.camera import CameraRig
+from pfmocap.vision.observation import Observation
+
+#: the reference's 7-tap blur of the edge map
+BLUR_KERNEL = np.array([0.12149085090552, 0.14203719483447, 0.15599734045770,
+                        0.16094922760463, 0.15599734045770, 0.14203719483447,
+                        0.12149085090552], dtype=np.float32)
+GRADIENT_THRESHOLD = 16.0
+EDGE_STEP, INSIDE_STEP_V, INSIDE_STEP_H = 5.0, 10.0, 10.0
+
+
+def bodytrack_edge_map(grey: np.ndarray) -> np.ndarray:
+    """The reference's blurred, thresholded gradient map (uint8) of a grey picture."""
+    g = np.asarray(grey, dtype=np.float32)
+    if g.ndim != 2:
+        raise InputError(f"the bodytrack edge map needs a grey picture, got shape {g.shape}")
+    up, mid, down = g[:-2], g[1:-1], g[2:]
+    xg = (-0.125 * up[:, :-2] + 0.125 * up[:, 2:] - 0.25 * mid[:, :-2] + 0.25 * mid[:, 2:]
+          - 0.125 * down[:, :-2] + 0.125 * down[:, 2:])
+    yg = (-0.125 * up[:, :-2] - 0.25 * up[:, 1:-1] - 0.125 * up[:, 2:] + 0.125 * down[:, :-2]
+          + 0.25 * down[:, 1:-1] + 0.125 * down[:, 2:])
+    edges = np.zeros(g.shape, dtype=np.uint8)
+    edges[1:-1, 1:-1] = np.where(xg * xg + yg * yg < GRADIENT_THRESHOLD, 0, 255)
+    return _separable_blur(edges)
+
+
+def _separable_blur(image: np.ndarray) -> np.ndarray:
+    half = len(BLUR_KERNEL) // 2
+    rows = np.zeros(image.shape, dtype=np.uint8)
+    source = image.astype(np.float32)
+    acc = sum(BLUR_KERNEL[k] * source[:, k:source.shape[1] - 2 * half + k]
+              for k in range(len(BLUR_KERNEL)))
+    rows[:, half:-half] = acc.astype(np.uint8)
+    out = np.zeros(image.shape, dtype=np.uint8)
+    source = rows.astype(np.float32)
+    acc = sum(BLUR_KERNEL[k] * source[k:source.shape[0] - 2 * half + k]
+              for k in range(len(BLUR_KERNEL)))
+    out[half:-half] = acc.astype(np.uint8)
+    return out
+
+
+def _round(v: float) -> int:
+    return int(v + 0.5)  # C's truncation towards zero, as the reference
+
+
+def part_geometry(model: PrimitiveBodyModel, beta: np.ndarray) -> np.ndarray:
+    """(10, 5): each part's bottom radius, top radius, signed length, x-scale, y-scale."""
+    parts, lengths = split_shape(model.check_shape(beta))
+    out = np.empty((len(PART_PLACEMENT), 5))
+    for p, ((bottom, top, sx, sy), (_, index, sign)) in enumerate(zip(parts, PART_PLACEMENT,
+                                                                        strict=True)):
+        out[p] = bottom, top, sign * lengths[index], sx, sy
+    return out
+
+
+def part_frames(model: PrimitiveBodyModel, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """World frames (N, 10, 4, 4) of the parts (rigid: the cross-section scale is apart)."""
+    transforms, _ = model.skeleton_for(beta).forward_kinematics(np.atleast_2d(states))
+    joints = [model.skeleton.joint_index(joint) for joint, _, _ in PART_PLACEMENT]
+    return np.ascontiguousarray(transforms[:, joints])
+
+
+def quad_corners(frame: np.ndarray, geometry: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """The four 3D corners (4, 3) of one part's quadrilateral seen from ``eye``."""
+    bottom, top, length, sx, sy = geometry
+    R, t = frame[:3, :3], frame[:3, 3]
+    local_eye = (R.T @ (eye - t)) / np.array([sx, sy, 1.0])
+    r = np.array([0.0, 0.0, length / 2]) - local_eye
+    norm = np.hypot(r[0], r[1])
+    across = np.array([-r[1] / norm, r[0] / norm, 0.0])
+    local = np.array([-bottom * across, -top * across + (0, 0, length),
+                      top * across + (0, 0, length), bottom * across])
+    return (local * np.array([sx, sy, 1.0])) @ R.T + t
+
+
+def log_likelihood_reference(model: PrimitiveBodyModel, beta: np.ndarray, cameras: CameraRig,
+                             edge_maps: list[np.ndarray], masks: list[np.ndarray],
+                             state: np.ndarray) -> float:
+    """The plain, readable bodytrack likelihood of one state (see the module's docstring)."""
+    frames = part_frames(model, beta, state)[0]
+    geometry = part_geometry(model, beta)
+    edge_error, edge_samples, inside_error, inside_samples = 0.0, 0, 0, 0
+    for camera, edges, mask in zip(cameras, edge_maps, masks, strict=True):
+        height, width = edges.shape
+        for frame, part in zip(frames, geometry, strict=True):
+            p = camera.project(quad_corners(frame, part, camera.centre))
+            if not np.all(np.isfinite(p)):
+                continue  # a part at or behind the camera: no samples
+            ssd = 0
+            for start, end in ((p[0], p[1]), (p[2], p[3])):
+                side = end - start
+                n = max(_round(np.hypot(*side) / EDGE_STEP), 4)
+                unit = side / n
+                for k in range(n + 1):
+                    x, y = int(start[0] + 0.5 + k * unit[0]), int(start[1] + 0.5 + k * unit[1])
+                    if 0 <= x < width and 0 <= y < height:
+                        ssd += (255 - int(edges[y, x])) ** 2
+                        edge_samples += 1
+            edge_error += ssd / (255.0 * 255.0)
+            s1, s2 = p[1] - p[0], p[2] - p[3]
+            middle = (p[0] + s1 / 2) - (p[3] + s2 / 2)
+            n1 = max(_round(np.hypot(*s1) / INSIDE_STEP_V), 4)
+            n2 = max(_round(np.hypot(*middle) / INSIDE_STEP_H), 4)
+            for i in range(n1 + 1):
+                e1, e2 = p[0] + i * (s1 / n1), p[3] + i * (s2 / n1)
+                across = (e2 - e1) / n2
+                for j in range(n2):
+                    x, y = int(e1[0] + 0.5 + j * across[0]), int(e1[1] + 0.5 + j * across[1])
+                    if 0 <= x < width and 0 <= y < height:
+                        inside_error += 1 - int(mask[y, x])
+                        inside_samples += 1
+    return -(edge_error / max(edge_samples, 1) + inside_error / max(inside_samples, 1))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _project(K, dist, R, t, x, y, z):
+    cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
+    cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
+    cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
+    if cz <= 1e-9:
+        return np.nan, np.nan
+    u, v = cx / cz, cy / cz
+    k1, k2, p1, p2, k3, k4, k5, k6 = (dist[0], dist[1], dist[2], dist[3], dist[4], dist[5],
+                                      dist[6], dist[7])
+    r2 = u * u + v * v
+    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    ud = u * radial + 2 * p1 * u * v + p2 * (r2 + 2 * u * u)
+    vd = v * radial + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v
+    return K[0, 0] * ud + K[0, 1] * vd + K[0, 2], K[1, 1] * vd + K[1, 2]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out):
+    n_cameras, height, width = edge_maps.shape
+    corners = np.empty((4, 2))
+    local = np.empty((4, 3))
+    for n in range(frames.shape[0]):
+        edge_error, edge_samples, inside_error, inside_samples = 0.0, 0, 0, 0
+        for c in range(n_cameras):
+            K, dist, Rc, tc, eye = Ks[c], dists[c], Rs[c], ts[c], eyes[c]
+            edges, mask = edge_maps[c], masks[c]
+            for p in range(frames.shape[1]):
+                f = frames[n, p]
+                bottom, top, length, sx, sy = (geometry[p, 0], geometry[p, 1], geometry[p, 2],
+                                               geometry[p, 3], geometry[p, 4])
+                dx, dy, dz = eye[0] - f[0, 3], eye[1] - f[1, 3], eye[2] - f[2, 3]
+                ex = (f[0, 0] * dx + f[1, 0] * dy + f[2, 0] * dz) / sx
+                ey = (f[0, 1] * dx + f[1, 1] * dy + f[2, 1] * dz) / sy
+                rx, ry = -ex, -ey
+                norm = np.sqrt(rx * rx + ry * ry)
+                ax, ay = -ry / norm, rx / norm
+                local[0, 0], local[0, 1], local[0, 2] = -bottom * ax, -bottom * ay, 0.0
+                local[1, 0], local[1, 1], local[1, 2] = -top * ax, -top * ay, length
+                local[2, 0], local[2, 1], local[2, 2] = top * ax, top * ay, length
+                local[3, 0], local[3, 1], local[3, 2] = bottom * ax, bottom * ay, 0.0
+                visible = True
+                for k in range(4):
+                    lx, ly, lz = local[k, 0] * sx, local[k, 1] * sy, local[k, 2]
+                    wx = f[0, 0] * lx + f[0, 1] * ly + f[0, 2] * lz + f[0, 3]
+                    wy = f[1, 0] * lx + f[1, 1] * ly + f[1, 2] * lz + f[1, 3]
+                    wz = f[2, 0] * lx + f[2, 1] * ly + f[2, 2] * lz + f[2, 3]
+                    u, v = _project(K, dist, Rc, tc, wx, wy, wz)
+                    visible = visible and np.isfinite(u) and np.isfinite(v)
+                    corners[k, 0], corners[k, 1] = u, v
+                if not visible:
+                    continue  # a part at or behind the camera: no samples
+                inside_image = True
+                for k in range(4):
+                    inside_image = (inside_image and 0.0 <= corners[k, 0] < width - 1.0
+                                    and 0.0 <= corners[k, 1] < height - 1.0)
+                ssd = 0
+                for side in range(2):
+                    a, b = (0, 1) if side == 0 else (2, 3)
+                    x0, y0 = corners[a, 0] + 0.5, corners[a, 1] + 0.5
+                    vx, vy = corners[b, 0] - corners[a, 0], corners[b, 1] - corners[a, 1]
+                    steps = max(int(np.sqrt(vx * vx + vy * vy) / EDGE_STEP + 0.5), 4)
+                    ux, uy = vx / steps, vy / steps
+                    for k in range(steps + 1):
+                        x = int(x0 + k * ux)
+                        y = int(y0 + k * uy)
+                        if inside_image or (0 <= x < width and 0 <= y < height):
+                            e = 255 - np.int64(edges[y, x])
+                            ssd += e * e
+                            edge_samples += 1
+                edge_error += ssd / (255.0 * 255.0)
+                s1x, s1y = corners[1, 0] - corners[0, 0], corners[1, 1] - corners[0, 1]
+                s2x, s2y = corners[2, 0] - corners[3, 0], corners[2, 1] - corners[3, 1]
+                mx = (corners[0, 0] + s1x / 2) - (corners[3, 0] + s2x / 2)
+                my = (corners[0, 1] + s1y / 2) - (corners[3, 1] + s2y / 2)
+                n1 = max(int(np.sqrt(s1x * s1x + s1y * s1y) / INSIDE_STEP_V + 0.5), 4)
+                n2 = max(int(np.sqrt(mx * mx + my * my) / INSIDE_STEP_H + 0.5), 4)
+                a1x, a1y = s1x / n1, s1y / n1
+                a2x, a2y = s2x / n1, s2y / n1
+                for i in range(n1 + 1):
+                    e1x, e1y = corners[0, 0] + i * a1x, corners[0, 1] + i * a1y
+                    e2x, e2y = corners[3, 0] + i * a2x, corners[3, 1] + i * a2y
+                    dx, dy = (e2x - e1x) / n2, (e2y - e1y) / n2
+                    e1x, e1y = e1x + 0.5, e1y + 0.5
+                    misses = 0
+                    for j in range(n2):
+                        x = int(e1x + j * dx)
+                        y = int(e1y + j * dy)
+                        if inside_image:
+                            misses += 1 - np.int64(mask[y, x])
+                        elif 0 <= x < width and 0 <= y < height:
+                            misses += 1 - np.int64(mask[y, x])
+                            inside_samples += 1
+                    inside_error += misses
+                    if inside_image:
+                        inside_samples += n2
+        out[n] = -(edge_error / max(edge_samples, 1) + inside_error / max(inside_samples, 1))
+
+
+class BodytrackLikelihood:
+    """The bodytrack likelihood of many states at once (a numba kernel over particles)."""
+
+    kind = "bodytrack"
+
+    def __init__(self, model: PrimitiveBodyModel, beta: np.ndarray, cameras: CameraRig) -> None:
+        if not isinstance(model, PrimitiveBodyModel):
+            raise InputError("the bodytrack likelihood needs the bodytrack primitive model")
+        self.model, self.beta, self.cameras = model, model.check_shape(beta), cameras
+        self.geometry = part_geometry(model, self.beta)
+        self._Ks = np.array([c.K for c in cameras])
+        self._dists = np.array([c.distortion for c in cameras])
+        self._Rs = np.array([c.R for c in cameras])
+        self._ts = np.array([c.t for c in cameras])
+        self._eyes = np.array([c.centre for c in cameras])
+
+    def maps(self, observation: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """The frame's edge maps and 0/1 masks (C, H, W), computed once per observation."""
+        if any(m is None for m in observation.masks):
+            missing = [self.cameras[c].name for c, m in enumerate(observation.masks) if m is None]
+            raise InputError(f"the bodytrack likelihood needs a mask in every camera; frame "
+                             f"{observation.t} has none for {', '.join(missing)}")
+
+        def stack():
+            edges = np.stack([bodytrack_edge_map(image) for image in observation.images])
+            masks = np.stack([m.astype(np.uint8) for m in observation.masks])
+            return edges, masks
+
+        return observation.derived("bodytrack maps", -1, stack)
+
+    def log_likelihood(self, states: np.ndarray, observation: Observation) -> np.ndarray:
+        """log p(y | x) (N,) of states (N, 31)."""
+        edges, masks = self.maps(observation)
+        frames = part_frames(self.model, self.beta, states)
+        out = np.empty(len(frames))
+        _bodytrack_kernel(frames, self.geometry, self._Ks, self._dists, self._Rs, self._ts,
+                          self._eyes, edges, masks, out)
+        return out
