@@ -162,7 +162,8 @@ def _project(K, dist, R, t, x, y, z):
     return K[0, 0] * ud + K[0, 1] * vd + K[0, 2], K[1, 1] * vd + K[1, 2]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy",
+            fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})  # NaN checks stay
 def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out):
     n_cameras, height, width = edge_maps.shape
     corners = np.empty((4, 2))
