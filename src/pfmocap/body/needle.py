@@ -267,6 +267,12 @@ class NeedleBodyModel(BodyModel):
         return NeedleBodyModel(self.skeleton, coarse.segments,
                                coarse.needles * width(self.n_directions) / width(directions))
 
+    def ring_chain(self, beta: np.ndarray, stations: int = 5):
+        """The needles' rings at ``stations`` stations a segment, for fast silhouettes."""
+        from pfmocap.body.rings import rings_from_needles
+
+        return rings_from_needles(self, beta, stations)
+
     def ellipses(self, beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per station, the mean radius (segments, S) and the ellipticity log(a / b) of the
         best-fitting centred ellipse aligned with θ = 0 (segments, S)."""

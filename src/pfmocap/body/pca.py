@@ -135,6 +135,20 @@ class PcaBodyModel(BodyModel):
         return (np.ascontiguousarray(points[subset]), self.skin_weights[subset],
                 self.skin_joints[subset], rotation, translation)
 
+    def ring_chain(self, beta: np.ndarray, stations: int = 5, directions: int = 12):
+        """Convex rings of the shape's surface (needles cast against it at ``stations``
+        stations a segment) for fast silhouettes; kept for the last shape."""
+        from pfmocap.body.needle import fit_needles
+        from pfmocap.body.rings import rings_from_needles
+
+        beta = self.check_shape(beta)
+        key = (beta.tobytes(), stations, directions)
+        if getattr(self, "_last_rings", None) is None or self._last_rings[0] != key:
+            needles = fit_needles((self.rest_vertices(beta), self.faces), self.skeleton_for(beta),
+                                  self.owners, stations=stations, directions=directions)
+            self._last_rings = (key, rings_from_needles(needles, needles.default_shape()))
+        return self._last_rings[1]
+
     def tracking_proxy(self) -> PcaTrackingProxy:
         """The mean mesh decimated to about 3000 triangles (built by the data builder) on a
         subset of the vertices, so it follows shape and skinning exactly."""

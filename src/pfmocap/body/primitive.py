@@ -112,6 +112,23 @@ class PrimitiveBodyModel(BodyModel):
                 + frame[:, None, :3, 3]
         return out
 
+    def ring_chain(self, beta: np.ndarray, directions: int = 12):
+        """Each conic cylinder as one frustum between its end ellipses, for fast silhouettes."""
+        from pfmocap.body.rings import RingChain
+
+        parts, lengths = split_shape(self.check_shape(beta))
+        phi = 2 * np.pi * np.arange(directions) / directions
+        joints, rings, centres = [], [], []
+        for (bottom, top, sx, sy), (joint, index, sign) in zip(parts, PART_PLACEMENT,
+                                                               strict=True):
+            length = sign * lengths[index]
+            joints.append(self.skeleton.joint_index(joint))
+            rings.append([np.stack([r * sx * np.cos(phi), r * sy * np.sin(phi),
+                                    np.full_like(phi, z)], axis=1)
+                          for r, z in ((bottom, 0.0), (top, length))])
+            centres.append([(0.0, 0.0, 0.0), (0.0, 0.0, length)])
+        return RingChain(np.array(joints), np.array(rings), np.array(centres))
+
     def measurements(self, beta: np.ndarray) -> dict[str, float]:
         parts, L = split_shape(self.check_shape(beta))
         torso_bottom, torso_top, sx, sy = parts[0]

@@ -42,8 +42,8 @@ def distance_to(mask: np.ndarray) -> np.ndarray:
 def mask_boundary(mask: np.ndarray) -> np.ndarray:
     """The pixels of the mask that touch the background (4-neighbours)."""
     mask = np.asarray(mask, dtype=np.uint8)
-    eroded = cv2.erode(mask, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT,
-                       borderValue=0)
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    eroded = cv2.erode(mask, cross, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     return (mask > 0) & (eroded == 0)
 
 

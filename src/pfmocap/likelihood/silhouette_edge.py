@@ -1,0 +1,308 @@
+"""pfmocap's own likelihood: a bidirectional silhouette term and a chamfer edge term.
+
+In each camera with a mask, at pyramid level L (pictures halved L times), the
+model's silhouette S is rasterised from the body's ring chain (each segment as a
+few convex cross-section rings, :mod:`pfmocap.body.rings`: about 84 outline
+quadrilaterals, where the 2,988-triangle tracking proxy cost 25× more) and
+compared with the observed mask M:
+
+* outside = |S ∖ M| / |S|: the part of the model that falls outside the mask;
+* uncovered = |M ∖ S| / |M|: the part of the mask the model leaves uncovered
+  (what stops limbs collapsing into the torso);
+* chamfer = mean over the model's contour pixels of min(d_E, cap) / cap, with d_E
+  the distance to the nearest observed edge (Canny on the level's picture).
+
+log p(y | x) = −λ Σ_cameras [w_s (outside + uncovered) + w_e chamfer]. A camera
+without a mask in this frame contributes nothing. :func:`log_likelihood_reference`
+is the plain version (rasterising with :func:`pfmocap.vision.raster.rasterise`);
+:class:`SilhouetteEdgeLikelihood` runs one numba pass per particle and camera,
+filling the quadrilaterals (two triangles each, the same coverage rule) into a
+scratch buffer over the silhouette's bounding box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numba
+import numpy as np
+
+from pfmocap.body.rings import outline_quads
+from pfmocap.errors import InputError
+from pfmocap.geometry.camera import CameraRig
+from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid, pyramid
+from pfmocap.vision.observation import Observation
+from pfmocap.vision.raster import rasterise
+
+
+@dataclass(frozen=True)
+class SilhouetteEdgeSettings:
+    level: int = 2  # pyramid level of the comparison (656 × 490 → 164 × 123)
+    silhouette_weight: float = 1.0
+    edge_weight: float = 0.5
+    edge_cap_px: float = 4.0  # chamfer distances saturate here (level pixels)
+    sharpness: float = 20.0  # λ
+
+
+def level_pixels(pixels: np.ndarray, level: int) -> np.ndarray:
+    """Full-resolution pixel coordinates → those of pyramid level ``level`` (pixel centres
+    at integers on both: u_L = (u + 0.5) / 2^L − 0.5)."""
+    scale = 2.0 ** level
+    return (pixels + 0.5) / scale - 0.5
+
+
+@dataclass
+class LevelMaps:
+    """One frame at the comparison level: masks (C, h, w) uint8 (0 where none), mask areas
+    (C,), edge distances (C, h, w) float32, and which cameras have a mask (C,) bool."""
+
+    masks: np.ndarray
+    areas: np.ndarray
+    edge_distance: np.ndarray
+    has_mask: np.ndarray
+
+
+def level_maps(observation: Observation, settings: SilhouetteEdgeSettings) -> LevelMaps:
+    def compute() -> LevelMaps:
+        masks, distances, has = [], [], []
+        for image, mask in zip(observation.images, observation.masks, strict=True):
+            small = pyramid(image, settings.level + 1)[-1]
+            distances.append(distance_to(canny_edges(small, blur_sigma=0.0)))
+            if mask is None:
+                masks.append(np.zeros(small.shape, np.uint8))
+                has.append(False)
+            else:
+                level_mask = mask_pyramid(mask, settings.level + 1)[-1]
+                if level_mask.shape != small.shape:
+                    level_mask = cv2.resize(level_mask.astype(np.uint8), small.shape[::-1],
+                                            interpolation=cv2.INTER_NEAREST) > 0
+                masks.append(level_mask.astype(np.uint8))
+                has.append(bool(level_mask.any()))
+        masks = np.stack(masks)
+        return LevelMaps(masks, masks.reshape(len(masks), -1).sum(axis=1).astype(np.float64),
+                         np.stack(distances).astype(np.float32), np.array(has))
+
+    return observation.derived(f"silhouette+edge level {settings.level}", -1, compute)
+
+
+def camera_errors(silhouette: np.ndarray, mask: np.ndarray, edge_distance: np.ndarray,
+                  settings: SilhouetteEdgeSettings) -> tuple[float, float, float]:
+    """(outside, uncovered, chamfer) of a model silhouette against a mask (plain numpy)."""
+    area = silhouette.sum()
+    mask = mask.astype(bool)
+    outside = (silhouette & ~mask).sum() / area if area else 1.0
+    uncovered = (mask & ~silhouette).sum() / mask.sum() if mask.any() else 0.0
+    contour = mask_boundary(silhouette)
+    chamfer = (np.minimum(edge_distance[contour].astype(np.float64), settings.edge_cap_px).mean()
+               / settings.edge_cap_px) if contour.any() else 1.0
+    return float(outside), float(uncovered), float(chamfer)
+
+
+def quad_faces(n_quads: int) -> np.ndarray:
+    """Two triangles (0, 1, 2), (0, 2, 3) for each quadrilateral of 4 consecutive points."""
+    base = 4 * np.arange(n_quads)[:, None]
+    return np.concatenate([base + (0, 1, 2), base + (0, 2, 3)]).reshape(2, n_quads, 3) \
+        .transpose(1, 0, 2).reshape(-1, 3)
+
+
+def silhouette_quads(chain, transforms: np.ndarray, camera) -> np.ndarray:
+    """Level-0 pixels (P·4, 2) of the outline quadrilaterals of one posed body."""
+    points, centres = chain.posed(transforms[None])
+    corners = outline_quads(points[0], centres[0], camera.centre)
+    return camera.project(corners.reshape(-1, 3))
+
+
+def log_likelihood_reference(model, beta: np.ndarray, cameras: CameraRig, maps: LevelMaps,
+                             state: np.ndarray, settings: SilhouetteEdgeSettings) -> float:
+    """The plain, readable silhouette+edge likelihood of one state."""
+    chain = model.ring_chain(beta)
+    transforms, _ = model.skeleton_for(beta).forward_kinematics(np.atleast_2d(state))
+    faces = quad_faces(chain.n_frusta)
+    total = 0.0
+    for c, camera in enumerate(cameras):
+        if not maps.has_mask[c]:
+            continue
+        h, w = maps.masks[c].shape
+        pixels = level_pixels(silhouette_quads(chain, transforms[0], camera), settings.level)
+        silhouette = rasterise(pixels, faces, (w, h))
+        outside, uncovered, chamfer = camera_errors(silhouette, maps.masks[c],
+                                                    maps.edge_distance[c], settings)
+        total += (settings.silhouette_weight * (outside + uncovered)
+                  + settings.edge_weight * chamfer)
+    return -settings.sharpness * total
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _project_level(vertices, K, dist, R, t, scale, out):
+    """Pixels of pyramid level ``scale`` = 2^L (OpenCV's distortion model)."""
+    k1, k2, p1, p2, k3, k4, k5, k6 = (dist[0], dist[1], dist[2], dist[3], dist[4], dist[5],
+                                      dist[6], dist[7])
+    for v in range(vertices.shape[0]):
+        x, y, z = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+        cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
+        cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
+        cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
+        if cz <= 1e-9:
+            out[v, 0], out[v, 1] = np.nan, np.nan
+            continue
+        u, w = cx / cz, cy / cz
+        r2 = u * u + w * w
+        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        ud = u * radial + 2 * p1 * u * w + p2 * (r2 + 2 * u * u)
+        wd = w * radial + p1 * (r2 + 2 * w * w) + 2 * p2 * u * w
+        out[v, 0] = (K[0, 0] * ud + K[0, 1] * wd + K[0, 2] + 0.5) / scale - 0.5
+        out[v, 1] = (K[1, 1] * wd + K[1, 2] + 0.5) / scale - 0.5
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs, ts,
+                            eyes, scale, masks, areas, edge_distance, has_mask,
+                            silhouette_weight, edge_weight, cap, sharpness, out):
+    n_cameras, height, width = masks.shape
+    n_frusta, n_points = rings.shape[0], rings.shape[2]
+    world = np.empty((n_frusta, 2, n_points, 3))
+    middle = np.empty((n_frusta, 2, 3))
+    corners = np.empty((4 * n_frusta, 3))
+    pixels = np.empty((4 * n_frusta, 2))
+    buffer = np.zeros((height, width), dtype=np.uint8)
+    for n in range(transforms.shape[0]):
+        for p in range(n_frusta):  # the rings in the world
+            f = transforms[n, ring_joints[p]]
+            for i in range(2):
+                for k in range(n_points + 1):
+                    if k < n_points:
+                        x, y, z = rings[p, i, k, 0], rings[p, i, k, 1], rings[p, i, k, 2]
+                    else:
+                        x, y, z = centres[p, i, 0], centres[p, i, 1], centres[p, i, 2]
+                    for a in range(3):
+                        v = f[a, 0] * x + f[a, 1] * y + f[a, 2] * z + f[a, 3]
+                        if k < n_points:
+                            world[p, i, k, a] = v
+                        else:
+                            middle[p, i, a] = v
+        total = 0.0
+        for c in range(n_cameras):
+            if not has_mask[c]:
+                continue
+            eye = eyes[c]
+            for p in range(n_frusta):  # the outline quadrilaterals seen from this camera
+                ax, ay, az = (middle[p, 1, 0] - middle[p, 0, 0], middle[p, 1, 1] - middle[p, 0, 1],
+                              middle[p, 1, 2] - middle[p, 0, 2])
+                rx = 0.5 * (middle[p, 0, 0] + middle[p, 1, 0]) - eye[0]
+                ry = 0.5 * (middle[p, 0, 1] + middle[p, 1, 1]) - eye[1]
+                rz = 0.5 * (middle[p, 0, 2] + middle[p, 1, 2]) - eye[2]
+                mx, my, mz = ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx
+                norm = np.sqrt(mx * mx + my * my + mz * mz)
+                mx, my, mz = mx / norm, my / norm, mz / norm
+                for i in range(2):
+                    low, high = np.inf, -np.inf
+                    for k in range(n_points):
+                        reach = ((world[p, i, k, 0] - middle[p, i, 0]) * mx
+                                 + (world[p, i, k, 1] - middle[p, i, 1]) * my
+                                 + (world[p, i, k, 2] - middle[p, i, 2]) * mz)
+                        low, high = min(low, reach), max(high, reach)
+                    low_corner = 4 * p + i  # ring 0 low → 0, ring 1 low → 1
+                    high_corner = 4 * p + 3 - i  # ring 1 high → 2, ring 0 high → 3
+                    for a, direction in ((0, mx), (1, my), (2, mz)):
+                        corners[low_corner, a] = middle[p, i, a] + low * direction
+                        corners[high_corner, a] = middle[p, i, a] + high * direction
+            _project_level(corners, Ks[c], dists[c], Rs[c], ts[c], scale, pixels)
+            x0, y0, x1, y1 = width, height, -1, -1
+            for v in range(pixels.shape[0]):
+                px, py = pixels[v, 0], pixels[v, 1]
+                if px == px and py == py:  # not NaN
+                    x0 = min(x0, int(np.ceil(px)))
+                    x1 = max(x1, int(np.floor(px)))
+                    y0 = min(y0, int(np.ceil(py)))
+                    y1 = max(y1, int(np.floor(py)))
+            x0, y0 = max(x0, 0), max(y0, 0)
+            x1, y1 = min(x1, width - 1), min(y1, height - 1)
+            mask, distance = masks[c], edge_distance[c]
+            area = 0
+            outside = 0
+            covered = 0
+            contour = 0
+            chamfer = 0.0
+            if x1 >= x0 and y1 >= y0:
+                # clear one pixel more all round: the contour test reads the neighbours
+                buffer[max(y0 - 1, 0):min(y1 + 2, height), max(x0 - 1, 0):min(x1 + 2, width)] = 0
+                for f in range(faces.shape[0]):
+                    a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
+                    ax, ay = pixels[a, 0], pixels[a, 1]
+                    bx, by = pixels[b, 0], pixels[b, 1]
+                    dx, dy = pixels[d, 0], pixels[d, 1]
+                    signed = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+                    if not (signed > 0.0 or signed < 0.0):
+                        continue
+                    sign = 1.0 if signed > 0.0 else -1.0
+                    fx0 = max(int(np.ceil(min(ax, min(bx, dx)))), x0)
+                    fx1 = min(int(np.floor(max(ax, max(bx, dx)))), x1)
+                    fy0 = max(int(np.ceil(min(ay, min(by, dy)))), y0)
+                    fy1 = min(int(np.floor(max(ay, max(by, dy)))), y1)
+                    for y in range(fy0, fy1 + 1):
+                        for x in range(fx0, fx1 + 1):
+                            if (sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) >= 0.0
+                                    and sign * ((dx - bx) * (y - by) - (dy - by) * (x - bx))
+                                    >= 0.0
+                                    and sign * ((ax - dx) * (y - dy) - (ay - dy) * (x - dx))
+                                    >= 0.0):
+                                buffer[y, x] = 1
+                for y in range(y0, y1 + 1):
+                    for x in range(x0, x1 + 1):
+                        if buffer[y, x] == 0:
+                            continue
+                        area += 1
+                        if mask[y, x]:
+                            covered += 1
+                        else:
+                            outside += 1
+                        if ((x == 0 or buffer[y, x - 1] == 0)
+                                or (x == width - 1 or buffer[y, x + 1] == 0)
+                                or (y == 0 or buffer[y - 1, x] == 0)
+                                or (y == height - 1 or buffer[y + 1, x] == 0)):
+                            contour += 1
+                            chamfer += min(distance[y, x], cap)
+            outside_fraction = outside / area if area > 0 else 1.0
+            uncovered = (areas[c] - covered) / areas[c] if areas[c] > 0 else 0.0
+            chamfer_mean = chamfer / contour / cap if contour > 0 else 1.0
+            total += silhouette_weight * (outside_fraction + uncovered) + edge_weight * chamfer_mean
+        out[n] = -sharpness * total
+
+
+class SilhouetteEdgeLikelihood:
+    """Batched silhouette+edge likelihood of a body model's ring chain."""
+
+    kind = "silhouette+edge"
+
+    def __init__(self, model, beta: np.ndarray, cameras: CameraRig,
+                 settings: SilhouetteEdgeSettings = SilhouetteEdgeSettings()) -> None:
+        self.model, self.beta, self.cameras = model, model.check_shape(beta), cameras
+        self.settings = settings
+        self.chain = model.ring_chain(self.beta)
+        self.skeleton = model.skeleton_for(self.beta)
+        self._faces = quad_faces(self.chain.n_frusta)
+        self._eyes = np.array([c.centre for c in cameras])
+        self._Ks = np.array([c.K for c in cameras])
+        self._dists = np.array([c.distortion for c in cameras])
+        self._Rs = np.array([c.R for c in cameras])
+        self._ts = np.array([c.t for c in cameras])
+
+    def maps(self, observation: Observation) -> LevelMaps:
+        if observation.n_cameras != len(self.cameras):
+            raise InputError(f"the observation has {observation.n_cameras} cameras, the "
+                             f"likelihood {len(self.cameras)}")
+        return level_maps(observation, self.settings)
+
+    def log_likelihood(self, states: np.ndarray, observation: Observation) -> np.ndarray:
+        """log p(y | x) (N,) of states (N, D)."""
+        maps = self.maps(observation)
+        transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
+        out = np.empty(len(transforms))
+        s, chain = self.settings, self.chain
+        _silhouette_edge_kernel(transforms, chain.joints, chain.rings, chain.centres,
+                                self._faces, self._Ks, self._dists, self._Rs, self._ts,
+                                self._eyes, 2.0 ** s.level, maps.masks, maps.areas,
+                                maps.edge_distance, maps.has_mask, s.silhouette_weight,
+                                s.edge_weight, s.edge_cap_px, s.sharpness, out)
+        return out

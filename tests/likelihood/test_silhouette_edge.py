@@ -1,0 +1,88 @@
+"""The silhouette+edge likelihood on a synthetic session: kernel against the plain version,
+the true pose against poses 30 mm or more away, the fall-off along lines, missing masks."""
+
+import numpy as np
+import pytest
+
+from pfmocap.body import load_body_model
+from pfmocap.io.session import load_session
+from pfmocap.likelihood.silhouette_edge import (
+    SilhouetteEdgeLikelihood,
+    level_pixels,
+    log_likelihood_reference,
+)
+from pfmocap.synth.generate import synthesise
+from pfmocap.vision.observation import Observation, observe
+
+
+@pytest.fixture(scope="module")
+def session(shared_data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("likelihood") / "session"
+    return load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
+                                   frames=slice(0, 60), fps=10, noise="realistic", seed=3,
+                                   shape_seed=2, progress=False))
+
+
+@pytest.fixture(scope="module")
+def likelihood(session):
+    model = load_body_model("pca")
+    return SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
+
+
+def perturbed(likelihood, state, rng, n, scale=1.0):
+    layout = likelihood.skeleton.layout
+    sd = scale * np.r_[[0.01] * 3, [0.02] * 3, [0.05] * (layout.size - 6)]
+    return layout.clip(state + rng.normal(0.0, 1.0, (n, layout.size)) * sd)
+
+
+def test_level_pixels_keep_pixel_centres():
+    np.testing.assert_allclose(level_pixels(np.array([[0.5, 2.5], [4.5, 6.5]]), 1),
+                               [[0.0, 1.0], [2.0, 3.0]])
+
+
+def test_kernel_equals_the_plain_version(session, likelihood):
+    rng = np.random.default_rng(0)
+    observation = observe(session, 2)
+    states = perturbed(likelihood, session.truth["states"][2], rng, 5, scale=2.0)
+    fast = likelihood.log_likelihood(states, observation)
+    maps = likelihood.maps(observation)
+    plain = [log_likelihood_reference(likelihood.model, likelihood.beta, likelihood.cameras,
+                                      maps, s, likelihood.settings) for s in states]
+    np.testing.assert_allclose(fast, plain, rtol=1e-10)
+
+
+def test_the_true_pose_beats_poses_30_mm_away(session, likelihood):
+    rng = np.random.default_rng(1)
+    skeleton = likelihood.skeleton
+    for t in (0, 2, 4):
+        observation = observe(session, t)
+        truth = session.truth["states"][t]
+        candidates = perturbed(likelihood, truth, rng, 600)
+        error = np.linalg.norm(skeleton.joint_positions(candidates)
+                               - skeleton.joint_positions(truth[None]), axis=-1).mean(axis=1)
+        far = candidates[error >= 0.030]
+        assert len(far) > 200
+        best = likelihood.log_likelihood(truth[None], observation)[0]
+        assert np.mean(likelihood.log_likelihood(far, observation) < best) >= 0.99
+
+
+def test_the_score_falls_off_smoothly_along_lines(session, likelihood):
+    rng = np.random.default_rng(2)
+    observation = observe(session, 3)
+    truth = session.truth["states"][3]
+    ends = perturbed(likelihood, truth, rng, 20, scale=2.0)
+    steps = np.linspace(0.0, 1.0, 11)
+    mean = np.array([likelihood.log_likelihood(truth + a * (ends - truth), observation).mean()
+                     for a in steps])
+    assert np.all(np.diff(mean) < 0), mean
+
+
+def test_a_camera_without_a_mask_contributes_nothing(session, likelihood):
+    observation = observe(session, 1)
+    states = perturbed(likelihood, session.truth["states"][1], np.random.default_rng(3), 4)
+    masks = list(observation.masks)
+    masks[2] = None
+    partial = Observation(1, observation.images, masks)
+    with_all = likelihood.log_likelihood(states, observation)
+    without = likelihood.log_likelihood(states, partial)
+    assert np.all(np.isfinite(without)) and np.all(without > with_all)
