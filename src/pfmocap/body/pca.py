@@ -135,7 +135,7 @@ class PcaBodyModel(BodyModel):
         return (np.ascontiguousarray(points[subset]), self.skin_weights[subset],
                 self.skin_joints[subset], rotation, translation)
 
-    def ring_chain(self, beta: np.ndarray, stations: int = 5, directions: int = 12):
+    def ring_chain(self, beta: np.ndarray, stations: int = 5, directions: int = 8):
         """Convex rings of the shape's surface (needles cast against it at ``stations``
         stations a segment) for fast silhouettes; kept for the last shape."""
         from pfmocap.body.needle import fit_needles

@@ -33,12 +33,14 @@ from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid, pyramid
 from pfmocap.vision.observation import Observation
-from pfmocap.vision.raster import rasterise
+from pfmocap.vision.raster import fill_triangle, rasterise
+
+PARALLEL_FROM = 256  # particles: fewer are scored on one thread (threads cost more to wake)
 
 
 @dataclass(frozen=True)
 class SilhouetteEdgeSettings:
-    level: int = 2  # pyramid level of the comparison (656 × 490 → 164 × 123)
+    level: int = 3  # pyramid level of the comparison (656 × 490 → 82 × 62)
     silhouette_weight: float = 1.0
     edge_weight: float = 0.5
     edge_cap_px: float = 4.0  # chamfer distances saturate here (level pixels)
@@ -158,7 +160,9 @@ def _project_level(vertices, K, dist, R, t, scale, out):
 @numba.njit(cache=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs, ts,
                             eyes, scale, masks, areas, edge_distance, has_mask,
-                            silhouette_weight, edge_weight, cap, sharpness, out):
+                            silhouette_weight, edge_weight, cap, sharpness, out, first=0,
+                            last=-1):
+    """Scores of particles first … last − 1 (all by default) into ``out``."""
     n_cameras, height, width = masks.shape
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     world = np.empty((n_frusta, 2, n_points, 3))
@@ -166,7 +170,8 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, 
     corners = np.empty((4 * n_frusta, 3))
     pixels = np.empty((4 * n_frusta, 2))
     buffer = np.zeros((height, width), dtype=np.uint8)
-    for n in range(transforms.shape[0]):
+    last = transforms.shape[0] if last < 0 else last
+    for n in range(first, last):
         for p in range(n_frusta):  # the rings in the world
             f = transforms[n, ring_joints[p]]
             for i in range(2):
@@ -229,25 +234,8 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, 
                 buffer[max(y0 - 1, 0):min(y1 + 2, height), max(x0 - 1, 0):min(x1 + 2, width)] = 0
                 for f in range(faces.shape[0]):
                     a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
-                    ax, ay = pixels[a, 0], pixels[a, 1]
-                    bx, by = pixels[b, 0], pixels[b, 1]
-                    dx, dy = pixels[d, 0], pixels[d, 1]
-                    signed = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
-                    if not (signed > 0.0 or signed < 0.0):
-                        continue
-                    sign = 1.0 if signed > 0.0 else -1.0
-                    fx0 = max(int(np.ceil(min(ax, min(bx, dx)))), x0)
-                    fx1 = min(int(np.floor(max(ax, max(bx, dx)))), x1)
-                    fy0 = max(int(np.ceil(min(ay, min(by, dy)))), y0)
-                    fy1 = min(int(np.floor(max(ay, max(by, dy)))), y1)
-                    for y in range(fy0, fy1 + 1):
-                        for x in range(fx0, fx1 + 1):
-                            if (sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) >= 0.0
-                                    and sign * ((dx - bx) * (y - by) - (dy - by) * (x - bx))
-                                    >= 0.0
-                                    and sign * ((ax - dx) * (y - dy) - (ay - dy) * (x - dx))
-                                    >= 0.0):
-                                buffer[y, x] = 1
+                    fill_triangle(buffer, pixels[a, 0], pixels[a, 1], pixels[b, 0],
+                                  pixels[b, 1], pixels[d, 0], pixels[d, 1], x0, x1, y0, y1)
                 for y in range(y0, y1 + 1):
                     for x in range(x0, x1 + 1):
                         if buffer[y, x] == 0:
@@ -268,6 +256,20 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, 
             chamfer_mean = chamfer / contour / cap if contour > 0 else 1.0
             total += silhouette_weight * (outside_fraction + uncovered) + edge_weight * chamfer_mean
         out[n] = -sharpness * total
+
+
+@numba.njit(cache=True, parallel=True)
+def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs,
+                              ts, eyes, scale, masks, areas, edge_distance, has_mask,
+                              silhouette_weight, edge_weight, cap, sharpness, out, n_chunks):
+    """The kernel over ``n_chunks`` blocks of particles in parallel (one scratch each)."""
+    n = transforms.shape[0]
+    for chunk in numba.prange(n_chunks):
+        first, last = chunk * n // n_chunks, (chunk + 1) * n // n_chunks
+        _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs,
+                                ts, eyes, scale, masks, areas, edge_distance, has_mask,
+                                silhouette_weight, edge_weight, cap, sharpness, out, first,
+                                last)
 
 
 class SilhouetteEdgeLikelihood:
@@ -300,9 +302,13 @@ class SilhouetteEdgeLikelihood:
         transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
-        _silhouette_edge_kernel(transforms, chain.joints, chain.rings, chain.centres,
-                                self._faces, self._Ks, self._dists, self._Rs, self._ts,
-                                self._eyes, 2.0 ** s.level, maps.masks, maps.areas,
-                                maps.edge_distance, maps.has_mask, s.silhouette_weight,
-                                s.edge_weight, s.edge_cap_px, s.sharpness, out)
+        arguments = (transforms, chain.joints, chain.rings, chain.centres, self._faces, self._Ks,
+                     self._dists, self._Rs, self._ts, self._eyes, 2.0 ** s.level, maps.masks,
+                     maps.areas, maps.edge_distance, maps.has_mask, s.silhouette_weight,
+                     s.edge_weight, s.edge_cap_px, s.sharpness, out)
+        threads = numba.get_num_threads()
+        if threads > 1 and len(transforms) >= PARALLEL_FROM:
+            _silhouette_edge_parallel(*arguments, threads)
+        else:
+            _silhouette_edge_kernel(*arguments)
         return out

@@ -13,29 +13,60 @@ import numpy as np
 from pfmocap.errors import InputError
 
 
+@numba.njit(cache=True, inline="always")
+def _inside(sign, ax, ay, bx, by, cx, cy, x, y) -> bool:
+    """Whether pixel centre (x, y) is inside or on the triangle (edge functions ≥ 0)."""
+    return (sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) >= 0.0
+            and sign * ((cx - bx) * (y - by) - (cy - by) * (x - bx)) >= 0.0
+            and sign * ((ax - cx) * (y - cy) - (ay - cy) * (x - cx)) >= 0.0)
+
+
+@numba.njit(cache=True)
+def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> None:
+    """Set the pixels of one triangle within [x_min, x_max] × [y_min, y_max] to 1.
+
+    Row by row, the span between the edges' crossings is filled at once; only its two
+    end pixels are tested (with the edge functions, so the result is exactly the
+    per-pixel rule of :func:`rasterise_numpy`).
+    """
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    if not (area > 0.0 or area < 0.0):  # degenerate, or NaN (behind the camera)
+        return
+    sign = 1.0 if area > 0.0 else -1.0
+    x0 = max(int(np.ceil(min(ax, min(bx, cx)))), x_min)
+    x1 = min(int(np.floor(max(ax, max(bx, cx)))), x_max)
+    y0 = max(int(np.ceil(min(ay, min(by, cy)))), y_min)
+    y1 = min(int(np.floor(max(ay, max(by, cy)))), y_max)
+    for y in range(y0, y1 + 1):
+        low, high = float(x0), float(x1)
+        for px, py, qx, qy in ((ax, ay, bx, by), (bx, by, cx, cy), (cx, cy, ax, ay)):
+            slope = -sign * (qy - py)  # the edge function is slope·x + offset on this row
+            offset = sign * ((qx - px) * (y - py) + (qy - py) * px)
+            if slope > 0.0:
+                low = max(low, -offset / slope)
+            elif slope < 0.0:
+                high = min(high, -offset / slope)
+            elif offset < 0.0:
+                low, high = 1.0, 0.0
+        if low > high + 1.0:  # empty (within a pixel, the end tests below decide)
+            continue
+        start = max(int(np.ceil(low)) - 1, x0)
+        stop = min(int(np.floor(high)) + 1, x1)
+        while start <= stop and not _inside(sign, ax, ay, bx, by, cx, cy, start, y):
+            start += 1
+        while stop >= start and not _inside(sign, ax, ay, bx, by, cx, cy, stop, y):
+            stop -= 1
+        for x in range(start, stop + 1):
+            mask[y, x] = 1
+
+
 @numba.njit(cache=True)
 def _fill_triangles(pixels: np.ndarray, faces: np.ndarray, mask: np.ndarray) -> None:
     height, width = mask.shape
     for f in range(faces.shape[0]):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        ax, ay = pixels[a, 0], pixels[a, 1]
-        bx, by = pixels[b, 0], pixels[b, 1]
-        cx, cy = pixels[c, 0], pixels[c, 1]
-        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-        if not (area > 0.0 or area < 0.0):  # degenerate, or NaN (behind the camera)
-            continue
-        sign = 1.0 if area > 0.0 else -1.0
-        x0 = max(int(np.ceil(min(ax, min(bx, cx)))), 0)
-        x1 = min(int(np.floor(max(ax, max(bx, cx)))), width - 1)
-        y0 = max(int(np.ceil(min(ay, min(by, cy)))), 0)
-        y1 = min(int(np.floor(max(ay, max(by, cy)))), height - 1)
-        for y in range(y0, y1 + 1):
-            for x in range(x0, x1 + 1):
-                e0 = sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax))
-                e1 = sign * ((cx - bx) * (y - by) - (cy - by) * (x - bx))
-                e2 = sign * ((ax - cx) * (y - cy) - (ay - cy) * (x - cx))
-                if e0 >= 0.0 and e1 >= 0.0 and e2 >= 0.0:
-                    mask[y, x] = 1
+        fill_triangle(mask, pixels[a, 0], pixels[a, 1], pixels[b, 0], pixels[b, 1],
+                      pixels[c, 0], pixels[c, 1], 0, width - 1, 0, height - 1)
 
 
 def _checked(pixels: np.ndarray, faces: np.ndarray,
