@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood lint clean
 
 install: $(STAMP)
 
@@ -26,7 +26,7 @@ test: install
 test-all: install
 	$(PY) -m pytest -m ''
 
-bench: bench-smc bench-kinematics bench-retarget bench-body bench-render
+bench: bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood
 
 bench-smc: install-bench
 	$(PY) benchmarks/bench_smc.py
@@ -42,6 +42,9 @@ bench-body: install
 
 bench-render: install
 	$(PY) benchmarks/bench_render.py
+
+bench-likelihood: install
+	$(PY) benchmarks/bench_likelihood.py
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks

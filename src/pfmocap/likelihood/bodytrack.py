@@ -164,15 +164,22 @@ def _project(K, dist, R, t, x, y, z):
 
 @numba.njit(cache=True, error_model="numpy",
             fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})  # NaN checks stay
-def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out):
+def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out,
+                      first=0, last=-1):
+    """Scores of particles first … last − 1 (all by default) into ``out``."""
     n_cameras, height, width = edge_maps.shape
     corners = np.empty((4, 2))
     local = np.empty((4, 3))
-    for n in range(frames.shape[0]):
-        edge_error, edge_samples, inside_error, inside_samples = 0.0, 0, 0, 0
-        for c in range(n_cameras):
-            K, dist, Rc, tc, eye = Ks[c], dists[c], Rs[c], ts[c], eyes[c]
-            edges, mask = edge_maps[c], masks[c]
+    # camera by camera over all particles: one camera's two maps stay in the cache
+    last = frames.shape[0] if last < 0 else last
+    sums = np.zeros((frames.shape[0], 2))
+    counts = np.zeros((frames.shape[0], 2), dtype=np.int64)
+    for c in range(n_cameras):
+        K, dist, Rc, tc, eye = Ks[c], dists[c], Rs[c], ts[c], eyes[c]
+        edges, mask = edge_maps[c], masks[c]
+        for n in range(first, last):
+            edge_error, inside_error = sums[n, 0], np.int64(sums[n, 1])
+            edge_samples, inside_samples = counts[n, 0], counts[n, 1]
             for p in range(frames.shape[1]):
                 f = frames[n, p]
                 bottom, top, length, sx, sy = (geometry[p, 0], geometry[p, 1], geometry[p, 2],
@@ -242,7 +249,23 @@ def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, mask
                     inside_error += misses
                     if inside_image:
                         inside_samples += n2
-        out[n] = -(edge_error / max(edge_samples, 1) + inside_error / max(inside_samples, 1))
+            sums[n, 0], sums[n, 1] = edge_error, inside_error
+            counts[n, 0], counts[n, 1] = edge_samples, inside_samples
+    for n in range(first, last):
+        out[n] = -(sums[n, 0] / max(counts[n, 0], 1) + sums[n, 1] / max(counts[n, 1], 1))
+
+
+@numba.njit(cache=True, parallel=True)
+def _bodytrack_parallel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out,
+                        n_chunks):
+    """The kernel over ``n_chunks`` blocks of particles in parallel."""
+    n = frames.shape[0]
+    for chunk in numba.prange(n_chunks):
+        _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out,
+                          chunk * n // n_chunks, (chunk + 1) * n // n_chunks)
+
+
+PARALLEL_FROM = 512  # particles: fewer are scored on one thread
 
 
 class BodytrackLikelihood:
@@ -280,6 +303,11 @@ class BodytrackLikelihood:
         edges, masks = self.maps(observation)
         frames = part_frames(self.model, self.beta, states)
         out = np.empty(len(frames))
-        _bodytrack_kernel(frames, self.geometry, self._Ks, self._dists, self._Rs, self._ts,
-                          self._eyes, edges, masks, out)
+        arguments = (frames, self.geometry, self._Ks, self._dists, self._Rs, self._ts,
+                     self._eyes, edges, masks, out)
+        threads = numba.get_num_threads()
+        if threads > 1 and len(frames) >= PARALLEL_FROM:
+            _bodytrack_parallel(*arguments, threads)
+        else:
+            _bodytrack_kernel(*arguments)
         return out
