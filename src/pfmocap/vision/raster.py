@@ -21,7 +21,27 @@ def _inside(sign, ax, ay, bx, by, cx, cy, x, y) -> bool:
             and sign * ((ax - cx) * (y - cy) - (ay - cy) * (x - cx)) >= 0.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
+def _edge_bound(sign, px, py, qx, qy):
+    slope = -sign * (qy - py)  # the edge function is slope·x + offset(y) on row y
+    if slope > 0.0 or slope < 0.0:
+        return (sign * (qx - px) / -slope, sign * ((qy - py) * px - (qx - px) * py) / -slope,
+                1 if slope > 0.0 else -1)
+    return sign * (qx - px), -sign * (qx - px) * py, 0
+
+
+@numba.njit(cache=True, inline="always")
+def _apply_bound(low, high, bound, kind):
+    if kind > 0:
+        return max(low, bound), high
+    if kind < 0:
+        return low, min(high, bound)
+    if bound < 0.0:
+        return 1.0, 0.0
+    return low, high
+
+
+@numba.njit(cache=True, inline="always")
 def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> None:
     """Set the pixels of one triangle within [x_min, x_max] × [y_min, y_max] to 1.
 
@@ -37,17 +57,17 @@ def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> N
     x1 = min(int(np.floor(max(ax, max(bx, cx)))), x_max)
     y0 = max(int(np.ceil(min(ay, min(by, cy)))), y_min)
     y1 = min(int(np.floor(max(ay, max(by, cy)))), y_max)
+    # each edge bounds x on row y by rate · y + base: from below where its edge function
+    # grows with x (kind 1), from above where it falls (−1); a horizontal edge (0) keeps
+    # the row where rate · y + base ≥ 0 and empties it elsewhere
+    r0, b0, k0 = _edge_bound(sign, ax, ay, bx, by)
+    r1, b1, k1 = _edge_bound(sign, bx, by, cx, cy)
+    r2, b2, k2 = _edge_bound(sign, cx, cy, ax, ay)
     for y in range(y0, y1 + 1):
         low, high = float(x0), float(x1)
-        for px, py, qx, qy in ((ax, ay, bx, by), (bx, by, cx, cy), (cx, cy, ax, ay)):
-            slope = -sign * (qy - py)  # the edge function is slope·x + offset on this row
-            offset = sign * ((qx - px) * (y - py) + (qy - py) * px)
-            if slope > 0.0:
-                low = max(low, -offset / slope)
-            elif slope < 0.0:
-                high = min(high, -offset / slope)
-            elif offset < 0.0:
-                low, high = 1.0, 0.0
+        low, high = _apply_bound(low, high, r0 * y + b0, k0)
+        low, high = _apply_bound(low, high, r1 * y + b1, k1)
+        low, high = _apply_bound(low, high, r2 * y + b2, k2)
         if low > high + 1.0:  # empty (within a pixel, the end tests below decide)
             continue
         start = max(int(np.ceil(low)) - 1, x0)
