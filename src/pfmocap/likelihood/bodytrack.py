@@ -164,24 +164,24 @@ def _project(K, dist, R, t, x, y, z):
 
 @numba.njit(cache=True, error_model="numpy",
             fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})  # NaN checks stay
-def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out,
-                      first=0, last=-1):
+def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, edge_maps,
+                      masks, out, first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``."""
     n_cameras, height, width = edge_maps.shape
     corners = np.empty((4, 2))
     local = np.empty((4, 3))
     # camera by camera over all particles: one camera's two maps stay in the cache
-    last = frames.shape[0] if last < 0 else last
-    sums = np.zeros((frames.shape[0], 2))
-    counts = np.zeros((frames.shape[0], 2), dtype=np.int64)
+    last = transforms.shape[0] if last < 0 else last
+    sums = np.zeros((transforms.shape[0], 2))
+    counts = np.zeros((transforms.shape[0], 2), dtype=np.int64)
     for c in range(n_cameras):
         K, dist, Rc, tc, eye = Ks[c], dists[c], Rs[c], ts[c], eyes[c]
         edges, mask = edge_maps[c], masks[c]
         for n in range(first, last):
             edge_error, inside_error = sums[n, 0], np.int64(sums[n, 1])
             edge_samples, inside_samples = counts[n, 0], counts[n, 1]
-            for p in range(frames.shape[1]):
-                f = frames[n, p]
+            for p in range(part_joints.shape[0]):
+                f = transforms[n, part_joints[p]]
                 bottom, top, length, sx, sy = (geometry[p, 0], geometry[p, 1], geometry[p, 2],
                                                geometry[p, 3], geometry[p, 4])
                 dx, dy, dz = eye[0] - f[0, 3], eye[1] - f[1, 3], eye[2] - f[2, 3]
@@ -256,13 +256,14 @@ def _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, mask
 
 
 @numba.njit(cache=True, parallel=True)
-def _bodytrack_parallel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out,
-                        n_chunks):
+def _bodytrack_parallel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, edge_maps,
+                        masks, out, n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel."""
-    n = frames.shape[0]
+    n = transforms.shape[0]
     for chunk in numba.prange(n_chunks):
-        _bodytrack_kernel(frames, geometry, Ks, dists, Rs, ts, eyes, edge_maps, masks, out,
-                          chunk * n // n_chunks, (chunk + 1) * n // n_chunks)
+        _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes,
+                          edge_maps, masks, out, chunk * n // n_chunks,
+                          (chunk + 1) * n // n_chunks)
 
 
 PARALLEL_FROM = 512  # particles: fewer are scored on one thread
@@ -278,6 +279,9 @@ class BodytrackLikelihood:
             raise InputError("the bodytrack likelihood needs the bodytrack primitive model")
         self.model, self.beta, self.cameras = model, model.check_shape(beta), cameras
         self.geometry = part_geometry(model, self.beta)
+        self._skeleton = model.skeleton_for(self.beta)
+        self._part_joints = np.array([model.skeleton.joint_index(joint)
+                                      for joint, _, _ in PART_PLACEMENT])
         self._Ks = np.array([c.K for c in cameras])
         self._dists = np.array([c.distortion for c in cameras])
         self._Rs = np.array([c.R for c in cameras])
@@ -301,12 +305,12 @@ class BodytrackLikelihood:
     def log_likelihood(self, states: np.ndarray, observation: Observation) -> np.ndarray:
         """log p(y | x) (N,) of states (N, 31)."""
         edges, masks = self.maps(observation)
-        frames = part_frames(self.model, self.beta, states)
-        out = np.empty(len(frames))
-        arguments = (frames, self.geometry, self._Ks, self._dists, self._Rs, self._ts,
-                     self._eyes, edges, masks, out)
+        transforms, _ = self._skeleton.forward_kinematics(np.atleast_2d(states))
+        out = np.empty(len(transforms))
+        arguments = (transforms, self._part_joints, self.geometry, self._Ks, self._dists,
+                     self._Rs, self._ts, self._eyes, edges, masks, out)
         threads = numba.get_num_threads()
-        if threads > 1 and len(frames) >= PARALLEL_FROM:
+        if threads > 1 and len(transforms) >= PARALLEL_FROM:
             _bodytrack_parallel(*arguments, threads)
         else:
             _bodytrack_kernel(*arguments)
