@@ -69,14 +69,8 @@ def measure(kind: str, session_dir: str) -> dict:
                                        else silhouette_setup(Path(session_dir)))
     median = median_time(lambda: likelihood.log_likelihood(states, observation), REPEATS)
     row = {"kind": kind, "particles": len(states), "median_ms": median * 1e3}
-    if kind == "bodytrack":
-        from pfmocap.likelihood.bodytrack import part_frames
-
-        row["fk_ms"] = median_time(lambda: part_frames(likelihood.model, likelihood.beta,
-                                                       states), REPEATS) * 1e3
-    else:
-        row["fk_ms"] = median_time(lambda: likelihood.skeleton.forward_kinematics(states),
-                                   REPEATS) * 1e3
+    skeleton = likelihood.model.skeleton_for(likelihood.beta)
+    row["fk_ms"] = median_time(lambda: skeleton.forward_kinematics(states), REPEATS) * 1e3
     return row
 
 
