@@ -216,10 +216,16 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
                     vx, vy = corners[b, 0] - corners[a, 0], corners[b, 1] - corners[a, 1]
                     steps = max(int(np.sqrt(vx * vx + vy * vy) / EDGE_STEP + 0.5), 4)
                     ux, uy = vx / steps, vy / steps
+                    if inside_image:  # no bounds to test: a loop LLVM can vectorise
+                        for k in range(steps + 1):
+                            e = 255 - np.int64(edges[int(y0 + k * uy), int(x0 + k * ux)])
+                            ssd += e * e
+                        edge_samples += steps + 1
+                        continue
                     for k in range(steps + 1):
                         x = int(x0 + k * ux)
                         y = int(y0 + k * uy)
-                        if inside_image or (0 <= x < width and 0 <= y < height):
+                        if 0 <= x < width and 0 <= y < height:
                             e = 255 - np.int64(edges[y, x])
                             ssd += e * e
                             edge_samples += 1
@@ -238,17 +244,18 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
                     dx, dy = (e2x - e1x) / n2, (e2y - e1y) / n2
                     e1x, e1y = e1x + 0.5, e1y + 0.5
                     misses = 0
-                    for j in range(n2):
-                        x = int(e1x + j * dx)
-                        y = int(e1y + j * dy)
-                        if inside_image:
-                            misses += 1 - np.int64(mask[y, x])
-                        elif 0 <= x < width and 0 <= y < height:
-                            misses += 1 - np.int64(mask[y, x])
-                            inside_samples += 1
-                    inside_error += misses
                     if inside_image:
+                        for j in range(n2):
+                            misses += 1 - np.int64(mask[int(e1y + j * dy), int(e1x + j * dx)])
                         inside_samples += n2
+                    else:
+                        for j in range(n2):
+                            x = int(e1x + j * dx)
+                            y = int(e1y + j * dy)
+                            if 0 <= x < width and 0 <= y < height:
+                                misses += 1 - np.int64(mask[y, x])
+                                inside_samples += 1
+                    inside_error += misses
             sums[n, 0], sums[n, 1] = edge_error, inside_error
             counts[n, 0], counts[n, 1] = edge_samples, inside_samples
     for n in range(first, last):
