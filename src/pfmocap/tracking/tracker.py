@@ -1,0 +1,211 @@
+"""The tracker: a particle filter over poses on a likelihood, frame by frame.
+
+Strategies, all on :mod:`pfmocap.smc`:
+
+* ``sir``: the thesis's Algorithm 4 — move every particle by the motion model,
+  weight by the likelihood, resample when the ESS falls under half.
+* ``annealed``: Deutscher & Reid — after the motion model, ``n_layers`` layers of
+  annealing on the frame's likelihood (adaptive diffusion, joint limits kept).
+* ``hierarchical``: annealing over subsets of the DOFs down the kinematic tree —
+  root and torso (with the head) first, then the arms, then the legs — each group
+  diffused alone while the others keep the values of their particles
+  (partitioned sampling); ``n_layers`` layers per group.
+
+Per frame it keeps the weighted-mean and the best pose, their joints, the
+log-likelihood of the mean, the ESS and each joint's spread over the particles
+(mm). When the best log-likelihood falls far below its running median (a lost
+limb, a frame of bad masks), the frame is searched again from the last good
+estimate with three times the motion noise and twice the layers; such
+recoveries are counted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.smc.annealing import anneal
+from pfmocap.smc.resampling import resample
+from pfmocap.smc.weights import Weights
+from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
+from pfmocap.vision.observation import observe
+
+STRATEGIES = ("sir", "annealed", "hierarchical")
+GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
+          ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
+           "r_elbow", "r_wrist"),
+          ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"))
+RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    strategy: str = "hierarchical"
+    n_particles: int = 500
+    n_layers: int = 5
+    motion: str = "random_walk"  # or "constant_velocity"
+    motion_scale: float = 0.5  # × the RATES of tracking.motion
+    limits: str = "reflect"
+    survival_rate: float = 0.5
+    seed: int = 0
+
+
+@dataclass
+class TrackResult:
+    """Per frame (T): ``states`` (weighted means), ``best`` states, ``joints`` (T, J, 3) of
+    the means, ``log_likelihood`` of the means, ``ess``, ``spread_mm`` (T, J), the session
+    frame numbers ``frames``, the frames that needed a recovery, and the settings."""
+
+    frames: np.ndarray
+    states: np.ndarray
+    best: np.ndarray
+    joints: np.ndarray
+    log_likelihood: np.ndarray
+    ess: np.ndarray
+    spread_mm: np.ndarray
+    recoveries: list[int] = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
+
+
+class Tracker:
+    """Track a body of shape ``beta`` through a session with ``likelihood``."""
+
+    def __init__(self, model, beta: np.ndarray, likelihood,
+                 settings: TrackerSettings = TrackerSettings()) -> None:
+        if settings.strategy not in STRATEGIES:
+            raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, got "
+                             f"{settings.strategy!r}")
+        if settings.n_particles < 2 or settings.n_layers < 1:
+            raise InputError("the tracker needs at least 2 particles and 1 layer")
+        self.model, self.beta, self.likelihood = model, model.check_shape(beta), likelihood
+        self.settings = settings
+        self.skeleton = model.skeleton_for(self.beta)
+        layout = self.skeleton.layout
+        self.groups = [np.concatenate([np.arange(layout.slices[j].start, layout.slices[j].stop)
+                                       for j in range(self.skeleton.n_joints)
+                                       if self.skeleton.joint_names[j] in group])
+                       for group in GROUPS
+                       if any(name in self.skeleton.joint_names for name in group)]
+
+    def _motion(self, fps: float):
+        kinds = {"random_walk": RandomWalk, "constant_velocity": ConstantVelocity}
+        if self.settings.motion not in kinds:
+            raise InputError(f"motion must be one of {', '.join(kinds)}, got "
+                             f"{self.settings.motion!r}")
+        return kinds[self.settings.motion](self.skeleton, fps, self.settings.motion_scale,
+                                           self.settings.limits)
+
+    def _bounds(self, motion) -> tuple[np.ndarray, np.ndarray]:
+        d = self.skeleton.layout.size
+        lower = np.full(motion.state_size, -np.inf)
+        upper = np.full(motion.state_size, np.inf)
+        lower[:d], upper[:d] = self.skeleton.layout.lower, self.skeleton.layout.upper
+        return lower, upper
+
+    def _search(self, particles, motion, observation, rng, noise_scale: float = 1.0,
+                layer_scale: int = 1, move=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Weighted particles after this frame's search: (particles, weights, best).
+        ``move``, for the hierarchical strategy, applies the motion model group by group."""
+        s = self.settings
+        d = self.skeleton.layout.size
+
+        def log_likelihood(x):
+            return self.likelihood.log_likelihood(motion.pose(x), observation)
+
+        if s.strategy == "sir":
+            ll = log_likelihood(particles)
+            weights = Weights.from_log(ll - ll.max(), where=f" at frame {observation.t}").W
+            return particles, weights, particles[int(np.argmax(ll))]
+        bounds = self._bounds(motion)
+        sigma = np.zeros(motion.state_size)
+        groups = [np.arange(d)] if s.strategy == "annealed" else self.groups
+        best, best_ll, weights = particles[0], -np.inf, None
+        for group in groups:
+            if move is not None:  # partitioned sampling: this group moves now, alone
+                moved = move(particles)
+                columns = group if motion.state_size == d else np.concatenate([group, group + d])
+                particles = particles.copy()
+                particles[:, columns] = moved[:, columns]
+            sigma[:] = 0.0
+            sigma[group] = noise_scale * motion.sigma[group]
+            result = anneal(log_likelihood, particles, sigma, s.n_layers * layer_scale,
+                            s.survival_rate, bounds=bounds, rng=rng)
+            particles, weights = result.particles, result.weights
+            if result.best_log_likelihood > best_ll:
+                best, best_ll = result.best, result.best_log_likelihood
+            if group is not groups[-1]:
+                particles = particles[resample(weights, "systematic", rng)]
+        return particles, weights, best
+
+    def track(self, session, initial_state: np.ndarray, frames: range | None = None,
+              progress: bool = True) -> TrackResult:
+        """Track ``frames`` of ``session`` (all by default) from ``initial_state``, the pose
+        of the first of them."""
+        s = self.settings
+        frames = range(session.n_frames) if frames is None else frames
+        if len(frames) == 0:
+            raise InputError("no frame to track")
+        initial_state = np.asarray(initial_state, dtype=float)
+        if initial_state.shape != (self.skeleton.layout.size,):
+            raise InputError(f"the initial state must have {self.skeleton.layout.size} values, "
+                             f"got shape {initial_state.shape}")
+        rng = np.random.default_rng(s.seed)
+        motion = self._motion(session.fps)
+        particles = motion.start(initial_state, s.n_particles, rng, spread=0.5)
+        particles[0] = motion.start(initial_state, 1, rng, spread=0.0)[0]
+        previous_best = particles[0]
+        out = {k: [] for k in ("states", "best", "log_likelihood", "ess", "spread")}
+        recoveries, history = [], []
+        iterator = frames
+        if progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(frames, desc=f"tracking ({s.strategy})", unit="frame")
+        last_good = initial_state
+        for index, t in enumerate(iterator):
+            observation = observe(session, t)
+            move = None
+            if index > 0:
+                if s.strategy == "hierarchical":
+                    def move(x):
+                        return motion.step(rng, x)
+                else:
+                    particles = motion.step(rng, particles)
+                particles[0] = previous_best  # the last frame's best pose, kept as a candidate
+            moved = particles
+            particles, weights, best = self._search(moved, motion, observation, rng, move=move)
+            best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
+                                                           observation)[0])
+            if len(history) >= 5 and best_ll < np.median(history[-20:]) - RECOVERY_DROP:
+                start = motion.start(last_good, s.n_particles, rng, spread=3.0)
+                if motion.state_size > len(last_good):  # keep the velocities
+                    start[:, len(last_good):] = moved[:, len(last_good):]
+                particles, weights, best = self._search(start, motion, observation, rng,
+                                                        noise_scale=3.0, layer_scale=2)
+                best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
+                                                               observation)[0])
+                recoveries.append(int(t))
+            history.append(best_ll)
+            poses = motion.pose(particles)
+            mean = weights @ poses
+            joints = self.skeleton.joint_positions(poses)
+            centre = np.einsum("n,njc->jc", weights, joints)
+            spread = np.sqrt(np.einsum("n,nj->j", weights,
+                                       np.sum((joints - centre) ** 2, axis=-1))) * 1000.0
+            out["states"].append(mean)
+            out["best"].append(motion.pose(best[None])[0])
+            out["log_likelihood"].append(
+                float(self.likelihood.log_likelihood(mean[None], observation)[0]))
+            out["ess"].append(float(1.0 / (weights @ weights)))
+            out["spread"].append(spread)
+            last_good = mean
+            previous_best = best
+            particles = particles[resample(weights, "systematic", rng)]
+        states = np.array(out["states"])
+        return TrackResult(frames=np.array(list(frames)), states=states, best=np.array(out["best"]),
+                           joints=self.skeleton.joint_positions(states),
+                           log_likelihood=np.array(out["log_likelihood"]),
+                           ess=np.array(out["ess"]), spread_mm=np.array(out["spread"]),
+                           recoveries=recoveries, settings=asdict(s))

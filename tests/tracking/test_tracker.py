@@ -1,0 +1,51 @@
+"""The tracker on a short synthetic session, from the true first pose."""
+
+import numpy as np
+import pytest
+
+from pfmocap.body import load_body_model
+from pfmocap.errors import InputError
+from pfmocap.evaluate import motion_errors
+from pfmocap.io.session import load_session
+from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+from pfmocap.synth.generate import synthesise
+from pfmocap.tracking import Tracker, TrackerSettings
+
+
+@pytest.fixture(scope="module")
+def setup(shared_data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("tracking") / "session"
+    session = load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
+                                      frames=slice(0, 40), fps=30, noise="clean", seed=1,
+                                      shape_seed=5, progress=False))
+    model = load_body_model("pca")
+    likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
+    return session, model, likelihood
+
+
+@pytest.mark.parametrize("strategy", ["hierarchical", "annealed", "sir"])
+def test_tracking_stays_on_the_motion(setup, strategy):
+    session, model, likelihood = setup
+    truth = session.truth
+    tracker = Tracker(model, truth["shape"], likelihood,
+                      TrackerSettings(strategy=strategy, n_particles=150, n_layers=3))
+    result = tracker.track(session, truth["states"][0], progress=False)
+    n = session.n_frames
+    assert result.states.shape == (n, model.skeleton.layout.size)
+    assert result.joints.shape == (n, 21, 3) and result.spread_mm.shape == (n, 21)
+    assert np.all(np.isfinite(result.log_likelihood)) and np.all(result.ess >= 1)
+    errors = motion_errors(result.joints, truth["positions"], model.skeleton.joint_names)
+    # standing still in the first pose: the error tracking must beat by far
+    still = np.repeat(truth["positions"][:1], n, axis=0)
+    baseline = motion_errors(still, truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
+    assert errors["mpjpe_mm"] < 0.8 * baseline, \
+        (errors["mpjpe_mm"], baseline)
+
+
+def test_bad_settings_are_refused(setup):
+    session, model, likelihood = setup
+    with pytest.raises(InputError, match="strategy"):
+        Tracker(model, session.truth["shape"], likelihood, TrackerSettings(strategy="magic"))
+    tracker = Tracker(model, session.truth["shape"], likelihood)
+    with pytest.raises(InputError, match="initial state"):
+        tracker.track(session, np.zeros(3), progress=False)
