@@ -19,7 +19,154 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pfmocap {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_synth(commands)
+    _add_init(commands)
+    _add_track(commands)
+    _add_eval(commands)
     return parser
+
+
+def _add_init(commands) -> None:
+    init = commands.add_parser("init", help="estimate the subject's shape and first pose",
+                               description="Find the subject's shape and first pose from the "
+                                           "session alone and write subject.json.")
+    init.add_argument("session", help="a session folder (or a bodytrack sequence folder)")
+    init.add_argument("--model", default="pca", choices=["pca", "needle"],
+                      help="body model (default pca)")
+    init.add_argument("--frames", default="0:1", help="frames A:B to fit the shape on (0:1)")
+    init.add_argument("--particles", type=int, default=300, help="particles per search (300)")
+    init.add_argument("--layers", type=int, default=8, help="annealing layers (8)")
+    init.add_argument("--seed", type=int, default=0)
+    init.add_argument("--out", required=True, help="the subject.json to write")
+    init.set_defaults(handler=_run_init)
+
+
+def _session_frames(text: str, n_frames: int) -> range:
+    from pfmocap.synth.generate import parse_frames
+
+    return range(n_frames)[parse_frames(text)]
+
+
+def _initialise(args, session, model):
+    from pfmocap.tracking.init import initialise
+
+    frames = _session_frames(args.frames if args.command == "init" else "0:1",
+                             session.n_frames)
+    return initialise(session, model, frames=frames, n_particles=args.particles,
+                      n_layers=getattr(args, "init_layers", None) or args.layers,
+                      seed=args.seed, progress=True)
+
+
+def _run_init(args) -> int:
+    from pfmocap.body import load_body_model
+    from pfmocap.io.session import load_session
+    from pfmocap.tracking.init import write_subject
+
+    session = load_session(args.session)
+    result = _initialise(args, session, load_body_model(args.model))
+    path = write_subject(result, args.out)
+    m = result.measurements
+    print(f"wrote {path}: {result.model} body, height {m['height']:.3f} m, found in "
+          f"{result.seconds:.1f} s")
+    return 0
+
+
+def _add_track(commands) -> None:
+    from pfmocap.tracking.tracker import STRATEGIES
+
+    track = commands.add_parser("track", help="track the subject through a session",
+                                description="Track the subject's motion with a particle "
+                                            "filter; without --subject, initialise first.")
+    track.add_argument("session")
+    track.add_argument("--subject", help="subject.json from pfmocap init")
+    track.add_argument("--strategy", default="hierarchical", choices=STRATEGIES)
+    track.add_argument("--particles", type=int, default=300, help="particles (300)")
+    track.add_argument("--layers", type=int, default=5, help="annealing layers (5)")
+    track.add_argument("--frames", default=None, help="frames A:B to track (default all)")
+    track.add_argument("--seed", type=int, default=0)
+    track.add_argument("--out", required=True, help="the result folder to write")
+    track.add_argument("--overwrite", action="store_true")
+    track.add_argument("--quiet", action="store_true", help="no progress bar")
+    track.set_defaults(handler=_run_track)
+
+
+def _run_track(args) -> int:
+    import time
+    from pathlib import Path
+
+    from pfmocap.body import load_body_model
+    from pfmocap.io.results import write_result
+    from pfmocap.io.session import load_session
+    from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+    from pfmocap.tracking import Tracker, TrackerSettings
+    from pfmocap.tracking.init import read_subject
+
+    session = load_session(args.session)
+    frames = _session_frames(args.frames, session.n_frames)
+    if args.subject:
+        subject = read_subject(args.subject)
+        model = load_body_model(subject.model)
+    else:
+        model = load_body_model("pca")
+        subject = _initialise(args, session, model)
+    settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
+                               n_layers=args.layers, seed=args.seed)
+    likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
+    tracker = Tracker(model, subject.shape, likelihood, settings)
+    start = subject.frame_states.get(frames[0], subject.initial_state)
+    started = time.perf_counter()
+    result = tracker.track(session, start, frames, progress=not args.quiet)
+    seconds = time.perf_counter() - started
+    path = write_result(args.out, result, subject.shape, model.skeleton.joint_names,
+                        model.name, {"tracker": result.settings,
+                                     "session": str(Path(args.session).resolve()),
+                                     "subject": subject.to_json(),
+                                     "seconds": seconds,
+                                     "seconds_per_frame": seconds / len(frames)},
+                        overwrite=args.overwrite)
+    print(f"wrote {path}: {len(frames)} frames in {seconds:.1f} s "
+          f"({seconds / len(frames):.2f} s a frame), {len(result.recoveries)} recoveries")
+    return 0
+
+
+def _add_eval(commands) -> None:
+    evaluate = commands.add_parser("eval", help="compare a result with the session's truth",
+                                   description="MPJPE, PA-MPJPE, frames over 100 mm and "
+                                               "per-joint errors against truth.npz.")
+    evaluate.add_argument("result")
+    evaluate.add_argument("session")
+    evaluate.add_argument("--json", action="store_true", help="print one JSON object")
+    evaluate.set_defaults(handler=_run_eval)
+
+
+def _run_eval(args) -> int:
+    import json
+
+    from pfmocap.errors import InputError
+    from pfmocap.evaluate import motion_errors
+    from pfmocap.io.results import read_result
+    from pfmocap.io.session import load_session
+
+    result = read_result(args.result)
+    session = load_session(args.session)
+    truth = session.truth
+    if truth is None:
+        raise InputError(f"{args.session}: the session has no truth.npz to compare with")
+    frames = result.arrays["frames"]
+    if frames.max() >= len(truth["positions"]):
+        raise InputError(f"{args.result} has frames beyond the truth of {args.session}")
+    names = [str(n) for n in truth["joint_names"]]
+    if names != result.joint_names:
+        raise InputError("the result and the truth name their joints differently")
+    errors = motion_errors(result.joints, truth["positions"][frames], names)
+    if args.json:
+        print(json.dumps({k: v for k, v in errors.items() if k != "per_frame_mm"}))
+    else:
+        print(f"{errors['frames']} frames: MPJPE {errors['mpjpe_mm']:.1f} mm, PA-MPJPE "
+              f"{errors['pa_mpjpe_mm']:.1f} mm, {errors['frames_over_100mm']} frames over "
+              f"100 mm")
+        for joint, value in errors["per_joint_mm"].items():
+            print(f"  {joint:12s} {value:6.1f} mm")
+    return 0
 
 
 def _add_synth(commands) -> None:

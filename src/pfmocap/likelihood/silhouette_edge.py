@@ -278,10 +278,12 @@ class SilhouetteEdgeLikelihood:
     kind = "silhouette+edge"
 
     def __init__(self, model, beta: np.ndarray, cameras: CameraRig,
-                 settings: SilhouetteEdgeSettings = SilhouetteEdgeSettings()) -> None:
+                 settings: SilhouetteEdgeSettings = SilhouetteEdgeSettings(),
+                 chain=None) -> None:
+        """``chain`` overrides the model's ring chain of ``beta`` (e.g. a linearised one)."""
         self.model, self.beta, self.cameras = model, model.check_shape(beta), cameras
         self.settings = settings
-        self.chain = model.ring_chain(self.beta)
+        self.chain = model.ring_chain(self.beta) if chain is None else chain
         self.skeleton = model.skeleton_for(self.beta)
         self._faces = quad_faces(self.chain.n_frusta)
         self._eyes = np.array([c.centre for c in cameras])

@@ -1,0 +1,73 @@
+"""Result folders of ``pfmocap track``.
+
+```
+result/
+  tracking.npz     frames, states, best, joints (T, J, 3), log_likelihood, ess,
+                   spread_mm (T, J), recoveries, shape, joint_names, model
+  settings.json    the tracker's settings, the session, the subject, timings
+```
+
+The folder is written as ``result.partial/`` and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.io.files import write_npz
+
+ARRAYS = ("frames", "states", "best", "joints", "log_likelihood", "ess", "spread_mm")
+
+
+@dataclass
+class SavedResult:
+    path: Path
+    arrays: dict
+    settings: dict
+
+    @property
+    def joints(self) -> np.ndarray:
+        return self.arrays["joints"]
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [str(n) for n in self.arrays["joint_names"]]
+
+
+def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names: list[str],
+                 model: str, settings: dict, overwrite: bool = False) -> Path:
+    """Write a :class:`pfmocap.tracking.TrackResult` as a result folder."""
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise InputError(f"{path} already exists (choose another --out, or --overwrite)")
+    partial = path.with_name(path.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    write_npz(partial / "tracking.npz", **{k: getattr(result, k) for k in ARRAYS},
+              recoveries=np.array(result.recoveries, dtype=np.int64), shape=np.asarray(shape),
+              joint_names=np.array(joint_names), model=np.array(model))
+    (partial / "settings.json").write_text(json.dumps(settings, indent=2, default=str))
+    if path.exists():
+        shutil.rmtree(path)
+    partial.rename(path)
+    return path
+
+
+def read_result(path: str | os.PathLike) -> SavedResult:
+    """Open a result folder."""
+    path = Path(path)
+    if not (path / "tracking.npz").is_file():
+        raise InputError(f"{path}: not a result folder (no tracking.npz)")
+    with np.load(path / "tracking.npz", allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    settings_file = path / "settings.json"
+    settings = json.loads(settings_file.read_text()) if settings_file.is_file() else {}
+    return SavedResult(path, arrays, settings)

@@ -1,0 +1,294 @@
+"""Automatic initialisation: the subject's shape and first pose, from the session alone.
+
+Hierarchical, as the thesis describes:
+
+1. the root's position, by triangulating the centroids of the masks of every
+   camera (the point nearest all their rays), at standing pelvis height, and the
+   subject's height from the tops of the masks (the first shape component set
+   to match it);
+2. the root's orientation and the torso, by annealing on the likelihood over the
+   root and the spine, neck and head, the limbs held in a neutral pose (arms
+   down, legs straight), from headings spread all round;
+3. the limbs down the tree — arms, then legs — each group annealed with the rest
+   fixed, then everything refined together;
+4. the shape (for the pca model: the first ``n_shape`` components; their
+   silhouettes follow β linearly through :class:`pfmocap.body.rings.LinearRings`),
+   annealed under its prior N(0, I) with the pose fixed, alternating with pose
+   refinement, over the chosen frames (the pose of the later ones starts from
+   the first's).
+
+It writes nothing itself: :func:`write_subject` saves ``subject.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.io.files import atomic_output
+from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+from pfmocap.smc.annealing import anneal
+from pfmocap.vision.observation import observe
+
+TORSO = ("pelvis", "spine", "thorax", "neck", "head")
+ARMS = ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
+        "r_elbow", "r_wrist")
+LEGS = ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe")
+NEUTRAL = {"l_shoulder.y": 1.3, "r_shoulder.y": -1.3}  # arms down from the T-pose
+
+
+@dataclass
+class InitialisationResult:
+    """The subject: model name, shape β, measurements, the first frame's state, and the
+    states found for every frame used, with how long it took."""
+
+    model: str
+    shape: np.ndarray
+    measurements: dict
+    initial_state: np.ndarray
+    frame_states: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def to_json(self) -> dict:
+        return {"model": self.model, "shape": self.shape.tolist(),
+                "measurements": self.measurements,
+                "initial_state": self.initial_state.tolist(),
+                "frame_states": {str(k): v.tolist() for k, v in self.frame_states.items()},
+                "seconds": round(self.seconds, 2)}
+
+
+def write_subject(result: InitialisationResult, path: str | os.PathLike) -> Path:
+    """Write ``subject.json`` atomically."""
+    path = Path(path)
+    with atomic_output(path) as temporary:
+        temporary.write_text(json.dumps(result.to_json(), indent=2))
+    return path
+
+
+def read_subject(path: str | os.PathLike) -> InitialisationResult:
+    """Read a ``subject.json`` (model, shape, measurements, initial_state)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such subject file") from None
+    except json.JSONDecodeError as error:
+        raise InputError(f"{path}: not valid JSON ({error})") from None
+    missing = [k for k in ("model", "shape", "measurements", "initial_state") if k not in data]
+    if missing:
+        raise InputError(f"{path}: missing {', '.join(missing)}")
+    return InitialisationResult(data["model"], np.array(data["shape"], dtype=float),
+                                data["measurements"], np.array(data["initial_state"],
+                                                               dtype=float),
+                                {int(k): np.array(v) for k, v in
+                                 data.get("frame_states", {}).items()},
+                                float(data.get("seconds", 0.0)))
+
+
+def triangulate_mask_centres(session, observation) -> np.ndarray:
+    """The point (3,) nearest (least squares) the rays through every mask's centroid."""
+    A, b = np.zeros((3, 3)), np.zeros(3)
+    used = 0
+    for camera, mask in zip(session.cameras, observation.masks, strict=True):
+        if mask is None or not mask.any():
+            continue
+        ys, xs = np.nonzero(mask)
+        origin, direction = camera.ray(np.array([xs.mean(), ys.mean()]))
+        projector = np.eye(3) - np.outer(direction, direction)
+        A += projector
+        b += projector @ origin
+        used += 1
+    if used < 2:
+        raise InputError(f"{session.path}: frame {observation.t} has masks in fewer than two "
+                         "cameras; the subject cannot be located")
+    return np.linalg.solve(A, b)
+
+
+def silhouette_height(session, observation, centre: np.ndarray) -> float:
+    """The subject's height (m) seen by the masks: in every camera, the ray through the top
+    of the mask meets the vertical line through ``centre`` at the top of the head (the
+    feet stand on z = 0); the median over the cameras."""
+    tops = []
+    for camera, mask in zip(session.cameras, observation.masks, strict=True):
+        if mask is None or not mask.any():
+            continue
+        rows = np.flatnonzero(mask.any(axis=1))
+        top = rows[0]
+        xs = np.flatnonzero(mask[top])
+        origin, direction = camera.ray(np.array([xs.mean(), top - 0.5]))
+        horizontal = direction[:2]
+        if np.linalg.norm(horizontal) < 1e-6:
+            continue  # looking straight down: no height from this camera
+        along = (centre[:2] - origin[:2]) @ horizontal / (horizontal @ horizontal)
+        tops.append(origin[2] + along * direction[2])
+    if not tops:
+        raise InputError(f"{session.path}: no mask to measure the subject's height in frame "
+                         f"{observation.t}")
+    return float(np.median(tops))
+
+
+def shape_for_height(model, height: float) -> np.ndarray:
+    """The mean shape with its first component set to give ``height`` (within the range the
+    component reaches)."""
+    from scipy.optimize import brentq
+
+    def excess(first: float) -> float:
+        beta = model.default_shape()
+        beta[0] = first
+        return model.measurements(beta)["height"] - height
+
+    beta = model.default_shape()
+    low, high = excess(-3.0), excess(3.0)
+    if low * high > 0:
+        beta[0] = -3.0 if abs(low) < abs(high) else 3.0
+    else:
+        beta[0] = brentq(excess, -3.0, 3.0, xtol=1e-4)
+    return beta
+
+
+def _dofs(skeleton, joints: tuple[str, ...]) -> np.ndarray:
+    layout = skeleton.layout
+    return np.concatenate([np.arange(layout.slices[j].start, layout.slices[j].stop)
+                           for j in range(skeleton.n_joints)
+                           if skeleton.joint_names[j] in joints])
+
+
+class _Search:
+    """Annealing over chosen DOFs of one frame, the others fixed."""
+
+    def __init__(self, likelihood, observation, rng, n_particles: int, n_layers: int):
+        self.likelihood, self.observation, self.rng = likelihood, observation, rng
+        self.n, self.layers = n_particles, n_layers
+
+    def run(self, state: np.ndarray, dofs: np.ndarray, spread: np.ndarray,
+            start: np.ndarray | None = None) -> np.ndarray:
+        skeleton = self.likelihood.skeleton
+        lower, upper = skeleton.layout.lower, skeleton.layout.upper
+        particles = np.repeat(state[None], self.n, axis=0)
+        if start is None:
+            particles[:, dofs] += self.rng.normal(0.0, 1.0, (self.n, len(dofs))) * spread
+        else:
+            particles[:, dofs] = start
+        particles[0] = state
+        particles = np.clip(particles, lower, upper)
+        sigma = np.zeros(len(state))
+        sigma[dofs] = 0.5 * spread
+        result = anneal(lambda x: self.likelihood.log_likelihood(x, self.observation), particles,
+                        sigma, self.layers, 0.5, bounds=(lower, upper), variance_decay=0.6,
+                        rng=self.rng)
+        return result.best
+
+
+def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
+               n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
+               progress: bool = True) -> InitialisationResult:
+    """Shape and first pose of the subject of ``session`` (see the module's docstring)."""
+    started = time.perf_counter()
+    frames = [0] if frames is None else list(frames)
+    if not frames:
+        raise InputError("initialise needs at least one frame")
+    rng = np.random.default_rng(seed)
+    report = _progress(progress, started)
+    beta = model.default_shape()
+    estimate_shape = model.name == "pca" and n_shape > 0
+    rings = None
+    if estimate_shape:
+        from pfmocap.body.rings import LinearRings
+
+        rings = LinearRings(model, min(n_shape, model.n_shape))
+        report("linearised the silhouettes in the first shape components")
+
+    def likelihood_for(shape):
+        chain = rings.at(shape) if rings is not None else None
+        return SilhouetteEdgeLikelihood(model, shape, session.cameras, chain=chain)
+
+    observations = {t: observe(session, t) for t in frames}
+
+    # 1. where: the mask centroids' triangulation; how tall: the masks' tops
+    first = frames[0]
+    centre = triangulate_mask_centres(session, observations[first])
+    if estimate_shape:
+        height = silhouette_height(session, observations[first], centre)
+        beta = shape_for_height(model, height)
+        report(f"measured a height of {height:.3f} m")
+    likelihood = likelihood_for(beta)
+    skeleton = likelihood.skeleton
+    layout = skeleton.layout
+    state = np.zeros(layout.size)
+    for name, value in NEUTRAL.items():
+        state[layout.index(name)] = value
+    rest_root = skeleton.joint_positions(skeleton.rest_state(1))[0, 0]
+    state[0:2] = centre[:2] - rest_root[:2]
+    report("located the subject by its masks")
+
+    def fit_pose(like, observation, state, coarse: bool) -> np.ndarray:
+        search = _Search(like, observation, rng, n_particles, n_layers)
+        torso = _dofs(skeleton, TORSO)
+        if coarse:  # 2. heading all round, position and torso
+            headings = rng.uniform(-np.pi, np.pi, n_particles)
+            start = np.repeat(state[torso][None], n_particles, axis=0)
+            start[:, 0:2] += rng.normal(0.0, 0.15, (n_particles, 2))
+            start[:, 2] += rng.normal(0.0, 0.05, n_particles)
+            start[:, 5] = headings  # rotation about z (exponential map, the others 0)
+            state = search.run(state, torso, _spread(torso, 0.1, 0.05, 0.3), start)
+        else:
+            state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
+        for group, wide in ((ARMS, 0.6), (LEGS, 0.4)):  # 3. limbs down the tree
+            dofs = _dofs(skeleton, group)
+            state = search.run(state, dofs, np.full(len(dofs), wide if coarse else 0.15))
+        everything = np.arange(layout.size)
+        return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
+
+    states = {first: fit_pose(likelihood, observations[first], state, coarse=True)}
+    report("found the first pose")
+    for t in frames[1:]:
+        states[t] = fit_pose(likelihood, observations[t], states[first], coarse=False)
+
+    if estimate_shape:  # 4. shape under its prior, alternating with the poses
+        k = rings.n_components
+        for _ in range(rounds):
+            base = beta.copy()
+
+            def shape_score(candidates, base=base):
+                out = np.empty(len(candidates))
+                for i, c in enumerate(candidates):
+                    shape = base.copy()
+                    shape[:k] = c
+                    like = likelihood_for(shape)
+                    out[i] = sum(like.log_likelihood(states[t][None], observations[t])[0]
+                                 for t in frames) - 0.5 * float(c @ c)
+                return out
+
+            start = beta[:k] + rng.normal(0.0, 0.7, (40, k))
+            start[0] = beta[:k]
+            found = anneal(shape_score, start, 0.3, 6, 0.5, rng=rng, variance_decay=0.6)
+            beta = beta.copy()
+            beta[:k] = found.best
+            likelihood = likelihood_for(beta)
+            for t in frames:
+                states[t] = fit_pose(likelihood, observations[t], states[t], coarse=False)
+            report("refined the shape and the poses")
+    return InitialisationResult(model.name, beta, model.measurements(beta), states[first],
+                                states, time.perf_counter() - started)
+
+
+def _spread(dofs: np.ndarray, translation: float, root_rotation: float,
+            angles: float) -> np.ndarray:
+    out = np.full(len(dofs), angles)
+    out[dofs < 3] = translation
+    out[(dofs >= 3) & (dofs < 6)] = root_rotation
+    return out
+
+
+def _progress(enabled: bool, started: float):
+    def report(message: str) -> None:
+        if enabled:
+            print(f"  [{time.perf_counter() - started:5.1f} s] {message}", flush=True)
+
+    return report

@@ -1,0 +1,74 @@
+"""Automatic initialisation on a synthetic session, and the command line round trip."""
+
+import json
+
+import numpy as np
+import pytest
+
+from pfmocap import cli
+from pfmocap.body import load_body_model
+from pfmocap.errors import InputError
+from pfmocap.evaluate import motion_errors
+from pfmocap.io.session import load_session
+from pfmocap.synth.generate import synthesise
+from pfmocap.tracking.init import (
+    initialise,
+    read_subject,
+    triangulate_mask_centres,
+    write_subject,
+)
+from pfmocap.vision.observation import Observation, observe
+
+
+@pytest.fixture(scope="module")
+def session(shared_data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("init") / "session"
+    return load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
+                                   frames=slice(0, 24), fps=30, noise="realistic", seed=4,
+                                   shape_seed=7, height=1.85, progress=False))
+
+
+def test_mask_centres_triangulate_near_the_pelvis(session):
+    centre = triangulate_mask_centres(session, observe(session, 0))
+    pelvis = session.truth["positions"][0, 0]
+    assert np.linalg.norm(centre[:2] - pelvis[:2]) < 0.1
+    masks = [None] * 3 + [observe(session, 0).masks[3]]
+    with pytest.raises(InputError, match="fewer than two cameras"):
+        triangulate_mask_centres(session, Observation(0, observe(session, 0).images, masks))
+
+
+def test_initialisation_finds_the_subject(session, tmp_path):
+    model = load_body_model("pca")
+    result = initialise(session, model, frames=[0], n_particles=150, n_layers=6, n_shape=6,
+                        rounds=1, progress=False)
+    truth = session.truth
+    true_height = model.measurements(truth["shape"])["height"]
+    assert abs(result.measurements["height"] - true_height) < 0.05
+    skeleton = model.skeleton_for(result.shape)
+    joints = skeleton.joint_positions(result.initial_state[None])
+    errors = motion_errors(joints, truth["positions"][:1], model.skeleton.joint_names)
+    assert errors["mpjpe_mm"] < 120, errors["mpjpe_mm"]  # measured 60–90 mm
+    assert errors["per_joint_mm"]["pelvis"] < 80
+    path = write_subject(result, tmp_path / "subject.json")
+    again = read_subject(path)
+    np.testing.assert_allclose(again.initial_state, result.initial_state)
+    assert again.model == "pca" and set(json.loads(path.read_text())) >= {
+        "model", "shape", "measurements", "initial_state"}
+
+
+def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
+    subject, result = tmp_path / "subject.json", tmp_path / "result"
+    assert cli.main(["init", str(session.path), "--particles", "60", "--layers", "3",
+                     "--out", str(subject)]) == 0
+    assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
+                     "--particles", "60", "--layers", "2", "--out", str(result),
+                     "--quiet"]) == 0
+    capsys.readouterr()
+    assert cli.main(["eval", str(result), str(session.path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["frames"] == 3 and {"mpjpe_mm", "pa_mpjpe_mm", "frames_over_100mm",
+                                      "per_joint_mm"} <= set(report)
+    assert cli.main(["track", str(session.path), "--subject", str(subject), "--out",
+                     str(result), "--quiet"]) == 1  # the result exists: refused
+    assert "already exists" in capsys.readouterr().err
+    assert not (tmp_path / "result.partial").exists()
