@@ -1,0 +1,99 @@
+"""Tracking accuracy and speed on synthetic sessions of every clip of ../shared/data/mocap.
+
+For each clip: a stretch of ``--seconds`` from its start, rendered by ``pfmocap synth``
+(humaneva4, ``--fps``, a subject shape drawn from the prior per clip), for each noise
+preset; then automatic initialisation on the first frame and tracking with each
+strategy. Prints one row per (clip, noise, strategy) and a summary per (noise,
+strategy): mean MPJPE, its spread over the clips, frames over 100 mm, seconds per frame,
+and the initialisation's height error, first-pose MPJPE and time.
+
+    make bench-tracking            # or: python benchmarks/bench_tracking.py --seconds 5 --fps 60
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.body import load_body_model
+from pfmocap.evaluate import motion_errors
+from pfmocap.io.session import load_session
+from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+from pfmocap.synth.generate import synthesise
+from pfmocap.tracking import Tracker, TrackerSettings
+from pfmocap.tracking.init import initialise
+
+MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--fps", type=float, default=60.0)
+    parser.add_argument("--noise", nargs="+", default=["clean", "realistic"])
+    parser.add_argument("--strategies", nargs="+", default=["hierarchical"])
+    parser.add_argument("--particles", type=int, default=300)
+    parser.add_argument("--layers", type=int, default=5)
+    parser.add_argument("--clips", nargs="*", default=None)
+    args = parser.parse_args()
+    clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
+    model = load_body_model("pca")
+    folder = Path(tempfile.mkdtemp())
+    rows = []
+    print("| clip | noise | strategy | frames | MPJPE (mm) | PA-MPJPE (mm) | >100 mm "
+          "| s/frame | init height error (mm) | init first pose (mm) | init (s) |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for k, clip in enumerate(clips):
+        from pfmocap.io.bvh import read_bvh
+
+        clip_fps = read_bvh(clip).fps
+        stop = int(round(args.seconds * clip_fps))
+        for noise in args.noise:
+            out = folder / f"{clip.stem}-{noise}"
+            session = load_session(synthesise(clip, out, frames=slice(0, stop), fps=args.fps,
+                                              noise=noise, shape_seed=k, seed=k,
+                                              progress=False))
+            truth = session.truth
+            subject = initialise(session, model, frames=[0], progress=False, seed=k)
+            height_error = 1000 * abs(subject.measurements["height"]
+                                      - model.measurements(truth["shape"])["height"])
+            first = model.skeleton_for(subject.shape).joint_positions(
+                subject.initial_state[None])
+            first_error = motion_errors(first, truth["positions"][:1],
+                                        model.skeleton.joint_names)["mpjpe_mm"]
+            likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
+            for strategy in args.strategies:
+                tracker = Tracker(model, subject.shape, likelihood,
+                                  TrackerSettings(strategy=strategy, n_particles=args.particles,
+                                                  n_layers=args.layers, seed=k))
+                started = time.perf_counter()
+                result = tracker.track(session, subject.initial_state, progress=False)
+                per_frame = (time.perf_counter() - started) / session.n_frames
+                errors = motion_errors(result.joints, truth["positions"],
+                                       model.skeleton.joint_names)
+                rows.append((noise, strategy, errors["mpjpe_mm"], errors["frames_over_100mm"],
+                             per_frame, height_error, first_error, subject.seconds))
+                print(f"| {clip.stem} | {noise} | {strategy} | {errors['frames']} "
+                      f"| {errors['mpjpe_mm']:.1f} | {errors['pa_mpjpe_mm']:.1f} "
+                      f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
+                      f"| {first_error:.0f} | {subject.seconds:.1f} |", flush=True)
+    print("\n| noise | strategy | clips | mean MPJPE (mm) | sd over clips | worst clip "
+          "| frames >100 mm | s/frame | init height error (mm) | init first pose (mm) |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for noise in args.noise:
+        for strategy in args.strategies:
+            chosen = np.array([r[2:] for r in rows if r[0] == noise and r[1] == strategy])
+            if len(chosen) == 0:
+                continue
+            print(f"| {noise} | {strategy} | {len(chosen)} | {chosen[:, 0].mean():.1f} "
+                  f"| {chosen[:, 0].std():.1f} | {chosen[:, 0].max():.1f} "
+                  f"| {int(chosen[:, 1].sum())} | {np.median(chosen[:, 2]):.2f} "
+                  f"| {chosen[:, 3].mean():.0f} | {chosen[:, 4].mean():.0f} |")
+
+
+if __name__ == "__main__":
+    main()
