@@ -9,7 +9,7 @@ Hierarchical, as the thesis describes:
 2. the root's orientation and the torso, by annealing on the likelihood over the
    root and the spine, neck and head, the limbs held in a neutral pose (arms
    down, legs straight), from headings spread all round;
-3. the limbs down the tree — arms, then legs — each group annealed with the rest
+3. the limbs down the tree — each arm, then each leg — annealed with the rest
    fixed, then everything refined together;
 4. the shape (for the pca model: the first ``n_shape`` components; their
    silhouettes follow β linearly through :class:`pfmocap.body.rings.LinearRings`),
@@ -37,9 +37,9 @@ from pfmocap.smc.annealing import anneal
 from pfmocap.vision.observation import observe
 
 TORSO = ("pelvis", "spine", "thorax", "neck", "head")
-ARMS = ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
-        "r_elbow", "r_wrist")
-LEGS = ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe")
+LIMBS = (("l_clavicle", "l_shoulder", "l_elbow", "l_wrist"),
+         ("r_clavicle", "r_shoulder", "r_elbow", "r_wrist"),
+         ("l_hip", "l_knee", "l_ankle", "l_toe"), ("r_hip", "r_knee", "r_ankle", "r_toe"))
 NEUTRAL = {"l_shoulder.y": 1.3, "r_shoulder.y": -1.3}  # arms down from the T-pose
 
 
@@ -167,7 +167,16 @@ class _Search:
         self.n, self.layers = n_particles, n_layers
 
     def run(self, state: np.ndarray, dofs: np.ndarray, spread: np.ndarray,
-            start: np.ndarray | None = None) -> np.ndarray:
+            start: np.ndarray | None = None, restarts: int = 1) -> np.ndarray:
+        """The best state found; with ``restarts`` > 1, the best of that many searches."""
+        best, best_ll = state, -np.inf
+        for _ in range(restarts):
+            found, found_ll = self._run_once(state, dofs, spread, start)
+            if found_ll > best_ll:
+                best, best_ll = found, found_ll
+        return best
+
+    def _run_once(self, state, dofs, spread, start):
         skeleton = self.likelihood.skeleton
         lower, upper = skeleton.layout.lower, skeleton.layout.upper
         particles = np.repeat(state[None], self.n, axis=0)
@@ -182,7 +191,7 @@ class _Search:
         result = anneal(lambda x: self.likelihood.log_likelihood(x, self.observation), particles,
                         sigma, self.layers, 0.5, bounds=(lower, upper), variance_decay=0.6,
                         rng=self.rng)
-        return result.best
+        return result.best, result.best_log_likelihood
 
 
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
@@ -239,9 +248,11 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             state = search.run(state, torso, _spread(torso, 0.1, 0.05, 0.3), start)
         else:
             state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
-        for group, wide in ((ARMS, 0.6), (LEGS, 0.4)):  # 3. limbs down the tree
+        for group in LIMBS:  # 3. each limb down the tree, arms first
             dofs = _dofs(skeleton, group)
-            state = search.run(state, dofs, np.full(len(dofs), wide if coarse else 0.15))
+            wide = 0.6 if group[0].endswith("clavicle") else 0.4
+            state = search.run(state, dofs, np.full(len(dofs), wide if coarse else 0.15),
+                               restarts=3 if coarse else 1)
         everything = np.arange(layout.size)
         return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
 
