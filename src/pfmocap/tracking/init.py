@@ -8,7 +8,9 @@ Hierarchical, as the thesis describes:
    to match it);
 2. the root's orientation and the torso, by annealing on the likelihood over the
    root and the spine, neck and head, the limbs held in a neutral pose (arms
-   down, legs straight), from headings spread all round;
+   down, legs straight), from headings spread all round; silhouettes hardly
+   tell front from back, so the found heading and its opposite are both carried
+   through the limbs' search and the better kept;
 3. the limbs down the tree — each arm, then each leg — annealed with the rest
    fixed, then everything refined together;
 4. the shape (for the pca model: the first ``n_shape`` components; their
@@ -31,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, matrix_to_expmap
 from pfmocap.io.files import atomic_output
 from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
 from pfmocap.smc.annealing import anneal
@@ -236,18 +239,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     state[0:2] = centre[:2] - rest_root[:2]
     report("located the subject by its masks")
 
-    def fit_pose(like, observation, state, coarse: bool) -> np.ndarray:
-        search = _Search(like, observation, rng, n_particles, n_layers)
-        torso = _dofs(skeleton, TORSO)
-        if coarse:  # 2. heading all round, position and torso
-            headings = rng.uniform(-np.pi, np.pi, n_particles)
-            start = np.repeat(state[torso][None], n_particles, axis=0)
-            start[:, 0:2] += rng.normal(0.0, 0.15, (n_particles, 2))
-            start[:, 2] += rng.normal(0.0, 0.05, n_particles)
-            start[:, 5] = headings  # rotation about z (exponential map, the others 0)
-            state = search.run(state, torso, _spread(torso, 0.1, 0.05, 0.3), start)
-        else:
-            state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
+    def fit_limbs(search, state, coarse: bool) -> np.ndarray:
         for group in LIMBS:  # 3. each limb down the tree, arms first
             dofs = _dofs(skeleton, group)
             wide = 0.6 if group[0].endswith("clavicle") else 0.4
@@ -255,6 +247,32 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
                                restarts=3 if coarse else 1)
         everything = np.arange(layout.size)
         return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
+
+    def fit_pose(like, observation, state, coarse: bool) -> np.ndarray:
+        search = _Search(like, observation, rng, n_particles, n_layers)
+        torso = _dofs(skeleton, TORSO)
+        if not coarse:
+            state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
+            return fit_limbs(search, state, coarse=False)
+        # 2. heading all round, position and torso
+        headings = rng.uniform(-np.pi, np.pi, n_particles)
+        start = np.repeat(state[torso][None], n_particles, axis=0)
+        start[:, 0:2] += rng.normal(0.0, 0.15, (n_particles, 2))
+        start[:, 2] += rng.normal(0.0, 0.05, n_particles)
+        start[:, 5] = headings  # rotation about z (exponential map, the others 0)
+        state = search.run(state, torso, _spread(torso, 0.1, 0.05, 0.3), start)
+        # silhouettes hardly tell front from back: carry on with both, keep the better
+        flipped = state.copy()
+        flipped[3:6] = matrix_to_expmap(elementary_rotation(2, np.pi)
+                                        @ expmap_to_matrix(state[3:6]))
+        best, best_ll = state, -np.inf
+        for candidate in (state, flipped):
+            candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
+            candidate = fit_limbs(search, candidate, coarse=True)
+            ll = float(like.log_likelihood(candidate[None], observation)[0])
+            if ll > best_ll:
+                best, best_ll = candidate, ll
+        return best
 
     states = {first: fit_pose(likelihood, observations[first], state, coarse=True)}
     report("found the first pose")
