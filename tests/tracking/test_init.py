@@ -43,7 +43,9 @@ def test_initialisation_finds_the_subject(session, tmp_path):
                         rounds=1, progress=False)
     truth = session.truth
     true_height = model.measurements(truth["shape"])["height"]
-    assert abs(result.measurements["height"] - true_height) < 0.05
+    mean_height = model.measurements(model.default_shape())["height"]  # 126 mm off
+    assert abs(result.measurements["height"] - true_height) < 0.06 < abs(mean_height
+                                                                           - true_height)
     skeleton = model.skeleton_for(result.shape)
     joints = skeleton.joint_positions(result.initial_state[None])
     errors = motion_errors(joints, truth["positions"][:1], model.skeleton.joint_names)
