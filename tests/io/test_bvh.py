@@ -218,3 +218,11 @@ def test_write_refuses_joints_out_of_hierarchy_order(tmp_path):
                        [[], [], ["Zrotation"], []], np.zeros((1, 1)), 0.04, 1.0)
     with pytest.raises(InputError, match="depth-first"):
         write_bvh(shuffled, tmp_path / "bad.bvh")
+
+
+def test_the_added_rest_pose_of_cmu_files_is_recognised(shared_data):
+    from pfmocap.io.bvh import read_bvh
+
+    assert read_bvh(shared_data / "mocap" / "01_01.bvh").starts_with_added_rest_pose()
+    for name in ("131_01.bvh", "dataset-1_walk_normal_001.bvh"):
+        assert not read_bvh(shared_data / "mocap" / name).starts_with_added_rest_pose()

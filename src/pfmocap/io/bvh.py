@@ -68,6 +68,16 @@ class BvhClip:
         """Frames per second."""
         return 1.0 / self.frame_time
 
+    def starts_with_added_rest_pose(self) -> bool:
+        """Whether frame 0 is a pose added before the capture (the T-pose of the cgspeed
+        conversions of CMU's clips), not the motion: the joints jump from it to frame 1 by
+        over 20 cm and over 20 times the frame-to-frame motion that follows."""
+        if self.n_frames < 4:
+            return False
+        positions = self.positions(slice(0, min(self.n_frames, 12)))
+        steps = np.linalg.norm(np.diff(positions, axis=0), axis=-1).max(axis=1)
+        return bool(steps[0] > 0.2 and steps[0] > 20 * np.median(steps[1:]))
+
     def joint_index(self, name: str) -> int:
         """Index of the joint called ``name``."""
         try:

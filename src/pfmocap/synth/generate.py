@@ -2,7 +2,8 @@
 session folder with exact ground truth.
 
 1. The clip's frames ``frames`` (a slice of its own frames, counted from 0) are
-   retargeted onto the standard skeleton and resampled to ``fps``.
+   retargeted onto the standard skeleton and resampled to ``fps``; a frame 0 that
+   is a rest pose added before the capture (CMU's cgspeed files) is left out.
 2. The subject is the data-driven body with all 28 shape components drawn from
    the prior (``shape_seed``) and the first one set to give ``height``, wearing
    loose clothes: a smooth random offset of the surface along its normals
@@ -157,6 +158,8 @@ def motion_states(clip_path: str | os.PathLike, frames: slice, fps: float,
                   subject: Subject) -> tuple[np.ndarray, float]:
     """The clip's motion as states of the subject's skeleton at ``fps``, on the floor."""
     clip = read_bvh(clip_path)
+    if clip.starts_with_added_rest_pose() and range(clip.n_frames)[frames][:1] == range(1):
+        frames = slice(1, frames.stop, frames.step)  # not the capture: CMU's added T-pose
     n_selected = len(range(clip.n_frames)[frames])
     if n_selected == 0:
         raise InputError(f"{clip_path}: --frames selects none of its {clip.n_frames} frames")
