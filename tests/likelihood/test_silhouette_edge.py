@@ -5,22 +5,18 @@ import numpy as np
 import pytest
 
 from pfmocap.body import load_body_model
-from pfmocap.io.session import load_session
 from pfmocap.likelihood.silhouette_edge import (
     SilhouetteEdgeLikelihood,
     level_pixels,
     log_likelihood_reference,
 )
-from pfmocap.synth.generate import synthesise
 from pfmocap.vision.observation import Observation, observe
 
 
 @pytest.fixture(scope="module")
-def session(shared_data, tmp_path_factory):
-    out = tmp_path_factory.mktemp("likelihood") / "session"
-    return load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
-                                   frames=slice(0, 60), fps=10, noise="realistic", seed=3,
-                                   shape_seed=2, progress=False))
+def session(synthetic_session):
+    return synthetic_session(frames=slice(0, 60), fps=10, noise="realistic", seed=3,
+                             shape_seed=2)
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,6 @@ from pfmocap import cli
 from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
-from pfmocap.io.session import load_session
-from pfmocap.synth.generate import synthesise
 from pfmocap.tracking.init import (
     initialise,
     read_subject,
@@ -21,11 +19,9 @@ from pfmocap.vision.observation import Observation, observe
 
 
 @pytest.fixture(scope="module")
-def session(shared_data, tmp_path_factory):
-    out = tmp_path_factory.mktemp("init") / "session"
-    return load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
-                                   frames=slice(0, 24), fps=30, noise="realistic", seed=4,
-                                   shape_seed=7, height=1.85, progress=False))
+def session(synthetic_session):
+    return synthetic_session(frames=slice(0, 24), fps=30, noise="realistic", seed=4,
+                             shape_seed=7, height=1.85)
 
 
 def test_mask_centres_triangulate_near_the_pelvis(session):

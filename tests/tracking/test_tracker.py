@@ -6,18 +6,14 @@ import pytest
 from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
-from pfmocap.io.session import load_session
 from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
-from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import Tracker, TrackerSettings
 
 
 @pytest.fixture(scope="module")
-def setup(shared_data, tmp_path_factory):
-    out = tmp_path_factory.mktemp("tracking") / "session"
-    session = load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
-                                      frames=slice(0, 40), fps=30, noise="clean", seed=1,
-                                      shape_seed=5, progress=False))
+def setup(synthetic_session):
+    session = synthetic_session(frames=slice(0, 40), fps=30, noise="clean", seed=1,
+                                shape_seed=5)
     model = load_body_model("pca")
     likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
     return session, model, likelihood

@@ -5,7 +5,7 @@ import pytest
 
 from pfmocap.errors import InputError
 from pfmocap.io.session import load_session
-from pfmocap.synth.generate import synthesise, truth_silhouettes
+from pfmocap.synth.generate import truth_silhouettes
 from pfmocap.vision.foreground import (
     VideoBackground,
     fill_holes,
@@ -17,11 +17,9 @@ from pfmocap.vision.raster import intersection_over_union
 
 
 @pytest.fixture(scope="module")
-def realistic(shared_data, tmp_path_factory):
-    out = tmp_path_factory.mktemp("vision") / "session"
-    return load_session(synthesise(shared_data / "mocap" / "131_01.bvh", out,
-                                   frames=slice(40, 52), fps=30, noise="realistic", seed=2,
-                                   shape_seed=4, progress=False))
+def realistic(synthetic_session):
+    return synthetic_session(frames=slice(40, 52), fps=30, noise="realistic", seed=2,
+                             shape_seed=4)
 
 
 def test_subtraction_from_a_plate_finds_the_silhouettes(realistic):

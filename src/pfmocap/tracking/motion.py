@@ -52,11 +52,15 @@ def noise_scales(skeleton: Skeleton, fps: float, rates: dict[str, float] | None 
 
 
 class _Limited:
-    def __init__(self, skeleton: Skeleton, limits: str) -> None:
+    """What both models share: per-DOF noise from the frame rate, and the joint limits."""
+
+    def __init__(self, skeleton: Skeleton, fps: float, scale: float = 1.0,
+                 limits: str = "reflect", rates: dict[str, float] | None = None) -> None:
         if limits not in LIMIT_MODES:
             raise InputError(f"limits must be one of {', '.join(LIMIT_MODES)}, got {limits!r}")
         self.skeleton, self.limits = skeleton, limits
         self.lower, self.upper = skeleton.layout.lower, skeleton.layout.upper
+        self.sigma = scale * noise_scales(skeleton, fps, rates)
 
     def _bounded_step(self, rng: np.random.Generator, start: np.ndarray,
                       sigma: np.ndarray) -> np.ndarray:
@@ -74,11 +78,6 @@ class _Limited:
 
 class RandomWalk(_Limited):
     """xₜ = xₜ₋₁ + ε within the joint limits (see the module's docstring)."""
-
-    def __init__(self, skeleton: Skeleton, fps: float, scale: float = 1.0,
-                 limits: str = "reflect", rates: dict[str, float] | None = None) -> None:
-        super().__init__(skeleton, limits)
-        self.sigma = scale * noise_scales(skeleton, fps, rates)
 
     @property
     def state_size(self) -> int:
@@ -100,11 +99,6 @@ class RandomWalk(_Limited):
 
 class ConstantVelocity(_Limited):
     """States [pose, velocity per frame]: xₜ = xₜ₋₁ + vₜ₋₁ + ε/2, vₜ = vₜ₋₁ + η."""
-
-    def __init__(self, skeleton: Skeleton, fps: float, scale: float = 1.0,
-                 limits: str = "reflect", rates: dict[str, float] | None = None) -> None:
-        super().__init__(skeleton, limits)
-        self.sigma = scale * noise_scales(skeleton, fps, rates)
 
     @property
     def state_size(self) -> int:
