@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame lint clean
 
 install: $(STAMP)
 
@@ -45,6 +45,9 @@ bench-render: install
 
 bench-likelihood: install
 	$(PY) benchmarks/bench_likelihood.py
+
+bench-real-frame: install
+	$(PY) benchmarks/bench_real_frame.py --out /tmp/real_frame_overlay.png
 
 bench-tracking: install  # long: about an hour at its defaults (5 s of each clip at 60 Hz)
 	$(PY) benchmarks/bench_tracking.py

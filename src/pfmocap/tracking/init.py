@@ -43,7 +43,7 @@ TORSO = ("pelvis", "spine", "thorax", "neck", "head")
 LIMBS = (("l_clavicle", "l_shoulder", "l_elbow", "l_wrist"),
          ("r_clavicle", "r_shoulder", "r_elbow", "r_wrist"),
          ("l_hip", "l_knee", "l_ankle", "l_toe"), ("r_hip", "r_knee", "r_ankle", "r_toe"))
-NEUTRAL = {"l_shoulder.y": 1.3, "r_shoulder.y": -1.3}  # arms down from the T-pose
+ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 
 
 @dataclass
@@ -155,6 +155,53 @@ def shape_for_height(model, height: float) -> np.ndarray:
     return beta
 
 
+def neutral_state(skeleton) -> np.ndarray:
+    """The rest state with the arms hanging: each shoulder turned (on a coarse grid of its
+    DOFs, within the limits) so that its wrist is lowest."""
+    layout = skeleton.layout
+    state = skeleton.rest_state()
+    names = skeleton.joint_names
+    for side in ("l", "r"):
+        if f"{side}_shoulder" not in names or f"{side}_wrist" not in names:
+            continue
+        block = layout.slices[names.index(f"{side}_shoulder")]
+        size = block.stop - block.start
+        grid = np.stack(np.meshgrid(*[np.linspace(-1.6, 1.6, 9)] * size, indexing="ij"),
+                        axis=-1).reshape(-1, size)
+        candidates = np.repeat(state[None], len(grid), axis=0)
+        candidates[:, block] = grid
+        candidates = layout.clip(candidates)
+        wrist = skeleton.joint_positions(candidates)[:, names.index(f"{side}_wrist"), 2]
+        state = candidates[int(np.argmin(wrist))]
+    return state
+
+
+def heading_dof(skeleton) -> int:
+    """The root rotation DOF that turns the body about the vertical at rest: the one whose
+    change leaves the pelvis-to-top-joint direction most nearly upright."""
+    rest = skeleton.rest_state(1)
+    top = int(np.argmax(skeleton.joint_positions(rest)[0, :, 2]))
+    tilt = []
+    for k in range(3, 6):
+        turned = rest.copy()
+        turned[0, k] = 0.7
+        joints = skeleton.joint_positions(turned)[0]
+        up = joints[top] - joints[0]
+        tilt.append(1.0 - up[2] / np.linalg.norm(up))
+    return 3 + int(np.argmin(tilt))
+
+
+def turned_round(skeleton, state: np.ndarray, heading: int) -> np.ndarray:
+    """The state turned by half a turn about the vertical (front for back)."""
+    flipped = state.copy()
+    if skeleton.joints[0].uses_euler():
+        flipped[heading] = (state[heading] + 2 * np.pi) % (2 * np.pi) - np.pi
+    else:
+        flipped[3:6] = matrix_to_expmap(elementary_rotation(2, np.pi)
+                                        @ expmap_to_matrix(state[3:6]))
+    return flipped
+
+
 def _dofs(skeleton, joints: tuple[str, ...]) -> np.ndarray:
     layout = skeleton.layout
     return np.concatenate([np.arange(layout.slices[j].start, layout.slices[j].stop)
@@ -232,11 +279,11 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     likelihood = likelihood_for(beta)
     skeleton = likelihood.skeleton
     layout = skeleton.layout
-    state = np.zeros(layout.size)
-    for name, value in NEUTRAL.items():
-        state[layout.index(name)] = value
-    rest_root = skeleton.joint_positions(skeleton.rest_state(1))[0, 0]
-    state[0:2] = centre[:2] - rest_root[:2]
+    state = neutral_state(skeleton)
+    heading = heading_dof(skeleton)
+    rest_joints = skeleton.joint_positions(state[None])[0]
+    state[0:2] += centre[:2] - rest_joints[0, :2]
+    state[2] += ANKLE_HEIGHT - rest_joints[:, 2].min()  # standing: the lowest joint ~ ankle
     report("located the subject by its masks")
 
     def fit_limbs(search, state, coarse: bool) -> np.ndarray:
@@ -259,12 +306,10 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         start = np.repeat(state[torso][None], n_particles, axis=0)
         start[:, 0:2] += rng.normal(0.0, 0.15, (n_particles, 2))
         start[:, 2] += rng.normal(0.0, 0.05, n_particles)
-        start[:, 5] = headings  # rotation about z (exponential map, the others 0)
+        start[:, heading] = headings  # the root's turn about the vertical
         state = search.run(state, torso, _spread(torso, 0.1, 0.05, 0.3), start)
         # silhouettes hardly tell front from back: carry on with both, keep the better
-        flipped = state.copy()
-        flipped[3:6] = matrix_to_expmap(elementary_rotation(2, np.pi)
-                                        @ expmap_to_matrix(state[3:6]))
+        flipped = turned_round(skeleton, state, heading)
         best, best_ll = state, -np.inf
         for candidate in (state, flipped):
             candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
