@@ -89,16 +89,25 @@ def _add_track(commands) -> None:
     track.set_defaults(handler=_run_track)
 
 
+CHECKPOINT_EVERY = 10  # frames between the checkpoints of pfmocap track
+
+
 def _run_track(args) -> int:
+    import json
     import time
+    from dataclasses import asdict
     from pathlib import Path
 
+    import numpy as np
+
     from pfmocap.body import load_body_model
+    from pfmocap.errors import InputError
     from pfmocap.io.results import write_result
     from pfmocap.io.session import load_session
     from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
     from pfmocap.tracking import Tracker, TrackerSettings
     from pfmocap.tracking.init import read_subject
+    from pfmocap.tracking.tracker import TrackState
 
     session = load_session(args.session)
     frames = _session_frames(args.frames, session.n_frames)
@@ -113,8 +122,33 @@ def _run_track(args) -> int:
     likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
     tracker = Tracker(model, subject.shape, likelihood, settings)
     start = subject.frame_states.get(frames[0], subject.initial_state)
+    # checkpoints beside the result: an interrupted run carries on when run again
+    out = Path(args.out)
+    partial = out.with_name(out.name + ".partial")
+    checkpoint, fingerprint_file = partial / "checkpoint.npz", partial / "run.json"
+    fingerprint = json.dumps({"session": str(Path(args.session).resolve()),
+                              "frames": [frames.start, frames.stop],
+                              "settings": asdict(settings),
+                              "shape": np.round(subject.shape, 9).tolist(),
+                              "start": np.round(start, 9).tolist()}, sort_keys=True)
+    if out.exists() and not args.overwrite:
+        raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
+    resume = None
+    if checkpoint.is_file() and fingerprint_file.is_file() \
+            and fingerprint_file.read_text() == fingerprint:
+        resume = TrackState.load(checkpoint)
+        print(f"resuming after frame {resume.done} of {len(frames)} ({checkpoint})")
+    else:
+        partial.mkdir(parents=True, exist_ok=True)
+        fingerprint_file.write_text(fingerprint)
+
+    def save(state):
+        if state.done % CHECKPOINT_EVERY == 0 and state.done < len(frames):
+            state.save(checkpoint)
+
     started = time.perf_counter()
-    result = tracker.track(session, start, frames, progress=not args.quiet)
+    result = tracker.track(session, start, frames, progress=not args.quiet, resume=resume,
+                           on_frame=save)
     seconds = time.perf_counter() - started
     path = write_result(args.out, result, subject.shape, model.skeleton.joint_names,
                         model.name, {"tracker": result.settings,

@@ -70,3 +70,32 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      str(result), "--quiet"]) == 1  # the result exists: refused
     assert "already exists" in capsys.readouterr().err
     assert not (tmp_path / "result.partial").exists()
+
+
+def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, capsys):
+    from pfmocap.tracking import tracker as tracker_module
+
+    subject, result = tmp_path / "subject.json", tmp_path / "result"
+    assert cli.main(["init", str(session.path), "--particles", "40", "--layers", "2",
+                     "--out", str(subject)]) == 0
+    arguments = ["track", str(session.path), "--subject", str(subject), "--frames", "0:6",
+                 "--particles", "40", "--layers", "2", "--out", str(result), "--quiet"]
+    monkeypatch.setattr(cli, "CHECKPOINT_EVERY", 2)
+    original = tracker_module.Tracker._search
+    calls = {"n": 0}
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(tracker_module.Tracker, "_search", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        cli.main(arguments)
+    assert (tmp_path / "result.partial" / "checkpoint.npz").is_file() and not result.exists()
+    monkeypatch.setattr(tracker_module.Tracker, "_search", original)
+    capsys.readouterr()
+    assert cli.main(arguments) == 0
+    assert "resuming after frame 4 of 6" in capsys.readouterr().out
+    assert result.is_dir() and not (tmp_path / "result.partial").exists()

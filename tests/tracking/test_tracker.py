@@ -45,3 +45,29 @@ def test_bad_settings_are_refused(setup):
     tracker = Tracker(model, session.truth["shape"], likelihood)
     with pytest.raises(InputError, match="initial state"):
         tracker.track(session, np.zeros(3), progress=False)
+
+
+def test_an_interrupted_run_resumes_where_it_stopped(setup, tmp_path):
+    from pfmocap.tracking.tracker import TrackState
+
+    session, model, likelihood = setup
+    truth = session.truth
+    settings = TrackerSettings(strategy="annealed", n_particles=60, n_layers=2, seed=3)
+    whole = Tracker(model, truth["shape"], likelihood, settings).track(
+        session, truth["states"][0], progress=False)
+
+    class Stop(Exception):
+        pass
+
+    def save_then_stop(state):
+        state.save(tmp_path / "checkpoint.npz")
+        if state.done == 4:
+            raise Stop
+
+    tracker = Tracker(model, truth["shape"], likelihood, settings)
+    with pytest.raises(Stop):
+        tracker.track(session, truth["states"][0], progress=False, on_frame=save_then_stop)
+    resumed = tracker.track(session, progress=False,
+                            resume=TrackState.load(tmp_path / "checkpoint.npz"))
+    np.testing.assert_array_equal(resumed.states, whole.states)
+    np.testing.assert_array_equal(resumed.ess, whole.ess)

@@ -7,7 +7,9 @@ result/
   settings.json    the tracker's settings, the session, the subject, timings
 ```
 
-The folder is written as ``result.partial/`` and renamed when complete.
+The folder is written as ``result.partial/`` and renamed when complete; while
+``pfmocap track`` runs, that folder also holds its checkpoint (every 10 frames),
+from which a run interrupted and started again with the same arguments carries on.
 """
 
 from __future__ import annotations
@@ -48,9 +50,9 @@ def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names
     if path.exists() and not overwrite:
         raise InputError(f"{path} already exists (choose another --out, or --overwrite)")
     partial = path.with_name(path.name + ".partial")
-    if partial.exists():
-        shutil.rmtree(partial)
-    partial.mkdir(parents=True)
+    partial.mkdir(parents=True, exist_ok=True)
+    for leftover in ("checkpoint.npz", "run.json"):  # a finished run needs no checkpoint
+        (partial / leftover).unlink(missing_ok=True)
     write_npz(partial / "tracking.npz", **{k: getattr(result, k) for k in ARRAYS},
               recoveries=np.array(result.recoveries, dtype=np.int64), shape=np.asarray(shape),
               joint_names=np.array(joint_names), model=np.array(model))

@@ -21,11 +21,16 @@ recoveries are counted.
 
 from __future__ import annotations
 
+import json
+import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.io.files import write_npz
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
@@ -67,6 +72,44 @@ class TrackResult:
     spread_mm: np.ndarray
     recoveries: list[int] = field(default_factory=list)
     settings: dict = field(default_factory=dict)
+
+
+OUTPUTS = ("states", "best", "log_likelihood", "ess", "spread")
+
+
+@dataclass
+class TrackState:
+    """Where a run of the tracker is: frames done, the particles, the last best and mean
+    poses, the best log-likelihoods so far, the per-frame outputs, the recoveries, and
+    the random generator — everything to carry on after an interruption."""
+
+    done: int
+    particles: np.ndarray
+    previous_best: np.ndarray
+    last_good: np.ndarray
+    rng: np.random.Generator
+    history: list = field(default_factory=list)
+    outputs: dict = field(default_factory=lambda: {k: [] for k in OUTPUTS})
+    recoveries: list = field(default_factory=list)
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the state atomically (an .npz; the generator's state as JSON)."""
+        arrays = {f"output_{k}": np.array(v) for k, v in self.outputs.items()}
+        return write_npz(path, done=np.array(self.done), particles=self.particles,
+                         previous_best=self.previous_best, last_good=self.last_good,
+                         history=np.array(self.history, dtype=float),
+                         recoveries=np.array(self.recoveries, dtype=np.int64),
+                         rng=np.array(json.dumps(self.rng.bit_generator.state)), **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> TrackState:
+        with np.load(path, allow_pickle=False) as data:
+            rng = np.random.default_rng()
+            rng.bit_generator.state = json.loads(str(data["rng"]))
+            outputs = {k: list(data[f"output_{k}"]) for k in OUTPUTS}
+            return cls(int(data["done"]), data["particles"].copy(),
+                       data["previous_best"].copy(), data["last_good"].copy(), rng,
+                       list(data["history"]), outputs, [int(v) for v in data["recoveries"]])
 
 
 class Tracker:
@@ -139,46 +182,63 @@ class Tracker:
                 particles = particles[resample(weights, "systematic", rng)]
         return particles, weights, best
 
-    def track(self, session, initial_state: np.ndarray, frames: range | None = None,
-              progress: bool = True) -> TrackResult:
-        """Track ``frames`` of ``session`` (all by default) from ``initial_state``, the pose
-        of the first of them."""
-        s = self.settings
-        frames = range(session.n_frames) if frames is None else frames
-        if len(frames) == 0:
-            raise InputError("no frame to track")
+    def start(self, initial_state: np.ndarray, fps: float) -> TrackState:
+        """The tracker's state before the first frame: particles round ``initial_state``."""
         initial_state = np.asarray(initial_state, dtype=float)
         if initial_state.shape != (self.skeleton.layout.size,):
             raise InputError(f"the initial state must have {self.skeleton.layout.size} values, "
                              f"got shape {initial_state.shape}")
-        rng = np.random.default_rng(s.seed)
-        motion = self._motion(session.fps)
-        particles = motion.start(initial_state, s.n_particles, rng, spread=0.5)
+        rng = np.random.default_rng(self.settings.seed)
+        motion = self._motion(fps)
+        particles = motion.start(initial_state, self.settings.n_particles, rng, spread=0.5)
         particles[0] = motion.start(initial_state, 1, rng, spread=0.0)[0]
-        previous_best = particles[0]
-        out = {k: [] for k in ("states", "best", "log_likelihood", "ess", "spread")}
-        recoveries, history = [], []
-        iterator = frames
+        return TrackState(done=0, particles=particles, previous_best=particles[0].copy(),
+                          last_good=initial_state.copy(), rng=rng)
+
+    def track(self, session, initial_state: np.ndarray | None = None,
+              frames: range | None = None, progress: bool = True,
+              resume: TrackState | None = None,
+              on_frame: Callable[[TrackState], None] | None = None) -> TrackResult:
+        """Track ``frames`` of ``session`` (all by default) from ``initial_state``, the pose
+        of the first of them — or carry on from ``resume`` (a saved :class:`TrackState`).
+        ``on_frame(state)`` runs after every frame (to save checkpoints, say)."""
+        s = self.settings
+        frames = range(session.n_frames) if frames is None else frames
+        if len(frames) == 0:
+            raise InputError("no frame to track")
+        motion = self._motion(session.fps)
+        if resume is None:
+            if initial_state is None:
+                raise InputError("the tracker needs an initial state or a state to resume")
+            resume = self.start(initial_state, session.fps)
+        state, rng = resume, resume.rng
+        if state.done > len(frames):
+            raise InputError(f"the saved state has {state.done} frames, more than the "
+                             f"{len(frames)} asked for")
+        iterator = frames[state.done:]
         if progress:
             from tqdm import tqdm
 
-            iterator = tqdm(frames, desc=f"tracking ({s.strategy})", unit="frame")
-        last_good = initial_state
-        for index, t in enumerate(iterator):
+            iterator = tqdm(iterator, desc=f"tracking ({s.strategy})", unit="frame",
+                            initial=state.done, total=len(frames))
+        for t in iterator:
             observation = observe(session, t)
+            particles = state.particles
             move = None
-            if index > 0:
+            if state.done > 0:
                 if s.strategy == "hierarchical":
                     def move(x):
                         return motion.step(rng, x)
                 else:
                     particles = motion.step(rng, particles)
-                particles[0] = previous_best  # the last frame's best pose, kept as a candidate
+                particles[0] = state.previous_best  # last frame's best, kept as a candidate
             moved = particles
             particles, weights, best = self._search(moved, motion, observation, rng, move=move)
             best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                            observation)[0])
+            history = state.history
             if len(history) >= 5 and best_ll < np.median(history[-20:]) - RECOVERY_DROP:
+                last_good = state.last_good
                 start = motion.start(last_good, s.n_particles, rng, spread=3.0)
                 if motion.state_size > len(last_good):  # keep the velocities
                     start[:, len(last_good):] = moved[:, len(last_good):]
@@ -186,7 +246,7 @@ class Tracker:
                                                         noise_scale=3.0, layer_scale=2)
                 best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                                observation)[0])
-                recoveries.append(int(t))
+                state.recoveries.append(int(t))
             history.append(best_ll)
             poses = motion.pose(particles)
             mean = weights @ poses
@@ -194,18 +254,23 @@ class Tracker:
             centre = np.einsum("n,njc->jc", weights, joints)
             spread = np.sqrt(np.einsum("n,nj->j", weights,
                                        np.sum((joints - centre) ** 2, axis=-1))) * 1000.0
+            out = state.outputs
             out["states"].append(mean)
             out["best"].append(motion.pose(best[None])[0])
             out["log_likelihood"].append(
                 float(self.likelihood.log_likelihood(mean[None], observation)[0]))
             out["ess"].append(float(1.0 / (weights @ weights)))
             out["spread"].append(spread)
-            last_good = mean
-            previous_best = best
-            particles = particles[resample(weights, "systematic", rng)]
+            state.last_good, state.previous_best = mean, best
+            state.particles = particles[resample(weights, "systematic", rng)]
+            state.done += 1
+            if on_frame is not None:
+                on_frame(state)
+        out = state.outputs
         states = np.array(out["states"])
-        return TrackResult(frames=np.array(list(frames)), states=states, best=np.array(out["best"]),
+        return TrackResult(frames=np.array(list(frames)), states=states,
+                           best=np.array(out["best"]),
                            joints=self.skeleton.joint_positions(states),
                            log_likelihood=np.array(out["log_likelihood"]),
                            ess=np.array(out["ess"]), spread_mm=np.array(out["spread"]),
-                           recoveries=recoveries, settings=asdict(s))
+                           recoveries=list(state.recoveries), settings=asdict(s))
