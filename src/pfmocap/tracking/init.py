@@ -113,10 +113,14 @@ def triangulate_mask_centres(session, observation) -> np.ndarray:
     return np.linalg.solve(A, b)
 
 
-def silhouette_height(session, observation, centre: np.ndarray) -> float:
-    """The subject's height (m) seen by the masks: in every camera, the ray through the top
-    of the mask meets the vertical line through ``centre`` at the top of the head (the
-    feet stand on z = 0); the median over the cameras."""
+STEEP_VIEW = 0.6  # |vertical component| of a ray beyond which the mask's top is not the head
+
+
+def silhouette_height(session, observation, centre: np.ndarray) -> float | None:
+    """The subject's height (m) seen by the masks: in every camera that sees the subject
+    from the side, the ray through the top of the mask meets the vertical line through
+    ``centre`` at the top of the head (the feet stand on z = 0); the median over those
+    cameras, or None when every camera looks steeply down (as from a ceiling)."""
     tops = []
     for camera, mask in zip(session.cameras, observation.masks, strict=True):
         if mask is None or not mask.any():
@@ -126,14 +130,11 @@ def silhouette_height(session, observation, centre: np.ndarray) -> float:
         xs = np.flatnonzero(mask[top])
         origin, direction = camera.ray(np.array([xs.mean(), top - 0.5]))
         horizontal = direction[:2]
-        if np.linalg.norm(horizontal) < 1e-6:
-            continue  # looking straight down: no height from this camera
+        if abs(direction[2]) > STEEP_VIEW:
+            continue  # from above, the top of the mask is not the top of the head
         along = (centre[:2] - origin[:2]) @ horizontal / (horizontal @ horizontal)
         tops.append(origin[2] + along * direction[2])
-    if not tops:
-        raise InputError(f"{session.path}: no mask to measure the subject's height in frame "
-                         f"{observation.t}")
-    return float(np.median(tops))
+    return float(np.median(tops)) if tops else None
 
 
 def shape_for_height(model, height: float) -> np.ndarray:
@@ -272,8 +273,9 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     # 1. where: the mask centroids' triangulation; how tall: the masks' tops
     first = frames[0]
     centre = triangulate_mask_centres(session, observations[first])
-    if estimate_shape:
-        height = silhouette_height(session, observations[first], centre)
+    height = silhouette_height(session, observations[first], centre) if estimate_shape \
+        else None
+    if height is not None:
         beta = shape_for_height(model, height)
         report(f"measured a height of {height:.3f} m")
     likelihood = likelihood_for(beta)
