@@ -22,7 +22,41 @@ def build_parser() -> argparse.ArgumentParser:
     _add_init(commands)
     _add_track(commands)
     _add_eval(commands)
+    _add_export(commands)
     return parser
+
+
+def _add_export(commands) -> None:
+    from pfmocap.io.exports import FORMATS
+
+    export = commands.add_parser("export", help="write a result for other tools",
+                                 description="Export a tracked result as BVH, C3D, OpenSim "
+                                             "TRC/MOT, JSON or NPZ.")
+    export.add_argument("result")
+    export.add_argument("--format", required=True, choices=FORMATS)
+    export.add_argument("--out", default=None, help="file to write (default RESULT/motion.EXT)")
+    export.add_argument("--fps", type=float, default=None,
+                        help="frame rate, if the result does not record it")
+    export.set_defaults(handler=_run_export)
+
+
+def _run_export(args) -> int:
+    from pathlib import Path
+
+    from pfmocap.body import load_body_model
+    from pfmocap.errors import InputError
+    from pfmocap.io.exports import export
+    from pfmocap.io.results import read_result
+
+    saved = read_result(args.result)
+    fps = args.fps or saved.settings.get("fps")
+    if not fps:
+        raise InputError(f"{args.result} records no frame rate: pass --fps")
+    model = load_body_model(str(saved.arrays["model"]))
+    skeleton = model.skeleton_for(saved.arrays["shape"])
+    out = Path(args.out) if args.out else Path(args.result) / f"motion.{args.format}"
+    print(f"wrote {export(saved, skeleton, float(fps), args.format, out)}")
+    return 0
 
 
 def _add_init(commands) -> None:
@@ -154,7 +188,7 @@ def _run_track(args) -> int:
                         model.name, {"tracker": result.settings,
                                      "session": str(Path(args.session).resolve()),
                                      "subject": subject.to_json(),
-                                     "seconds": seconds,
+                                     "seconds": seconds, "fps": session.fps,
                                      "seconds_per_frame": seconds / len(frames)},
                         overwrite=args.overwrite)
     print(f"wrote {path}: {len(frames)} frames in {seconds:.1f} s "

@@ -1,0 +1,146 @@
+"""Exports of a tracked motion for the tools people already use.
+
+* BVH of the tracked skeleton: Y up and facing +z as BVH tools expect (so the
+  rest pose imports upright in Blender), metres, ZXY Euler channels, the root's
+  position absolute.
+* C3D (ezc3d) of the joint centres as points, millimetres, Z up.
+* OpenSim TRC of the joint centres as markers (mm, Y up) and a MOT of each
+  joint's local rotation as XYZ Euler angles in degrees.
+* JSON / NPZ of the states, joints, shape and per-frame diagnostics.
+
+Every file is written under a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.body.skeleton import Skeleton
+from pfmocap.geometry.rotations import matrix_to_euler
+from pfmocap.io.bvh import BvhClip, write_bvh
+from pfmocap.io.files import atomic_output, write_npz
+
+FORMATS = ("bvh", "c3d", "trc", "mot", "json", "npz")
+#: ours (z up, facing −y) → BVH's (y up, facing +z): (x, y, z) ↦ (x, z, −y)
+Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def bvh_clip(skeleton: Skeleton, states: np.ndarray, fps: float) -> BvhClip:
+    """The tracked motion as a BVH clip of ``skeleton`` (its joints depth-first)."""
+    states = np.atleast_2d(states)
+    M = Z_UP_TO_Y_UP
+    local = skeleton.local_rotations(states)  # (T, J, 3, 3), our axes
+    in_bvh = np.einsum("ab,tjbc,dc->tjad", M, local, M)  # M R Mᵀ
+    positions = skeleton.joint_positions(states)[:, 0] @ M.T
+    columns = [positions]
+    channels = []
+    for j in range(skeleton.n_joints):
+        euler = np.degrees(matrix_to_euler(in_bvh[:, j], "ZXY"))
+        if j == 0:
+            channels.append(["Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation",
+                             "Yrotation"])
+        else:
+            channels.append(["Zrotation", "Xrotation", "Yrotation"])
+        columns.append(euler)
+    offsets = skeleton.offsets @ M.T
+    offsets[0] = 0.0
+    children = set(int(p) for p in skeleton.parents if p >= 0)
+    end_sites = [(j, offsets[j] * 0.3) for j in range(skeleton.n_joints) if j not in children]
+    return BvhClip(joint_names=list(skeleton.joint_names), parents=skeleton.parents.copy(),
+                   offsets=offsets, channels=channels, motion=np.hstack(columns),
+                   frame_time=1.0 / fps, scale=1.0, up_axis="y", end_sites=end_sites)
+
+
+def write_trc(path: str | os.PathLike, joints: np.ndarray, names: list[str], fps: float) -> Path:
+    """OpenSim TRC: joint centres (T, J, 3) metres → markers in mm, Y up."""
+    joints = np.asarray(joints) @ Z_UP_TO_Y_UP.T * 1000.0
+    T, J = joints.shape[:2]
+    path = Path(path)
+    lines = [f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+             "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+             "OrigDataStartFrame\tOrigNumFrames",
+             f"{fps:g}\t{fps:g}\t{T}\t{J}\tmm\t{fps:g}\t1\t{T}",
+             "Frame#\tTime\t" + "\t\t\t".join(names) + "\t\t",
+             "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, J + 1)), ""]
+    for t in range(T):
+        values = "\t".join(f"{v:.4f}" for v in joints[t].reshape(-1))
+        lines.append(f"{t + 1}\t{t / fps:.6f}\t{values}")
+    with atomic_output(path) as temporary:
+        temporary.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def write_mot(path: str | os.PathLike, skeleton: Skeleton, states: np.ndarray,
+              fps: float) -> Path:
+    """OpenSim MOT of joint angles: each joint's local rotation as XYZ Euler (degrees), and
+    the root's position (m)."""
+    states = np.atleast_2d(states)
+    local = skeleton.local_rotations(states)
+    columns, names = [np.arange(len(states)) / fps], ["time"]
+    root = skeleton.joint_positions(states)[:, 0]
+    for axis, k in zip("xyz", range(3), strict=True):
+        columns.append(root[:, k])
+        names.append(f"pelvis_t{axis}")
+    for j, joint in enumerate(skeleton.joint_names):
+        euler = np.degrees(matrix_to_euler(local[:, j], "XYZ"))
+        for axis, k in zip("xyz", range(3), strict=True):
+            columns.append(euler[:, k])
+            names.append(f"{joint}_r{axis}")
+    table = np.stack(columns, axis=1)
+    header = [Path(path).stem, "version=1", f"nRows={len(table)}", f"nColumns={len(names)}",
+              "inDegrees=yes", "endheader", "\t".join(names)]
+    rows = ["\t".join(f"{v:.6f}" for v in row) for row in table]
+    with atomic_output(path) as temporary:
+        temporary.write_text("\n".join(header + rows) + "\n")
+    return Path(path)
+
+
+def write_c3d(path: str | os.PathLike, joints: np.ndarray, names: list[str], fps: float) -> Path:
+    """C3D (ezc3d): the joint centres as points, mm, Z up."""
+    import ezc3d
+
+    joints = np.asarray(joints) * 1000.0
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [float(fps)]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = list(names)
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    points = np.ones((4, len(names), len(joints)))
+    points[:3] = np.transpose(joints, (2, 1, 0))
+    c3d["data"]["points"] = points
+    path = Path(path)
+    with atomic_output(path) as temporary:
+        c3d.write(str(temporary))
+    return path
+
+
+def write_json(path: str | os.PathLike, saved, fps: float) -> Path:
+    """The result's arrays (states, joints, shape, diagnostics) as JSON."""
+    data = {k: np.asarray(v).tolist() for k, v in saved.arrays.items()}
+    data["fps"] = fps
+    with atomic_output(path) as temporary:
+        temporary.write_text(json.dumps(data))
+    return Path(path)
+
+
+def export(saved, skeleton: Skeleton, fps: float, fmt: str, path: str | os.PathLike) -> Path:
+    """Write a saved result (:func:`pfmocap.io.results.read_result`) in format ``fmt``."""
+    from pfmocap.errors import InputError
+
+    if fmt not in FORMATS:
+        raise InputError(f"unknown export format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    states, joints, names = saved.arrays["states"], saved.joints, saved.joint_names
+    if fmt == "bvh":
+        return write_bvh(bvh_clip(skeleton, states, fps), path)
+    if fmt == "c3d":
+        return write_c3d(path, joints, names, fps)
+    if fmt == "trc":
+        return write_trc(path, joints, names, fps)
+    if fmt == "mot":
+        return write_mot(path, skeleton, states, fps)
+    if fmt == "json":
+        return write_json(path, saved, fps)
+    return write_npz(path, fps=np.array(fps), **saved.arrays)
