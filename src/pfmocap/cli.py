@@ -23,7 +23,69 @@ def build_parser() -> argparse.ArgumentParser:
     _add_track(commands)
     _add_eval(commands)
     _add_export(commands)
+    _add_render(commands)
     return parser
+
+
+def _add_render(commands) -> None:
+    render = commands.add_parser("render", help="draw a result over the session's pictures",
+                                 description="Overlay stills (and an MP4) of the tracked "
+                                             "model on every camera, and plots of the error "
+                                             "(with a truth), log-likelihood, ESS and spread.")
+    render.add_argument("result")
+    render.add_argument("session")
+    render.add_argument("--out", required=True, help="folder for the pictures")
+    render.add_argument("--stills", type=int, default=4, help="overlay stills (4)")
+    render.add_argument("--video", action="store_true", help="also an MP4 of every frame")
+    render.set_defaults(handler=_run_render)
+
+
+def _run_render(args) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from pfmocap.body import load_body_model
+    from pfmocap.evaluate import joint_errors_mm
+    from pfmocap.io.results import read_result
+    from pfmocap.io.session import load_session
+    from pfmocap.report.overlay import FOUND, TRUE, overlay_frame, write_mp4, write_png
+    from pfmocap.report.plots import plot_diagnostics
+
+    saved = read_result(args.result)
+    session = load_session(args.session)
+    model = load_body_model(str(saved.arrays["model"]))
+    shape, states, frames = saved.arrays["shape"], saved.arrays["states"], saved.arrays["frames"]
+    truth = session.truth
+    truth_model = load_body_model(str(truth["model"])) if truth is not None else None
+    out = Path(args.out)
+
+    def surfaces(k: int):
+        found = [(model.vertices(shape, states[k:k + 1])[0], model.faces, FOUND)]
+        if truth_model is not None:
+            t = int(frames[k])
+            found.append((truth_model.vertices(truth["shape"], truth["states"][t:t + 1])[0],
+                          truth_model.faces, TRUE))
+        return found
+
+    picks = np.unique(np.linspace(0, len(frames) - 1, max(args.stills, 1)).astype(int))
+    written = [write_png(out / f"overlay_{int(frames[k]):06d}.png",
+                         overlay_frame(session, int(frames[k]), surfaces(k))) for k in picks]
+    if args.video:
+        written.append(write_mp4(out / "overlay.mp4",
+                                 [overlay_frame(session, int(t), surfaces(k))
+                                  for k, t in enumerate(frames)], session.fps))
+    errors = None
+    if truth is not None and [str(n) for n in truth["joint_names"]] == saved.joint_names:
+        errors = joint_errors_mm(saved.joints, truth["positions"][frames])
+    written.append(plot_diagnostics(out / "diagnostics.png", frames,
+                                    saved.arrays["log_likelihood"], saved.arrays["ess"],
+                                    saved.arrays["spread_mm"],
+                                    saved.settings.get("tracker", {}).get("n_particles"),
+                                    errors, saved.joint_names))
+    for path in written:
+        print(f"wrote {path}")
+    return 0
 
 
 def _add_export(commands) -> None:

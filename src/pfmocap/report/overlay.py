@@ -1,0 +1,65 @@
+"""The tracked model drawn over every camera's picture: its silhouette's outline (and the
+true body's, when the session has its truth), as PNG stills or an MP4 a camera."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from pfmocap.io.files import atomic_output
+from pfmocap.vision.raster import rasterise
+
+FOUND, TRUE = (0, 255, 255), (255, 200, 0)  # BGR: yellow for the result, cyan for the truth
+
+
+def outline(picture: np.ndarray, silhouette: np.ndarray, colour, thickness: int = 1) -> None:
+    contours, _ = cv2.findContours(silhouette.astype(np.uint8), cv2.RETR_EXTERNAL,
+                                   cv2.CHAIN_APPROX_NONE)
+    cv2.drawContours(picture, contours, -1, colour, thickness)
+
+
+def overlay_frame(session, t: int, surfaces: list[tuple[np.ndarray, np.ndarray, tuple]],
+                  scale: float = 0.5) -> np.ndarray:
+    """All cameras of frame ``t`` in a grid, each with the outlines of ``surfaces``
+    ((vertices (V, 3), faces, BGR colour) …), scaled by ``scale``."""
+    tiles = []
+    for c, camera in enumerate(session.cameras):
+        picture = session.frame(t, c)
+        if picture.ndim == 2:
+            picture = cv2.cvtColor(picture, cv2.COLOR_GRAY2BGR)
+        picture = picture.copy()
+        for vertices, faces, colour in surfaces:
+            outline(picture, rasterise(camera.project(vertices), faces, camera.size), colour, 2)
+        cv2.putText(picture, f"{camera.name}  frame {t}", (10, 24), cv2.FONT_HERSHEY_SIMPLEX,
+                    0.7, (255, 255, 255), 2)
+        tiles.append(cv2.resize(picture, None, fx=scale, fy=scale,
+                                interpolation=cv2.INTER_AREA))
+    columns = 2 if len(tiles) > 1 else 1
+    while len(tiles) % columns:
+        tiles.append(np.zeros_like(tiles[0]))
+    rows = [np.hstack(tiles[i:i + columns]) for i in range(0, len(tiles), columns)]
+    return np.vstack(rows)
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
+    path = Path(path)
+    with atomic_output(path) as temporary:  # the temporary name keeps the .png suffix
+        if not cv2.imwrite(str(temporary), image):
+            raise OSError(f"could not write {path}")
+    return path
+
+
+def write_mp4(path: str | os.PathLike, frames: list[np.ndarray], fps: float) -> Path:
+    """An MP4 (OpenCV's mp4v codec) of equally sized BGR frames."""
+    path = Path(path)
+    height, width = frames[0].shape[:2]
+    with atomic_output(path) as temporary:  # the temporary name keeps the .mp4 suffix
+        writer = cv2.VideoWriter(str(temporary), cv2.VideoWriter_fourcc(*"mp4v"), fps,
+                                 (width, height))
+        for frame in frames:
+            writer.write(frame)
+        writer.release()
+    return path

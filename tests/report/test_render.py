@@ -1,0 +1,37 @@
+"""pfmocap render: overlays on every camera and the diagnostic plots."""
+
+import cv2
+import numpy as np
+
+from pfmocap import cli
+from pfmocap.body import load_body_model
+from pfmocap.io.results import write_result
+from pfmocap.report.overlay import FOUND, TRUE
+from pfmocap.tracking.tracker import TrackResult
+
+
+def test_render_draws_the_result_and_the_truth(synthetic_session, tmp_path):
+    session = synthetic_session(frames=slice(0, 24), fps=30, noise="clean", seed=6)
+    truth = session.truth
+    model = load_body_model("pca")
+    states = truth["states"].copy()
+    states[:, 0] += 0.05  # the "result": the truth moved 5 cm, so both outlines show
+    skeleton = model.skeleton_for(truth["shape"])
+    T, J = len(states), skeleton.n_joints
+    result = TrackResult(frames=np.arange(T), states=states, best=states,
+                         joints=skeleton.joint_positions(states),
+                         log_likelihood=-np.arange(T, dtype=float), ess=np.full(T, 50.0),
+                         spread_mm=np.ones((T, J)))
+    path = write_result(tmp_path / "result", result, truth["shape"], skeleton.joint_names,
+                        "pca", {"fps": session.fps, "tracker": {"n_particles": 100}})
+    out = tmp_path / "pictures"
+    assert cli.main(["render", str(path), str(session.path), "--out", str(out), "--stills",
+                     "2", "--video"]) == 0
+    stills = sorted(out.glob("overlay_*.png"))
+    assert len(stills) == 2 and (out / "overlay.mp4").stat().st_size > 1000
+    image = cv2.imread(str(stills[0]))
+    assert image.shape[0] > 200 and image.shape[1] > 300
+    for colour in (FOUND, TRUE):
+        assert np.all(image == colour, axis=-1).sum() > 50
+    plot = cv2.imread(str(out / "diagnostics.png"))
+    assert plot is not None and plot.std() > 10
