@@ -24,7 +24,60 @@ def build_parser() -> argparse.ArgumentParser:
     _add_eval(commands)
     _add_export(commands)
     _add_render(commands)
+    _add_report(commands)
     return parser
+
+
+def _add_report(commands) -> None:
+    report = commands.add_parser("report", help="a self-contained report.html of a result",
+                                 description="The summary, the plots, overlay stills and an "
+                                             "interactive 3D view of the motion in one HTML "
+                                             "file that needs no network.")
+    report.add_argument("result")
+    report.add_argument("session")
+    report.add_argument("--out", default=None, help="the page (default RESULT/report.html)")
+    report.set_defaults(handler=_run_report)
+
+
+def _run_report(args) -> int:
+    import tempfile
+    from pathlib import Path
+
+    from pfmocap.evaluate import motion_errors
+    from pfmocap.io.results import read_result
+    from pfmocap.io.session import load_session
+    from pfmocap.report.html import motion_figure, write_report
+
+    saved = read_result(args.result)
+    session = load_session(args.session)
+    settings = saved.settings
+    tracker = settings.get("tracker", {})
+    frames = saved.arrays["frames"]
+    summary = {"session": session.path, "frames": len(frames),
+               "strategy": tracker.get("strategy", "?"),
+               "particles × layers": f"{tracker.get('n_particles', '?')} × "
+                                     f"{tracker.get('n_layers', '?')}",
+               "seconds a frame": f"{settings.get('seconds_per_frame', float('nan')):.2f}",
+               "recoveries": len(saved.arrays.get("recoveries", []))}
+    truth_joints = None
+    truth = session.truth
+    if truth is not None and [str(n) for n in truth["joint_names"]] == saved.joint_names:
+        truth_joints = truth["positions"][frames]
+        errors = motion_errors(saved.joints, truth_joints, saved.joint_names)
+        summary.update({"MPJPE (mm)": f"{errors['mpjpe_mm']:.1f}",
+                        "PA-MPJPE (mm)": f"{errors['pa_mpjpe_mm']:.1f}",
+                        "frames over 100 mm": errors["frames_over_100mm"]})
+    with tempfile.TemporaryDirectory() as folder:
+        pictures = _render_pictures(saved, session, Path(folder), 2, False)
+        from pfmocap.body import load_body_model
+
+        parents = load_body_model(str(saved.arrays["model"])).skeleton.parents
+        figure = motion_figure(saved.joints, parents, session.fps, truth_joints)
+        out = Path(args.out) if args.out else Path(args.result) / "report.html"
+        path = write_report(out, f"pfmocap result: {Path(args.result).name}", summary,
+                            [p for p in pictures if p.suffix == ".png"], figure)
+    print(f"wrote {path}")
+    return 0
 
 
 def _add_render(commands) -> None:
@@ -40,25 +93,20 @@ def _add_render(commands) -> None:
     render.set_defaults(handler=_run_render)
 
 
-def _run_render(args) -> int:
-    from pathlib import Path
+def _render_pictures(saved, session, out, stills: int, video: bool) -> list:
+    """Overlay stills (and an MP4) and the diagnostics plot of a result, into ``out``."""
 
     import numpy as np
 
     from pfmocap.body import load_body_model
     from pfmocap.evaluate import joint_errors_mm
-    from pfmocap.io.results import read_result
-    from pfmocap.io.session import load_session
     from pfmocap.report.overlay import FOUND, TRUE, overlay_frame, write_mp4, write_png
     from pfmocap.report.plots import plot_diagnostics
 
-    saved = read_result(args.result)
-    session = load_session(args.session)
     model = load_body_model(str(saved.arrays["model"]))
     shape, states, frames = saved.arrays["shape"], saved.arrays["states"], saved.arrays["frames"]
     truth = session.truth
     truth_model = load_body_model(str(truth["model"])) if truth is not None else None
-    out = Path(args.out)
 
     def surfaces(k: int):
         found = [(model.vertices(shape, states[k:k + 1])[0], model.faces, FOUND)]
@@ -68,10 +116,10 @@ def _run_render(args) -> int:
                           truth_model.faces, TRUE))
         return found
 
-    picks = np.unique(np.linspace(0, len(frames) - 1, max(args.stills, 1)).astype(int))
+    picks = np.unique(np.linspace(0, len(frames) - 1, max(stills, 1)).astype(int))
     written = [write_png(out / f"overlay_{int(frames[k]):06d}.png",
                          overlay_frame(session, int(frames[k]), surfaces(k))) for k in picks]
-    if args.video:
+    if video:
         written.append(write_mp4(out / "overlay.mp4",
                                  [overlay_frame(session, int(t), surfaces(k))
                                   for k, t in enumerate(frames)], session.fps))
@@ -83,6 +131,17 @@ def _run_render(args) -> int:
                                     saved.arrays["spread_mm"],
                                     saved.settings.get("tracker", {}).get("n_particles"),
                                     errors, saved.joint_names))
+    return written
+
+
+def _run_render(args) -> int:
+    from pathlib import Path
+
+    from pfmocap.io.results import read_result
+    from pfmocap.io.session import load_session
+
+    written = _render_pictures(read_result(args.result), load_session(args.session),
+                               Path(args.out), args.stills, args.video)
     for path in written:
         print(f"wrote {path}")
     return 0

@@ -1,0 +1,98 @@
+"""report.html: one self-contained page per result — the summary, the plots, overlay
+stills and an interactive 3D view of the motion (plotly, its JavaScript embedded: nothing
+is fetched from the network)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.io.files import atomic_output
+
+
+def _data_uri(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def motion_figure(joints: np.ndarray, parents: np.ndarray, fps: float, truth=None):
+    """A plotly figure that plays the skeleton's motion (and the truth's, if given)."""
+    import plotly.graph_objects as go
+
+    def bones(frame: np.ndarray):
+        xs, ys, zs = [], [], []
+        for j, p in enumerate(parents):
+            if p >= 0:
+                for coordinate, values in ((xs, 0), (ys, 1), (zs, 2)):
+                    coordinate += [frame[p, values], frame[j, values], None]
+        return xs, ys, zs
+
+    def traces(t: int):
+        out = []
+        for positions, name, colour in ((joints, "tracked", "#d4a000"),
+                                        (truth, "truth", "#1f9fd4")):
+            if positions is None:
+                continue
+            x, y, z = bones(positions[t])
+            out.append(go.Scatter3d(x=x, y=y, z=z, mode="lines+markers", name=name,
+                                    line={"color": colour, "width": 5},
+                                    marker={"size": 2, "color": colour}))
+        return out
+
+    frames = [go.Frame(data=traces(t), name=str(t)) for t in range(len(joints))]
+    everything = joints if truth is None else np.concatenate([joints, truth], axis=1)
+    low, high = everything.reshape(-1, 3).min(axis=0), everything.reshape(-1, 3).max(axis=0)
+    centre, half = (low + high) / 2, max((high - low).max() / 2, 1.0)
+    axis = {k: {"range": [centre[i] - half, centre[i] + half], "title": k}
+            for i, k in enumerate("xyz")}
+    duration = 1000.0 / fps
+    figure = go.Figure(
+        data=traces(0), frames=frames,
+        layout=go.Layout(
+            height=560, margin={"l": 0, "r": 0, "t": 30, "b": 0},
+            scene={"xaxis": axis["x"], "yaxis": axis["y"], "zaxis": axis["z"],
+                   "aspectmode": "cube"},
+            updatemenus=[{"type": "buttons", "showactive": False, "buttons": [
+                {"label": "play", "method": "animate",
+                 "args": [None, {"frame": {"duration": duration, "redraw": True},
+                                 "fromcurrent": True}]},
+                {"label": "pause", "method": "animate",
+                 "args": [[None], {"frame": {"duration": 0}, "mode": "immediate"}]}]}],
+            sliders=[{"steps": [{"label": str(t), "method": "animate",
+                                 "args": [[str(t)], {"mode": "immediate",
+                                                     "frame": {"duration": 0,
+                                                               "redraw": True}}]}
+                                for t in range(len(joints))]}]))
+    return figure
+
+
+def write_report(path: str | os.PathLike, title: str, summary: dict, pictures: list[Path],
+                 figure) -> Path:
+    """Write the page: a summary table, the pictures (embedded), the 3D figure."""
+    rows = "\n".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(str(v))}</td></tr>"
+                     for k, v in summary.items())
+    images = "\n".join(f'<figure><img src="{_data_uri(p)}" alt="{html.escape(p.name)}">'
+                       f"<figcaption>{html.escape(p.name)}</figcaption></figure>"
+                       for p in pictures)
+    view = figure.to_html(full_html=False, include_plotlyjs=True, div_id="motion",
+                          auto_play=False)
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
+<style>
+body {{ font-family: sans-serif; margin: 2em; max-width: 1100px; }}
+table {{ border-collapse: collapse; }} th, td {{ padding: 0.2em 1em; text-align: left; }}
+th {{ background: #eee; }} img {{ max-width: 100%; }} figure {{ margin: 1em 0; }}
+</style></head><body>
+<h1>{html.escape(title)}</h1>
+<h2>Summary</h2><table>{rows}</table>
+<h2>Motion</h2>{view}
+<h2>Pictures</h2>{images}
+</body></html>
+"""
+    path = Path(path)
+    with atomic_output(path) as temporary:
+        temporary.write_text(page, encoding="utf-8")
+    return path
