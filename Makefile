@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame lint clean
+.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame demo lint clean
 
 install: $(STAMP)
 
@@ -22,6 +22,9 @@ install-bench: $(VENV)/.bench-installed
 
 test: install
 	$(PY) -m pytest
+
+demo: install  # the whole system on shipped data, in a few minutes: see demo/report.html
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --out demo --overwrite
 
 test-all: install
 	$(PY) -m pytest -m ''

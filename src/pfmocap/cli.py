@@ -25,7 +25,29 @@ def build_parser() -> argparse.ArgumentParser:
     _add_export(commands)
     _add_render(commands)
     _add_report(commands)
+    _add_demo(commands)
     return parser
+
+
+def _add_demo(commands) -> None:
+    demo = commands.add_parser("demo", help="the whole system on shipped data",
+                               description="Render a shipped CMU clip into a session, "
+                                           "initialise, track, evaluate, export, render and "
+                                           "report, in a few minutes.")
+    demo.add_argument("--out", default="demo", help="the folder for everything (demo)")
+    demo.add_argument("--seconds", type=float, default=2.5, help="of the clip (2.5)")
+    demo.add_argument("--particles", type=int, default=300)
+    demo.add_argument("--layers", type=int, default=5)
+    demo.add_argument("--overwrite", action="store_true")
+    demo.set_defaults(handler=_run_demo)
+
+
+def _run_demo(args) -> int:
+    from pfmocap.demo import run_demo
+
+    run_demo(args.out, seconds=args.seconds, particles=args.particles, layers=args.layers,
+             overwrite=args.overwrite)
+    return 0
 
 
 def _add_report(commands) -> None:
