@@ -11,7 +11,8 @@ def test_a_short_demo_leaves_every_output(tmp_path, capsys):
                      "--layers", "2"]) == 0
     for name in ("session/session.toml", "session/truth.npz", "result/tracking.npz",
                  "result/subject.json", "exports/motion.bvh", "exports/motion.c3d",
-                 "exports/motion.trc", "exports/motion.json", "report.html"):
+                 "exports/motion.trc", "exports/motion.json", "exports/motion.glb",
+                 "report.html"):
         assert (out / name).is_file(), name
     printed = capsys.readouterr().out
     summary = json.loads(printed[printed.index("{"):])

@@ -174,7 +174,7 @@ def _add_export(commands) -> None:
 
     export = commands.add_parser("export", help="write a result for other tools",
                                  description="Export a tracked result as BVH, C3D, OpenSim "
-                                             "TRC/MOT, JSON or NPZ.")
+                                             "TRC/MOT, JSON, NPZ or an animated GLB.")
     export.add_argument("result")
     export.add_argument("--format", required=True, choices=FORMATS)
     export.add_argument("--out", default=None, help="file to write (default RESULT/motion.EXT)")
@@ -198,7 +198,7 @@ def _run_export(args) -> int:
     model = load_body_model(str(saved.arrays["model"]))
     skeleton = model.skeleton_for(saved.arrays["shape"])
     out = Path(args.out) if args.out else Path(args.result) / f"motion.{args.format}"
-    print(f"wrote {export(saved, skeleton, float(fps), args.format, out)}")
+    print(f"wrote {export(saved, skeleton, float(fps), args.format, out, model)}")
     return 0
 
 

@@ -4,7 +4,7 @@ A CMU clip (131_01, with CMU's acknowledgement in ``pfmocap/data``) is rendered 
 4-camera ``realistic`` session, the subject is initialised automatically, tracked,
 evaluated against the truth, exported, rendered, and summed up in ``report.html``:
 
-    OUT/session/   OUT/result/   OUT/exports/motion.{bvh,c3d,trc,json}   OUT/report.html
+    OUT/session/   OUT/result/   OUT/exports/motion.{bvh,c3d,trc,json,glb}   OUT/report.html
 """
 
 from __future__ import annotations
@@ -65,8 +65,8 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     errors = motion_errors(result.joints, truth["positions"], model.skeleton.joint_names)
     saved = read_result(out / "result")
     skeleton = model.skeleton_for(subject.shape)
-    for fmt in ("bvh", "c3d", "trc", "json"):
-        export(saved, skeleton, session.fps, fmt, out / "exports" / f"motion.{fmt}")
+    for fmt in ("bvh", "c3d", "trc", "json", "glb"):
+        export(saved, skeleton, session.fps, fmt, out / "exports" / f"motion.{fmt}", model)
     print("5/6 rendering overlays and plots …", flush=True)
     from pfmocap import cli
 

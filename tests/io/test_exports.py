@@ -80,3 +80,4 @@ def test_trc_mot_json_npz(saved, tmp_path):
     np.testing.assert_allclose(data["states"], result.arrays["states"])
     with np.load(export(saved, "npz", tmp_path)) as npz:
         np.testing.assert_allclose(npz["joints"], result.joints)
+    assert export(saved, "glb", tmp_path).stat().st_size > 100_000  # checked in test_gltf

@@ -7,6 +7,7 @@
 * OpenSim TRC of the joint centres as markers (mm, Y up) and a MOT of each
   joint's local rotation as XYZ Euler angles in degrees.
 * JSON / NPZ of the states, joints, shape and per-frame diagnostics.
+* GLB of the animated, skinned subject (:mod:`pfmocap.io.gltf`).
 
 Every file is written under a temporary name and renamed when complete.
 """
@@ -24,7 +25,7 @@ from pfmocap.geometry.rotations import matrix_to_euler
 from pfmocap.io.bvh import BvhClip, write_bvh
 from pfmocap.io.files import atomic_output, write_npz
 
-FORMATS = ("bvh", "c3d", "trc", "mot", "json", "npz")
+FORMATS = ("bvh", "c3d", "trc", "mot", "json", "npz", "glb")
 #: ours (z up, facing −y) → BVH's (y up, facing +z): (x, y, z) ↦ (x, z, −y)
 Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -126,8 +127,10 @@ def write_json(path: str | os.PathLike, saved, fps: float) -> Path:
     return Path(path)
 
 
-def export(saved, skeleton: Skeleton, fps: float, fmt: str, path: str | os.PathLike) -> Path:
-    """Write a saved result (:func:`pfmocap.io.results.read_result`) in format ``fmt``."""
+def export(saved, skeleton: Skeleton, fps: float, fmt: str, path: str | os.PathLike,
+           model=None) -> Path:
+    """Write a saved result (:func:`pfmocap.io.results.read_result`) in format ``fmt``
+    (``model``, the body model, is needed for "glb")."""
     from pfmocap.errors import InputError
 
     if fmt not in FORMATS:
@@ -143,4 +146,10 @@ def export(saved, skeleton: Skeleton, fps: float, fmt: str, path: str | os.PathL
         return write_mot(path, skeleton, states, fps)
     if fmt == "json":
         return write_json(path, saved, fps)
+    if fmt == "glb":
+        from pfmocap.io.gltf import write_glb
+
+        if model is None or not hasattr(model, "skin_weights"):
+            raise InputError("the GLB export needs the skinned (pca) body model")
+        return write_glb(path, model, saved.arrays["shape"], states, fps)
     return write_npz(path, fps=np.array(fps), **saved.arrays)
