@@ -146,8 +146,17 @@ def _render_pictures(saved, session, out, stills: int, video: bool) -> list:
                                  [overlay_frame(session, int(t), surfaces(k))
                                   for k, t in enumerate(frames)], session.fps))
     errors = None
+    truth_joints = None
     if truth is not None and [str(n) for n in truth["joint_names"]] == saved.joint_names:
-        errors = joint_errors_mm(saved.joints, truth["positions"][frames])
+        truth_joints = truth["positions"][frames]
+        errors = joint_errors_mm(saved.joints, truth_joints)
+    from pfmocap.io.files import atomic_output
+    from pfmocap.report.html import motion_figure
+
+    figure = motion_figure(saved.joints, model.skeleton.parents, session.fps, truth_joints)
+    with atomic_output(out / "skeleton3d.html") as temporary:  # the 3D skeleton animation
+        figure.write_html(str(temporary), include_plotlyjs=True, full_html=True)
+    written.append(out / "skeleton3d.html")
     written.append(plot_diagnostics(out / "diagnostics.png", frames,
                                     saved.arrays["log_likelihood"], saved.arrays["ess"],
                                     saved.arrays["spread_mm"],

@@ -33,5 +33,7 @@ def test_render_draws_the_result_and_the_truth(synthetic_session, tmp_path):
     assert image.shape[0] > 200 and image.shape[1] > 300
     for colour in (FOUND, TRUE):
         assert np.all(image == colour, axis=-1).sum() > 50
+    animation = (out / "skeleton3d.html").read_text()
+    assert "<script src" not in animation and "Plotly" in animation
     plot = cv2.imread(str(out / "diagnostics.png"))
     assert plot is not None and plot.std() > 10
