@@ -81,10 +81,8 @@ def _run_report(args) -> int:
                                      f"{tracker.get('n_layers', '?')}",
                "seconds a frame": f"{settings.get('seconds_per_frame', float('nan')):.2f}",
                "recoveries": len(saved.arrays.get("recoveries", []))}
-    truth_joints = None
-    truth = session.truth
-    if truth is not None and [str(n) for n in truth["joint_names"]] == saved.joint_names:
-        truth_joints = truth["positions"][frames]
+    truth_joints = _truth_joints(saved, session.truth)
+    if truth_joints is not None:
         errors = motion_errors(saved.joints, truth_joints, saved.joint_names)
         summary.update({"MPJPE (mm)": f"{errors['mpjpe_mm']:.1f}",
                         "PA-MPJPE (mm)": f"{errors['pa_mpjpe_mm']:.1f}",
@@ -145,11 +143,8 @@ def _render_pictures(saved, session, out, stills: int, video: bool) -> list:
         written.append(write_mp4(out / "overlay.mp4",
                                  [overlay_frame(session, int(t), surfaces(k))
                                   for k, t in enumerate(frames)], session.fps))
-    errors = None
-    truth_joints = None
-    if truth is not None and [str(n) for n in truth["joint_names"]] == saved.joint_names:
-        truth_joints = truth["positions"][frames]
-        errors = joint_errors_mm(saved.joints, truth_joints)
+    truth_joints = _truth_joints(saved, truth)
+    errors = None if truth_joints is None else joint_errors_mm(saved.joints, truth_joints)
     from pfmocap.io.files import atomic_output
     from pfmocap.report.html import motion_figure
 
@@ -209,6 +204,14 @@ def _run_export(args) -> int:
     out = Path(args.out) if args.out else Path(args.result) / f"motion.{args.format}"
     print(f"wrote {export(saved, skeleton, float(fps), args.format, out, model)}")
     return 0
+
+
+def _truth_joints(saved, truth):
+    """The truth's joint positions at the result's frames, or None where the session has
+    no truth or names its joints differently."""
+    if truth is None or [str(n) for n in truth["joint_names"]] != saved.joint_names:
+        return None
+    return truth["positions"][saved.arrays["frames"]]
 
 
 def _add_init(commands) -> None:

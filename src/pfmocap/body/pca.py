@@ -50,6 +50,7 @@ class PcaBodyModel(BodyModel):
         self.offset_mean = data["offset_mean"].astype(np.float64)
         self.offset_components = data["offset_components"].astype(np.float64)
         self._last_points: tuple[bytes, np.ndarray] | None = None
+        self._last_rings: tuple | None = None
         self.proxy_vertices = data["proxy_vertices"].astype(np.int64)
         self.proxy_faces = data["proxy_faces"].astype(np.int64)
         self.template = standard(parameterisation)
@@ -143,7 +144,7 @@ class PcaBodyModel(BodyModel):
 
         beta = self.check_shape(beta)
         key = (beta.tobytes(), stations, directions)
-        if getattr(self, "_last_rings", None) is None or self._last_rings[0] != key:
+        if self._last_rings is None or self._last_rings[0] != key:
             needles = fit_needles((self.rest_vertices(beta), self.faces), self.skeleton_for(beta),
                                   self.owners, stations=stations, directions=directions)
             self._last_rings = (key, rings_from_needles(needles, needles.default_shape()))

@@ -254,6 +254,14 @@ class Skeleton:
         except ValueError:
             raise InputError(f"the skeleton has no joint {name!r}") from None
 
+    def dof_indices(self, joint_names) -> np.ndarray:
+        """Positions in the state vector (ascending) of the DOFs of the named joints that
+        this skeleton has."""
+        layout = self.layout
+        chosen = [np.arange(layout.slices[j].start, layout.slices[j].stop)
+                  for j in range(self.n_joints) if self.joint_names[j] in joint_names]
+        return np.concatenate(chosen) if chosen else np.zeros(0, dtype=int)
+
     def rest_state(self, n: int | None = None) -> np.ndarray:
         """The rest pose: zeros (D,), or (n, D)."""
         return np.zeros(self.layout.size if n is None else (n, self.layout.size))

@@ -175,6 +175,12 @@ class CameraRig(Sequence[Camera]):
     def names(self) -> list[str]:
         return [c.name for c in self.cameras]
 
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """K (C, 3, 3), distortion (C, 8), R (C, 3, 3), t (C, 3) and optical centres (C, 3)
+        of every camera, stacked for compiled kernels."""
+        return tuple(np.array([getattr(c, name) for c in self.cameras])
+                     for name in ("K", "distortion", "R", "t", "centre"))
+
     def project(self, points: np.ndarray) -> np.ndarray:
         """Pixels (..., C, P, 2) of world points (..., P, 3) in every camera."""
         return np.stack([c.project(points) for c in self.cameras], axis=-3)

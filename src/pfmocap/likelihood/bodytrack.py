@@ -289,11 +289,7 @@ class BodytrackLikelihood:
         self._skeleton = model.skeleton_for(self.beta)
         self._part_joints = np.array([model.skeleton.joint_index(joint)
                                       for joint, _, _ in PART_PLACEMENT])
-        self._Ks = np.array([c.K for c in cameras])
-        self._dists = np.array([c.distortion for c in cameras])
-        self._Rs = np.array([c.R for c in cameras])
-        self._ts = np.array([c.t for c in cameras])
-        self._eyes = np.array([c.centre for c in cameras])
+        self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
     def maps(self, observation: Observation) -> tuple[np.ndarray, np.ndarray]:
         """The frame's edge maps and 0/1 masks (C, H, W), computed once per observation."""

@@ -286,11 +286,7 @@ class SilhouetteEdgeLikelihood:
         self.chain = model.ring_chain(self.beta) if chain is None else chain
         self.skeleton = model.skeleton_for(self.beta)
         self._faces = quad_faces(self.chain.n_frusta)
-        self._eyes = np.array([c.centre for c in cameras])
-        self._Ks = np.array([c.K for c in cameras])
-        self._dists = np.array([c.distortion for c in cameras])
-        self._Rs = np.array([c.R for c in cameras])
-        self._ts = np.array([c.t for c in cameras])
+        self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
     def maps(self, observation: Observation) -> LevelMaps:
         if observation.n_cameras != len(self.cameras):

@@ -149,8 +149,9 @@ def make_subject(shape_seed: int, height: float | None, seed: int,
     clothing = clothing_offsets(model, beta, np.random.default_rng([seed, 11]))
     names = model.skeleton.joint_names
     colours = np.array([PART_COLOURS[JOINT_CLOTHES[n.split("_")[-1]]] for n in names])
-    owners = model.owners[model.faces]
-    face_labels = np.array([np.bincount(row, minlength=len(names)).argmax() for row in owners])
+    a, b, c = model.owners[model.faces].T  # each face's label: its corners' majority owner
+    face_labels = np.where((a == b) | (a == c), a, np.where(b == c, b, np.minimum(a, np.minimum(
+        b, c))))
     return Subject(model, beta, clothing, face_labels, colours)
 
 

@@ -203,13 +203,6 @@ def turned_round(skeleton, state: np.ndarray, heading: int) -> np.ndarray:
     return flipped
 
 
-def _dofs(skeleton, joints: tuple[str, ...]) -> np.ndarray:
-    layout = skeleton.layout
-    return np.concatenate([np.arange(layout.slices[j].start, layout.slices[j].stop)
-                           for j in range(skeleton.n_joints)
-                           if skeleton.joint_names[j] in joints])
-
-
 class _Search:
     """Annealing over chosen DOFs of one frame, the others fixed."""
 
@@ -290,7 +283,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
     def fit_limbs(search, state, coarse: bool) -> np.ndarray:
         for group in LIMBS:  # 3. each limb down the tree, arms first
-            dofs = _dofs(skeleton, group)
+            dofs = skeleton.dof_indices(group)
             wide = 0.6 if group[0].endswith("clavicle") else 0.4
             state = search.run(state, dofs, np.full(len(dofs), wide if coarse else 0.15),
                                restarts=3 if coarse else 1)
@@ -299,7 +292,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
     def fit_pose(like, observation, state, coarse: bool) -> np.ndarray:
         search = _Search(like, observation, rng, n_particles, n_layers)
-        torso = _dofs(skeleton, TORSO)
+        torso = skeleton.dof_indices(TORSO)
         if not coarse:
             state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
             return fit_limbs(search, state, coarse=False)

@@ -125,11 +125,7 @@ class Tracker:
         self.model, self.beta, self.likelihood = model, model.check_shape(beta), likelihood
         self.settings = settings
         self.skeleton = model.skeleton_for(self.beta)
-        layout = self.skeleton.layout
-        self.groups = [np.concatenate([np.arange(layout.slices[j].start, layout.slices[j].stop)
-                                       for j in range(self.skeleton.n_joints)
-                                       if self.skeleton.joint_names[j] in group])
-                       for group in GROUPS
+        self.groups = [self.skeleton.dof_indices(group) for group in GROUPS
                        if any(name in self.skeleton.joint_names for name in group)]
 
     def _motion(self, fps: float):
