@@ -9,9 +9,12 @@ from pfmocap.body.skeletons import BODYTRACK_ORDER
 from pfmocap.io.bodytrack import read_pose_parameters, read_poses
 from pfmocap.io.session import load_session
 from pfmocap.likelihood.bodytrack import (
+    EDGE_BITS,
+    MASK_SHIFT,
     BodytrackLikelihood,
     bodytrack_edge_map,
     log_likelihood_reference,
+    lookup_maps,
 )
 from pfmocap.vision.observation import observe
 
@@ -42,13 +45,24 @@ def test_edge_map_by_hand():
 def test_kernel_equals_the_plain_version(setup):
     likelihood, observation, reference, sigma = setup
     rng = np.random.default_rng(0)
-    states = reference + rng.normal(0.0, 1.0, (6, 31)) * sigma
+    states = reference + rng.normal(0.0, 1.0, (10, 31)) * sigma
     states[0] = reference
+    # parts leaving the pictures: the bounds-checked loops
+    states[6:10, :3] += [[1.5, 0.0, 0.0], [0.0, 1.5, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 1.2]]
     fast = likelihood.log_likelihood(states, observation)
     edges, masks = likelihood.maps(observation)
     plain = [log_likelihood_reference(likelihood.model, likelihood.beta, likelihood.cameras,
                                       list(edges), list(masks.astype(bool)), s) for s in states]
     np.testing.assert_allclose(fast, plain, rtol=1e-12, atol=1e-12)
+    assert len(set(np.round(fast, 6))) == len(fast)  # the shifted states do score differently
+
+
+def test_lookup_maps_pack_edge_cost_and_mask():
+    edges = np.array([[[0, 255], [100, 7]]], np.uint8)
+    masks = np.array([[[1, 0], [0, 1]]], np.uint8)
+    packed = lookup_maps(edges, masks)
+    np.testing.assert_array_equal(packed & EDGE_BITS, (255 - edges.astype(int)) ** 2)
+    np.testing.assert_array_equal(packed >> MASK_SHIFT, masks)
 
 
 def test_the_reference_pose_beats_nearly_all_perturbed_poses(setup):

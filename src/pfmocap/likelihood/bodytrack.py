@@ -18,8 +18,10 @@
   pictures.
 * log p(y | x) = −(edge error + silhouette error).
 
-Pixel lookups round as the reference does, int(v + 0.5) (truncation towards zero); sample
-k of a side of n steps is at start + k · (side / n).
+A part whose quadrilateral reaches more than FAR_OUT · (width + height) pixels out (one
+grazing the camera's plane; the reference would sample it for ever) counts as one behind
+the camera. Pixel lookups round as the reference does, int(v + 0.5) (truncation towards
+zero); sample k of a side of n steps is at start + k · (side / n).
 :func:`log_likelihood_reference` is the plain version; :class:`BodytrackLikelihood` runs
 a numba kernel over all particles, tested equal to it.
 """
@@ -40,6 +42,9 @@ BLUR_KERNEL = np.array([0.12149085090552, 0.14203719483447, 0.15599734045770,
                         0.12149085090552], dtype=np.float32)
 GRADIENT_THRESHOLD = 16.0
 EDGE_STEP, INSIDE_STEP_V, INSIDE_STEP_H = 5.0, 10.0, 10.0
+#: a quadrilateral reaching further out than this many (width + height) is scored as a part
+#: behind the camera: near the camera's plane projections explode, and so would the samples
+FAR_OUT = 4.0
 
 
 def bodytrack_edge_map(grey: np.ndarray) -> np.ndarray:
@@ -119,6 +124,8 @@ def log_likelihood_reference(model: PrimitiveBodyModel, beta: np.ndarray, camera
             p = camera.project(quad_corners(frame, part, camera.centre))
             if not np.all(np.isfinite(p)):
                 continue  # a part at or behind the camera: no samples
+            if np.abs(p).max() > FAR_OUT * (width + height):
+                continue  # grazing the camera's plane: scored as behind it
             ssd = 0
             for start, end in ((p[0], p[1]), (p[2], p[3])):
                 side = end - start
@@ -145,117 +152,139 @@ def log_likelihood_reference(model: PrimitiveBodyModel, beta: np.ndarray, camera
     return -(edge_error / max(edge_samples, 1) + inside_error / max(inside_samples, 1))
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _project(K, dist, R, t, x, y, z):
-    cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
-    cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
-    cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
-    if cz <= 1e-9:
+_FAST_MATH = {"nsz", "arcp", "contract", "afn", "reassoc"}  # NaN checks stay
+#: the lookup map packs each pixel's edge cost (255 − E)² into the low 20 bits and the
+#: mask bit above them: one 32-bit map per camera, one load per sample of either kind
+EDGE_BITS, MASK_SHIFT = 0xFFFFF, 20
+
+
+def lookup_maps(edge_maps: np.ndarray, masks: np.ndarray) -> np.ndarray:
+    """The kernel's packed int32 maps (C, H, W) from edge maps and 0/1 masks."""
+    cost = (255 - edge_maps.astype(np.int32)) ** 2
+    return np.ascontiguousarray(cost | (masks.astype(np.int32) << MASK_SHIFT))
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST_MATH)
+def _to_pixel(K, dist, x, y, z):
+    """A point in camera coordinates to distorted pixel coordinates (NaN at or behind)."""
+    if z <= 1e-9:
         return np.nan, np.nan
-    u, v = cx / cz, cy / cz
-    k1, k2, p1, p2, k3, k4, k5, k6 = (dist[0], dist[1], dist[2], dist[3], dist[4], dist[5],
-                                      dist[6], dist[7])
+    inverse_z = 1.0 / z
+    u, v = x * inverse_z, y * inverse_z
+    k1, k2, p1, p2, k3 = dist[0], dist[1], dist[2], dist[3], dist[4]
     r2 = u * u + v * v
-    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    radial = ((1 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+              / (1 + r2 * (dist[5] + r2 * (dist[6] + r2 * dist[7]))))
     ud = u * radial + 2 * p1 * u * v + p2 * (r2 + 2 * u * u)
     vd = v * radial + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v
     return K[0, 0] * ud + K[0, 1] * vd + K[0, 2], K[1, 1] * vd + K[1, 2]
 
 
-@numba.njit(cache=True, error_model="numpy",
-            fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})  # NaN checks stay
-def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, edge_maps,
-                      masks, out, first=0, last=-1):
-    """Scores of particles first … last − 1 (all by default) into ``out``."""
-    n_cameras, height, width = edge_maps.shape
-    corners = np.empty((4, 2))
-    local = np.empty((4, 3))
-    # camera by camera over all particles: one camera's two maps stay in the cache
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST_MATH)
+def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps, out,
+                      first=0, last=-1):
+    """Scores of particles first … last − 1 (all by default) into ``out``.
+
+    Camera by camera over all particles (one camera's map stays in the cache). The
+    quadrilateral's corners are linear in the part's frame: origin ∓ r·w (+ L·z), with
+    w the world direction across the ray, so each part needs three camera-space vectors
+    and four perspective divisions. Frames are read element by element (no array
+    views: their reference counting cost more than the arithmetic).
+    """
+    n_cameras, height, width = maps.shape
     last = transforms.shape[0] if last < 0 else last
     sums = np.zeros((transforms.shape[0], 2))
     counts = np.zeros((transforms.shape[0], 2), dtype=np.int64)
     for c in range(n_cameras):
-        K, dist, Rc, tc, eye = Ks[c], dists[c], Rs[c], ts[c], eyes[c]
-        edges, mask = edge_maps[c], masks[c]
+        K, dist, Rc, tc, eye, lookup = Ks[c], dists[c], Rs[c], ts[c], eyes[c], maps[c]
         for n in range(first, last):
             edge_error, inside_error = sums[n, 0], np.int64(sums[n, 1])
             edge_samples, inside_samples = counts[n, 0], counts[n, 1]
             for p in range(part_joints.shape[0]):
-                f = transforms[n, part_joints[p]]
+                j = part_joints[p]
                 bottom, top, length, sx, sy = (geometry[p, 0], geometry[p, 1], geometry[p, 2],
                                                geometry[p, 3], geometry[p, 4])
-                dx, dy, dz = eye[0] - f[0, 3], eye[1] - f[1, 3], eye[2] - f[2, 3]
-                ex = (f[0, 0] * dx + f[1, 0] * dy + f[2, 0] * dz) / sx
-                ey = (f[0, 1] * dx + f[1, 1] * dy + f[2, 1] * dz) / sy
-                rx, ry = -ex, -ey
-                norm = np.sqrt(rx * rx + ry * ry)
-                ax, ay = -ry / norm, rx / norm
-                local[0, 0], local[0, 1], local[0, 2] = -bottom * ax, -bottom * ay, 0.0
-                local[1, 0], local[1, 1], local[1, 2] = -top * ax, -top * ay, length
-                local[2, 0], local[2, 1], local[2, 2] = top * ax, top * ay, length
-                local[3, 0], local[3, 1], local[3, 2] = bottom * ax, bottom * ay, 0.0
-                visible = True
-                for k in range(4):
-                    lx, ly, lz = local[k, 0] * sx, local[k, 1] * sy, local[k, 2]
-                    wx = f[0, 0] * lx + f[0, 1] * ly + f[0, 2] * lz + f[0, 3]
-                    wy = f[1, 0] * lx + f[1, 1] * ly + f[1, 2] * lz + f[1, 3]
-                    wz = f[2, 0] * lx + f[2, 1] * ly + f[2, 2] * lz + f[2, 3]
-                    u, v = _project(K, dist, Rc, tc, wx, wy, wz)
-                    visible = visible and np.isfinite(u) and np.isfinite(v)
-                    corners[k, 0], corners[k, 1] = u, v
-                if not visible:
+                xx, xy, xz = transforms[n, j, 0, 0], transforms[n, j, 1, 0], transforms[n, j, 2, 0]
+                yx, yy, yz = transforms[n, j, 0, 1], transforms[n, j, 1, 1], transforms[n, j, 2, 1]
+                zx, zy, zz = transforms[n, j, 0, 2], transforms[n, j, 1, 2], transforms[n, j, 2, 2]
+                ox, oy, oz = transforms[n, j, 0, 3], transforms[n, j, 1, 3], transforms[n, j, 2, 3]
+                dx, dy, dz = eye[0] - ox, eye[1] - oy, eye[2] - oz
+                ex = (xx * dx + xy * dy + xz * dz) / sx  # the eye in the unscaled section
+                ey = (yx * dx + yy * dy + yz * dz) / sy
+                inverse_norm = 1.0 / np.sqrt(ex * ex + ey * ey)
+                wa, wb = sx * ey * inverse_norm, -sy * ex * inverse_norm
+                wx, wy, wz = xx * wa + yx * wb, xy * wa + yy * wb, xz * wa + yz * wb
+                lx, ly, lz = zx * length, zy * length, zz * length
+                cox = Rc[0, 0] * ox + Rc[0, 1] * oy + Rc[0, 2] * oz + tc[0]
+                coy = Rc[1, 0] * ox + Rc[1, 1] * oy + Rc[1, 2] * oz + tc[1]
+                coz = Rc[2, 0] * ox + Rc[2, 1] * oy + Rc[2, 2] * oz + tc[2]
+                cwx = Rc[0, 0] * wx + Rc[0, 1] * wy + Rc[0, 2] * wz
+                cwy = Rc[1, 0] * wx + Rc[1, 1] * wy + Rc[1, 2] * wz
+                cwz = Rc[2, 0] * wx + Rc[2, 1] * wy + Rc[2, 2] * wz
+                ctx = cox + Rc[0, 0] * lx + Rc[0, 1] * ly + Rc[0, 2] * lz
+                cty = coy + Rc[1, 0] * lx + Rc[1, 1] * ly + Rc[1, 2] * lz
+                ctz = coz + Rc[2, 0] * lx + Rc[2, 1] * ly + Rc[2, 2] * lz
+                q0x, q0y = _to_pixel(K, dist, cox - bottom * cwx, coy - bottom * cwy,
+                                     coz - bottom * cwz)
+                q1x, q1y = _to_pixel(K, dist, ctx - top * cwx, cty - top * cwy, ctz - top * cwz)
+                q2x, q2y = _to_pixel(K, dist, ctx + top * cwx, cty + top * cwy, ctz + top * cwz)
+                q3x, q3y = _to_pixel(K, dist, cox + bottom * cwx, coy + bottom * cwy,
+                                     coz + bottom * cwz)
+                if not np.isfinite(q0x + q0y + q1x + q1y + q2x + q2y + q3x + q3y):
                     continue  # a part at or behind the camera: no samples
-                inside_image = True
-                for k in range(4):
-                    inside_image = (inside_image and 0.0 <= corners[k, 0] < width - 1.0
-                                    and 0.0 <= corners[k, 1] < height - 1.0)
-                ssd = 0
+                left, right = min(min(q0x, q1x), min(q2x, q3x)), max(max(q0x, q1x), max(q2x, q3x))
+                low, high = min(min(q0y, q1y), min(q2y, q3y)), max(max(q0y, q1y), max(q2y, q3y))
+                if max(max(-left, right), max(-low, high)) > FAR_OUT * (width + height):
+                    continue  # grazing the camera's plane: scored as behind it
+                inside_image = (left >= 0.0 and right < width - 1.0
+                                and low >= 0.0 and high < height - 1.0)
+                ssd = np.int64(0)
                 for side in range(2):
-                    a, b = (0, 1) if side == 0 else (2, 3)
-                    x0, y0 = corners[a, 0] + 0.5, corners[a, 1] + 0.5
-                    vx, vy = corners[b, 0] - corners[a, 0], corners[b, 1] - corners[a, 1]
+                    ax, ay, bx, by = (q0x, q0y, q1x, q1y) if side == 0 else (q2x, q2y, q3x, q3y)
+                    x0, y0 = ax + 0.5, ay + 0.5
+                    vx, vy = bx - ax, by - ay
                     steps = max(int(np.sqrt(vx * vx + vy * vy) / EDGE_STEP + 0.5), 4)
                     ux, uy = vx / steps, vy / steps
-                    if inside_image:  # no bounds to test: a loop LLVM can vectorise
+                    if inside_image:  # no bounds to test
                         for k in range(steps + 1):
-                            e = 255 - np.int64(edges[int(y0 + k * uy), int(x0 + k * ux)])
-                            ssd += e * e
+                            ssd += lookup[int(y0 + k * uy), int(x0 + k * ux)] & EDGE_BITS
                         edge_samples += steps + 1
                         continue
                     for k in range(steps + 1):
                         x = int(x0 + k * ux)
                         y = int(y0 + k * uy)
                         if 0 <= x < width and 0 <= y < height:
-                            e = 255 - np.int64(edges[y, x])
-                            ssd += e * e
+                            ssd += lookup[y, x] & EDGE_BITS
                             edge_samples += 1
                 edge_error += ssd / (255.0 * 255.0)
-                s1x, s1y = corners[1, 0] - corners[0, 0], corners[1, 1] - corners[0, 1]
-                s2x, s2y = corners[2, 0] - corners[3, 0], corners[2, 1] - corners[3, 1]
-                mx = (corners[0, 0] + s1x / 2) - (corners[3, 0] + s2x / 2)
-                my = (corners[0, 1] + s1y / 2) - (corners[3, 1] + s2y / 2)
+                s1x, s1y = q1x - q0x, q1y - q0y
+                s2x, s2y = q2x - q3x, q2y - q3y
+                mx = (q0x + s1x / 2) - (q3x + s2x / 2)
+                my = (q0y + s1y / 2) - (q3y + s2y / 2)
                 n1 = max(int(np.sqrt(s1x * s1x + s1y * s1y) / INSIDE_STEP_V + 0.5), 4)
                 n2 = max(int(np.sqrt(mx * mx + my * my) / INSIDE_STEP_H + 0.5), 4)
                 a1x, a1y = s1x / n1, s1y / n1
                 a2x, a2y = s2x / n1, s2y / n1
+                covered = np.int64(0)  # samples on the mask
                 for i in range(n1 + 1):
-                    e1x, e1y = corners[0, 0] + i * a1x, corners[0, 1] + i * a1y
-                    e2x, e2y = corners[3, 0] + i * a2x, corners[3, 1] + i * a2y
+                    e1x, e1y = q0x + i * a1x, q0y + i * a1y
+                    e2x, e2y = q3x + i * a2x, q3y + i * a2y
                     dx, dy = (e2x - e1x) / n2, (e2y - e1y) / n2
                     e1x, e1y = e1x + 0.5, e1y + 0.5
-                    misses = 0
                     if inside_image:
-                        for j in range(n2):
-                            misses += 1 - np.int64(mask[int(e1y + j * dy), int(e1x + j * dx)])
+                        for k in range(n2):
+                            covered += lookup[int(e1y + k * dy), int(e1x + k * dx)] >> MASK_SHIFT
                         inside_samples += n2
+                        inside_error += n2
                     else:
-                        for j in range(n2):
-                            x = int(e1x + j * dx)
-                            y = int(e1y + j * dy)
+                        for k in range(n2):
+                            x = int(e1x + k * dx)
+                            y = int(e1y + k * dy)
                             if 0 <= x < width and 0 <= y < height:
-                                misses += 1 - np.int64(mask[y, x])
                                 inside_samples += 1
-                    inside_error += misses
+                                inside_error += 1
+                                covered += lookup[y, x] >> MASK_SHIFT
+                inside_error -= covered
             sums[n, 0], sums[n, 1] = edge_error, inside_error
             counts[n, 0], counts[n, 1] = edge_samples, inside_samples
     for n in range(first, last):
@@ -263,13 +292,13 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
 
 
 @numba.njit(cache=True, parallel=True)
-def _bodytrack_parallel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, edge_maps,
-                        masks, out, n_chunks):
+def _bodytrack_parallel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps, out,
+                        n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel."""
     n = transforms.shape[0]
     for chunk in numba.prange(n_chunks):
-        _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes,
-                          edge_maps, masks, out, chunk * n // n_chunks,
+        _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps,
+                          out, chunk * n // n_chunks,
                           (chunk + 1) * n // n_chunks)
 
 
@@ -293,6 +322,10 @@ class BodytrackLikelihood:
 
     def maps(self, observation: Observation) -> tuple[np.ndarray, np.ndarray]:
         """The frame's edge maps and 0/1 masks (C, H, W), computed once per observation."""
+        return self._maps(observation)[:2]
+
+    def _maps(self, observation: Observation) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Edge maps, masks and the kernel's packed lookup maps, cached in the observation."""
         if any(m is None for m in observation.masks):
             missing = [self.cameras[c].name for c, m in enumerate(observation.masks) if m is None]
             raise InputError(f"the bodytrack likelihood needs a mask in every camera; frame "
@@ -301,17 +334,17 @@ class BodytrackLikelihood:
         def stack():
             edges = np.stack([bodytrack_edge_map(image) for image in observation.images])
             masks = np.stack([m.astype(np.uint8) for m in observation.masks])
-            return edges, masks
+            return edges, masks, lookup_maps(edges, masks)
 
         return observation.derived("bodytrack maps", -1, stack)
 
     def log_likelihood(self, states: np.ndarray, observation: Observation) -> np.ndarray:
         """log p(y | x) (N,) of states (N, 31)."""
-        edges, masks = self.maps(observation)
+        lookup = self._maps(observation)[2]
         transforms, _ = self._skeleton.forward_kinematics(np.atleast_2d(states))
         out = np.empty(len(transforms))
         arguments = (transforms, self._part_joints, self.geometry, self._Ks, self._dists,
-                     self._Rs, self._ts, self._eyes, edges, masks, out)
+                     self._Rs, self._ts, self._eyes, lookup, out)
         threads = numba.get_num_threads()
         if threads > 1 and len(transforms) >= PARALLEL_FROM:
             _bodytrack_parallel(*arguments, threads)
