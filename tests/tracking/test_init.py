@@ -11,6 +11,8 @@ from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
 from pfmocap.tracking.init import (
     initialise,
+    mask_heights,
+    posed_silhouette_height,
     read_subject,
     triangulate_mask_centres,
     write_subject,
@@ -33,6 +35,25 @@ def test_mask_centres_triangulate_near_the_pelvis(session):
         triangulate_mask_centres(session, Observation(0, observe(session, 0).images, masks))
 
 
+def test_the_true_body_meets_the_masks_tops(synthetic_session):
+    # clean masks are the true body's silhouettes: the heights seen agree to a pixel
+    clean = synthetic_session(frames=slice(0, 2), fps=30, noise="clean", shape_seed=3)
+    model = load_body_model("pca")
+    observation = observe(clean, 0)
+    centre = triangulate_mask_centres(clean, observation)
+    seen = mask_heights(clean, observation, centre)
+    truth = clean.truth
+    posed = posed_silhouette_height(clean, model, truth["shape"], truth["states"][0], centre,
+                                    list(seen))
+    assert len(seen) == 4 and set(posed) == set(seen)
+    for c in seen:
+        assert abs(seen[c] - posed[c]) < 0.005, (c, seen[c], posed[c])  # measured ≤ 2 mm
+    bent = truth["states"][0].copy()
+    bent[model.skeleton.dof_indices(["neck"])] += 0.5  # a nod lowers the model's top
+    lower = posed_silhouette_height(clean, model, truth["shape"], bent, centre, list(seen))
+    assert all(lower[c] < seen[c] - 0.01 for c in seen)
+
+
 def test_initialisation_finds_the_subject(session, tmp_path):
     model = load_body_model("pca")
     result = initialise(session, model, frames=[0], n_particles=150, n_layers=6, n_shape=6,
@@ -41,11 +62,11 @@ def test_initialisation_finds_the_subject(session, tmp_path):
     true_height = model.measurements(truth["shape"])["height"]
     mean_height = model.measurements(model.default_shape())["height"]  # 126 mm off
     error = abs(result.measurements["height"] - true_height)
-    assert error < 0.6 * abs(mean_height - true_height), error  # measured 50–62 mm
+    assert error < 0.5 * abs(mean_height - true_height), error  # measured 41 mm
     skeleton = model.skeleton_for(result.shape)
     joints = skeleton.joint_positions(result.initial_state[None])
     errors = motion_errors(joints, truth["positions"][:1], model.skeleton.joint_names)
-    assert errors["mpjpe_mm"] < 120, errors["mpjpe_mm"]  # measured 60–90 mm
+    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 59 mm
     assert errors["per_joint_mm"]["pelvis"] < 80
     path = write_subject(result, tmp_path / "subject.json")
     again = read_subject(path)

@@ -44,6 +44,10 @@ LIMBS = (("l_clavicle", "l_shoulder", "l_elbow", "l_wrist"),
          ("r_clavicle", "r_shoulder", "r_elbow", "r_wrist"),
          ("l_hip", "l_knee", "l_ankle", "l_toe"), ("r_hip", "r_knee", "r_ankle", "r_toe"))
 ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
+HEADINGS = 12  # the grid of headings tried all round
+HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
+LIMB_EXPLORE = 0.3  # the share of a coarse limb search's particles drawn within the limits
+HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 
 
 @dataclass
@@ -121,20 +125,49 @@ def silhouette_height(session, observation, centre: np.ndarray) -> float | None:
     from the side, the ray through the top of the mask meets the vertical line through
     ``centre`` at the top of the head (the feet stand on z = 0); the median over those
     cameras, or None when every camera looks steeply down (as from a ceiling)."""
-    tops = []
-    for camera, mask in zip(session.cameras, observation.masks, strict=True):
+    heights = mask_heights(session, observation, centre)
+    return float(np.median(list(heights.values()))) if heights else None
+
+
+def mask_heights(session, observation, centre: np.ndarray) -> dict[int, float]:
+    """Per camera seeing from the side, the height of its mask's top (see
+    :func:`silhouette_height`)."""
+    tops = {}
+    for c, mask in enumerate(observation.masks):
         if mask is None or not mask.any():
             continue
-        rows = np.flatnonzero(mask.any(axis=1))
-        top = rows[0]
-        xs = np.flatnonzero(mask[top])
-        origin, direction = camera.ray(np.array([xs.mean(), top - 0.5]))
+        top = np.flatnonzero(mask.any(axis=1))[0]
+        tops[c] = np.array([np.flatnonzero(mask[top]).mean(), top - 0.5])
+    return _heights_through(session.cameras, tops, centre)
+
+
+def posed_silhouette_height(session, model, beta: np.ndarray, state: np.ndarray,
+                            centre: np.ndarray, cameras: list[int]) -> dict[int, float]:
+    """:func:`silhouette_height`'s construction applied to the posed model's surface, per
+    camera: compared with the masks', it tells how much taller the subject is than the
+    model in the pose found, whatever the posture, lean or view."""
+    vertices = model.vertices(beta, state[None])[0]
+    tops = {}
+    for c in cameras:
+        pixels = session.cameras[c].project(vertices)
+        top = np.nanmin(pixels[:, 1])
+        tops[c] = np.array([pixels[pixels[:, 1] < top + 1.0, 0].mean(), top])
+    return _heights_through(session.cameras, tops, centre)
+
+
+def _heights_through(cameras, tops: dict[int, np.ndarray], centre: np.ndarray
+                     ) -> dict[int, float]:
+    """Per camera, where the ray through its top pixel meets the vertical through
+    ``centre``; cameras looking steeply down are left out."""
+    heights = {}
+    for c, pixel in tops.items():
+        origin, direction = cameras[c].ray(pixel)
         horizontal = direction[:2]
         if abs(direction[2]) > STEEP_VIEW:
             continue  # from above, the top of the mask is not the top of the head
         along = (centre[:2] - origin[:2]) @ horizontal / (horizontal @ horizontal)
-        tops.append(origin[2] + along * direction[2])
-    return float(np.median(tops)) if tops else None
+        heights[c] = float(origin[2] + along * direction[2])
+    return heights
 
 
 def shape_for_height(model, height: float) -> np.ndarray:
@@ -211,23 +244,29 @@ class _Search:
         self.n, self.layers = n_particles, n_layers
 
     def run(self, state: np.ndarray, dofs: np.ndarray, spread: np.ndarray,
-            start: np.ndarray | None = None, restarts: int = 1) -> np.ndarray:
-        """The best state found; with ``restarts`` > 1, the best of that many searches."""
+            restarts: int = 1, explore: float = 0.0) -> np.ndarray:
+        """The best state found; with ``restarts`` > 1, the best of that many searches.
+
+        The first layer's particles spread round ``state`` by ``spread``; a share
+        ``explore`` of them is instead drawn uniformly within the joint limits (of the
+        DOFs with finite limits), for poses far from the start."""
         best, best_ll = state, -np.inf
         for _ in range(restarts):
-            found, found_ll = self._run_once(state, dofs, spread, start)
+            found, found_ll = self._run_once(state, dofs, spread, explore)
             if found_ll > best_ll:
                 best, best_ll = found, found_ll
         return best
 
-    def _run_once(self, state, dofs, spread, start):
+    def _run_once(self, state, dofs, spread, explore):
         skeleton = self.likelihood.skeleton
         lower, upper = skeleton.layout.lower, skeleton.layout.upper
         particles = np.repeat(state[None], self.n, axis=0)
-        if start is None:
-            particles[:, dofs] += self.rng.normal(0.0, 1.0, (self.n, len(dofs))) * spread
-        else:
-            particles[:, dofs] = start
+        particles[:, dofs] += self.rng.normal(0.0, 1.0, (self.n, len(dofs))) * spread
+        wide = int(explore * self.n)
+        if wide:
+            bounded = dofs[np.isfinite(lower[dofs]) & np.isfinite(upper[dofs])]
+            particles[-wide:, bounded] = self.rng.uniform(lower[bounded], upper[bounded],
+                                                          (wide, len(bounded)))
         particles[0] = state
         particles = np.clip(particles, lower, upper)
         sigma = np.zeros(len(state))
@@ -286,7 +325,8 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             dofs = skeleton.dof_indices(group)
             wide = 0.6 if group[0].endswith("clavicle") else 0.4
             state = search.run(state, dofs, np.full(len(dofs), wide if coarse else 0.15),
-                               restarts=3 if coarse else 1)
+                               restarts=3 if coarse else 1,
+                               explore=LIMB_EXPLORE if coarse else 0.0)
         everything = np.arange(layout.size)
         return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
 
@@ -296,17 +336,23 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         if not coarse:
             state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
             return fit_limbs(search, state, coarse=False)
-        # 2. heading all round, position and torso
-        headings = rng.uniform(-np.pi, np.pi, n_particles)
-        start = np.repeat(state[torso][None], n_particles, axis=0)
-        start[:, 0:2] += rng.normal(0.0, 0.15, (n_particles, 2))
-        start[:, 2] += rng.normal(0.0, 0.05, n_particles)
-        start[:, heading] = headings  # the root's turn about the vertical
-        state = search.run(state, torso, _spread(torso, 0.1, 0.05, 0.3), start)
-        # silhouettes hardly tell front from back: carry on with both, keep the better
-        flipped = turned_round(skeleton, state, heading)
+        # 2. heading: a grid all round, the position and torso searched briefly at each
+        brief = _Search(like, observation, rng, max(n_particles // 2, 50), max(n_layers - 3, 3))
+        spread = _spread(torso, 0.1, 0.05, 0.2)
+        spread[torso == heading] = 0.3
+        scored = []
+        for turn in np.linspace(-np.pi, np.pi, HEADINGS, endpoint=False):
+            start = state.copy()
+            start[heading] = turn
+            found = brief.run(start, torso, spread)
+            scored.append((float(like.log_likelihood(found[None], observation)[0]), found))
+        scored.sort(key=lambda item: -item[0])
+        # the best few headings, and the best one's opposite (silhouettes hardly tell
+        # front from back), each carried through the limbs' search; the best kept
+        candidates = [found for _, found in scored[:HEADING_CANDIDATES]]
+        candidates.append(turned_round(skeleton, candidates[0], heading))
         best, best_ll = state, -np.inf
-        for candidate in (state, flipped):
+        for candidate in candidates:
             candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
             candidate = fit_limbs(search, candidate, coarse=True)
             ll = float(like.log_likelihood(candidate[None], observation)[0])
@@ -316,6 +362,24 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
     states = {first: fit_pose(likelihood, observations[first], state, coarse=True)}
     report("found the first pose")
+    if height is not None:  # the masks' height against the posed model's, seen alike
+        for _ in range(HEIGHT_ROUNDS):
+            seen = mask_heights(session, observations[first], centre)
+            model_heights = posed_silhouette_height(session, model, beta, states[first],
+                                                    centre, list(seen))
+            common = [c for c in model_heights if c in seen]
+            if not common:
+                break
+            excess = float(np.median([seen[c] - model_heights[c] for c in common]))
+            stature = model.measurements(beta)["height"]
+            posed_top = float(np.median([model_heights[c] for c in common]))
+            beta = shape_for_height(model, stature * (1.0 + excess / posed_top))
+            likelihood = likelihood_for(beta)
+            skeleton = likelihood.skeleton
+            states[first] = fit_pose(likelihood, observations[first], states[first],
+                                     coarse=False)
+            report(f"height {model.measurements(beta)['height']:.3f} m for the posture found "
+                   f"(the masks' tops were {1000 * excess:+.0f} mm from the model's)")
     for t in frames[1:]:
         states[t] = fit_pose(likelihood, observations[t], states[first], coarse=False)
 
