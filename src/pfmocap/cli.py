@@ -270,6 +270,8 @@ def _add_track(commands) -> None:
     track.add_argument("--strategy", default="hierarchical", choices=STRATEGIES)
     track.add_argument("--particles", type=int, default=300, help="particles (300)")
     track.add_argument("--layers", type=int, default=5, help="annealing layers (5)")
+    track.add_argument("--self-intersection", action="store_true",
+                       help="penalise poses with a limb through the body")
     track.add_argument("--frames", default=None, help="frames A:B to track (default all)")
     track.add_argument("--seed", type=int, default=0)
     track.add_argument("--out", required=True, help="the result folder to write")
@@ -307,7 +309,8 @@ def _run_track(args) -> int:
         model = load_body_model("pca")
         subject = _initialise(args, session, model)
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
-                               n_layers=args.layers, seed=args.seed)
+                               n_layers=args.layers, seed=args.seed,
+                               self_intersection=args.self_intersection)
     likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
     tracker = Tracker(model, subject.shape, likelihood, settings)
     start = subject.frame_states.get(frames[0], subject.initial_state)

@@ -19,12 +19,15 @@ def setup(synthetic_session):
     return session, model, likelihood
 
 
-@pytest.mark.parametrize("strategy", ["hierarchical", "annealed", "sir"])
-def test_tracking_stays_on_the_motion(setup, strategy):
+@pytest.mark.parametrize("strategy,self_intersection", [("hierarchical", False),
+                                                        ("annealed", False), ("sir", False),
+                                                        ("hierarchical", True)])
+def test_tracking_stays_on_the_motion(setup, strategy, self_intersection):
     session, model, likelihood = setup
     truth = session.truth
     tracker = Tracker(model, truth["shape"], likelihood,
-                      TrackerSettings(strategy=strategy, n_particles=150, n_layers=3))
+                      TrackerSettings(strategy=strategy, n_particles=150, n_layers=3,
+                                      self_intersection=self_intersection))
     result = tracker.track(session, truth["states"][0], progress=False)
     n = session.n_frames
     assert result.states.shape == (n, model.skeleton.layout.size)
@@ -36,6 +39,9 @@ def test_tracking_stays_on_the_motion(setup, strategy):
     baseline = motion_errors(still, truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
     assert errors["mpjpe_mm"] < 0.8 * baseline, \
         (errors["mpjpe_mm"], baseline)
+    if self_intersection:  # the truth never collides, nor should the estimates
+        assert not tracker.collisions.collides(truth["states"]).any()
+        assert tracker.collisions.collides(result.states).mean() < 0.1
 
 
 def test_bad_settings_are_refused(setup):

@@ -16,7 +16,9 @@ log-likelihood of the mean, the ESS and each joint's spread over the particles
 (mm). When the best log-likelihood falls far below its running median (a lost
 limb, a frame of bad masks), the frame is searched again from the last good
 estimate with three times the motion noise and twice the layers; such
-recoveries are counted.
+recoveries are counted. With ``self_intersection``, poses that put a limb
+through the torso or one leg through the other are penalised
+(:mod:`pfmocap.tracking.collisions`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from pfmocap.io.files import write_npz
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
+from pfmocap.tracking.collisions import SelfIntersection
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
 from pfmocap.vision.observation import observe
 
@@ -54,6 +57,7 @@ class TrackerSettings:
     motion_scale: float = 0.5  # × the RATES of tracking.motion
     limits: str = "reflect"
     survival_rate: float = 0.5
+    self_intersection: bool = False  # penalise limbs through the body (tracking.collisions)
     seed: int = 0
 
 
@@ -127,6 +131,8 @@ class Tracker:
         self.skeleton = model.skeleton_for(self.beta)
         self.groups = [self.skeleton.dof_indices(group) for group in GROUPS
                        if any(name in self.skeleton.joint_names for name in group)]
+        self.collisions = SelfIntersection(self.skeleton) if settings.self_intersection \
+            else None
 
     def _motion(self, fps: float):
         kinds = {"random_walk": RandomWalk, "constant_velocity": ConstantVelocity}
@@ -151,7 +157,9 @@ class Tracker:
         d = self.skeleton.layout.size
 
         def log_likelihood(x):
-            return self.likelihood.log_likelihood(motion.pose(x), observation)
+            poses = motion.pose(x)
+            ll = self.likelihood.log_likelihood(poses, observation)
+            return ll if self.collisions is None else ll + self.collisions.penalty(poses)
 
         if s.strategy == "sir":
             ll = log_likelihood(particles)
