@@ -363,8 +363,8 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     states = {first: fit_pose(likelihood, observations[first], state, coarse=True)}
     report("found the first pose")
     if height is not None:  # the masks' height against the posed model's, seen alike
+        seen = mask_heights(session, observations[first], centre)
         for _ in range(HEIGHT_ROUNDS):
-            seen = mask_heights(session, observations[first], centre)
             model_heights = posed_silhouette_height(session, model, beta, states[first],
                                                     centre, list(seen))
             common = [c for c in model_heights if c in seen]
