@@ -22,7 +22,7 @@ import numpy as np
 from pfmocap.body import load_body_model
 from pfmocap.evaluate import motion_errors
 from pfmocap.io.session import load_session
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import Tracker, TrackerSettings
 from pfmocap.tracking.init import initialise
@@ -39,6 +39,8 @@ def main() -> None:
     parser.add_argument("--particles", type=int, default=300)
     parser.add_argument("--layers", type=int, default=5)
     parser.add_argument("--clips", nargs="*", default=None)
+    parser.add_argument("--level", type=int, default=SilhouetteEdgeSettings().level,
+                        help="pyramid level of the tracking likelihood")
     args = parser.parse_args()
     clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
     model = load_body_model("pca")
@@ -65,7 +67,8 @@ def main() -> None:
                 subject.initial_state[None])
             first_error = motion_errors(first, truth["positions"][:1],
                                         model.skeleton.joint_names)["mpjpe_mm"]
-            likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
+            likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras,
+                                                    SilhouetteEdgeSettings(level=args.level))
             for strategy in args.strategies:
                 tracker = Tracker(model, subject.shape, likelihood,
                                   TrackerSettings(strategy=strategy, n_particles=args.particles,

@@ -35,7 +35,7 @@ import numpy as np
 from pfmocap.errors import InputError
 from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, matrix_to_expmap
 from pfmocap.io.files import atomic_output
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.smc.annealing import anneal
 from pfmocap.vision.observation import observe
 
@@ -48,6 +48,8 @@ HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
 LIMB_EXPLORE = 0.3  # the share of a coarse limb search's particles drawn within the limits
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
+SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
+REFINE_LEVEL = 2  # and of the refinements and the shape (level 3 is biased by ~20 mm)
 
 
 @dataclass
@@ -279,7 +281,8 @@ class _Search:
 
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
                n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
-               progress: bool = True) -> InitialisationResult:
+               progress: bool = True, search_level: int = SEARCH_LEVEL,
+               refine_level: int = REFINE_LEVEL) -> InitialisationResult:
     """Shape and first pose of the subject of ``session`` (see the module's docstring)."""
     started = time.perf_counter()
     frames = [0] if frames is None else list(frames)
@@ -296,9 +299,10 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         rings = LinearRings(model, min(n_shape, model.n_shape))
         report("linearised the silhouettes in the first shape components")
 
-    def likelihood_for(shape):
+    def likelihood_for(shape, level=search_level):
         chain = rings.at(shape) if rings is not None else None
-        return SilhouetteEdgeLikelihood(model, shape, session.cameras, chain=chain)
+        return SilhouetteEdgeLikelihood(model, shape, session.cameras,
+                                        SilhouetteEdgeSettings(level=level), chain=chain)
 
     observations = {t: observe(session, t) for t in frames}
 
@@ -374,12 +378,15 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             stature = model.measurements(beta)["height"]
             posed_top = float(np.median([model_heights[c] for c in common]))
             beta = shape_for_height(model, stature * (1.0 + excess / posed_top))
-            likelihood = likelihood_for(beta)
+            likelihood = likelihood_for(beta, refine_level)
             skeleton = likelihood.skeleton
             states[first] = fit_pose(likelihood, observations[first], states[first],
                                      coarse=False)
             report(f"height {model.measurements(beta)['height']:.3f} m for the posture found "
                    f"(the masks' tops were {1000 * excess:+.0f} mm from the model's)")
+    if likelihood.settings.level != refine_level:
+        likelihood = likelihood_for(beta, refine_level)
+        states[first] = fit_pose(likelihood, observations[first], states[first], coarse=False)
     for t in frames[1:]:
         states[t] = fit_pose(likelihood, observations[t], states[first], coarse=False)
 
@@ -393,7 +400,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
                 for i, c in enumerate(candidates):
                     shape = base.copy()
                     shape[:k] = c
-                    like = likelihood_for(shape)
+                    like = likelihood_for(shape, refine_level)
                     out[i] = sum(like.log_likelihood(states[t][None], observations[t])[0]
                                  for t in frames) - 0.5 * float(c @ c)
                 return out
@@ -403,7 +410,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             found = anneal(shape_score, start, 0.3, 6, 0.5, rng=rng, variance_decay=0.6)
             beta = beta.copy()
             beta[:k] = found.best
-            likelihood = likelihood_for(beta)
+            likelihood = likelihood_for(beta, refine_level)
             for t in frames:
                 states[t] = fit_pose(likelihood, observations[t], states[t], coarse=False)
             report("refined the shape and the poses")
