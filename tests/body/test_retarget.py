@@ -24,12 +24,49 @@ def test_every_clip_fits_within_15_mm(retargeted):
     clip, result = retargeted
     assert result.states.shape == (90, 43)
     assert result.mean_residual_mm < 15.0, result.per_joint_mm
-    # the reported residuals are the real distances
-    columns = [clip.joint_index(result.joint_map[n]) for n in result.skeleton.joint_names]
+    # the reported residuals are the real distances to the targets: the captured joints,
+    # only the toes turned about the ankles
+    names = result.skeleton.joint_names
+    columns = [clip.joint_index(result.joint_map[n]) for n in names]
     captured = clip.positions(FRAMES)[:, columns]
     fitted = result.skeleton.joint_positions(result.states)
-    np.testing.assert_allclose(np.linalg.norm(fitted - captured, axis=-1) * 1000,
+    np.testing.assert_allclose(np.linalg.norm(fitted - result.targets, axis=-1) * 1000,
                                result.residuals_mm, atol=1e-9)
+    toes = [names.index("l_toe"), names.index("r_toe")]
+    others = np.setdiff1d(np.arange(len(names)), toes)
+    np.testing.assert_array_equal(result.targets[:, others], captured[:, others])
+    for ankle, toe in (("l_ankle", "l_toe"), ("r_ankle", "r_toe")):
+        a, t = names.index(ankle), names.index(toe)
+        np.testing.assert_allclose(np.linalg.norm(result.targets[:, t] - result.targets[:, a],
+                                                  axis=-1),
+                                   np.linalg.norm(captured[:, t] - captured[:, a], axis=-1))
+
+
+def _elevation_deg(vectors):
+    return np.degrees(np.arctan2(vectors[..., 2], np.linalg.norm(vectors[..., :2], axis=-1)))
+
+
+@pytest.mark.parametrize("name", ["dataset-1_bow_normal_001.bvh", "131_03.bvh"])
+def test_planted_feet_take_the_skeletons_rest_elevation(shared_data, name):
+    # Bandai's toe joints sit 40° below their ankles on a planted foot, ours 19.5°:
+    # fitted point for point, the subject would stand on tiptoe
+    clip = read_bvh(shared_data / "mocap" / name)
+    skeleton = standard("expmap")
+    result = retarget_clip(clip, skeleton, frames=slice(0, 300, 10))
+    names = result.skeleton.joint_names
+    rest = result.skeleton.joint_positions(result.skeleton.rest_state()[None])[0]
+    fitted = result.skeleton.joint_positions(result.states)
+    for side in "lr":
+        a, t = names.index(f"{side}_ankle"), names.index(f"{side}_toe")
+        ours = _elevation_deg(rest[t] - rest[a])
+        height = fitted[:, a, 2]
+        planted = height <= np.quantile(height, 0.2) + 0.01
+        found = np.median(_elevation_deg(fitted[planted, t] - fitted[planted, a]))
+        assert found == pytest.approx(ours, abs=2.0), (side, found, ours)
+    if name.startswith("dataset"):
+        assert min(result.foot_corrections_deg.values()) > 15.0
+    unlevelled = retarget_clip(clip, skeleton, frames=slice(0, 300, 10), feet=False)
+    assert unlevelled.foot_corrections_deg == {}
 
 
 def test_states_respect_limits_and_the_expmap_stays_below_pi(retargeted):

@@ -6,11 +6,18 @@ rest pose), then its state is fitted to every frame by damped Gauss–Newton
 (Levenberg–Marquardt) on the joint positions: warm-started from the previous
 frame, clipped to the joint limits, ball joints in exponential map kept at
 |v| ≤ π. The Jacobian comes from one batched forward-kinematics call.
+
+Feet are levelled first: capture skeletons place the toe joint differently (the
+Bandai clips' ankle→toe vector points 40° below the horizontal on a planted foot,
+CMU's 11–17°, ours 19.5°), and fitted point for point that difference becomes a
+constant ankle bend — a subject standing on tiptoe. So each toe target is turned
+about the ankle, in the plane of shin and foot, by the clip's planted-foot
+elevation minus the skeleton's rest elevation (:func:`foot_pitch_corrections`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,13 +55,17 @@ JOINT_MAPS: dict[str, dict[str, str]] = {
 
 @dataclass
 class RetargetResult:
-    """States (T, D) of the fitted skeleton and the residual of every joint, in mm."""
+    """States (T, D) of the fitted skeleton, the targets (T, J, 3) it was fitted to (the
+    clip's joints, feet levelled), the residual of every joint in mm, and the feet's
+    corrections in degrees."""
 
     states: np.ndarray
     skeleton: Skeleton
     residuals_mm: np.ndarray
     joint_map: dict[str, str]
     iterations: np.ndarray
+    targets: np.ndarray | None = None
+    foot_corrections_deg: dict[str, float] = field(default_factory=dict)
 
     @property
     def mean_residual_mm(self) -> float:
@@ -119,6 +130,60 @@ def fit_skeleton(skeleton: Skeleton, clip: BvhClip, joint_map: dict[str, str],
         rotation = _kabsch(shape, template[children])
         offsets[children] = shape @ rotation.T
     return skeleton.with_offsets(offsets)
+
+
+FOOT_JOINTS = {side: (f"{side}_knee", f"{side}_ankle", f"{side}_toe") for side in ("l", "r")}
+PLANTED_QUANTILE, PLANTED_MARGIN = 0.2, 0.01  # an ankle this low (m above it) is on the floor
+
+
+def _elevation(vectors: np.ndarray) -> np.ndarray:
+    """Angle (rad) of vectors (…, 3) above the horizontal plane (z up)."""
+    return np.arctan2(vectors[..., 2], np.linalg.norm(vectors[..., :2], axis=-1))
+
+
+def foot_pitch_corrections(skeleton: Skeleton, clip: BvhClip, joint_map: dict[str, str],
+                           n_samples: int = 200) -> dict[str, float]:
+    """Per side, the turn (rad, + raises the toe) that gives the clip's planted foot the
+    skeleton's rest elevation of ankle→toe.
+
+    Planted: the sampled frames whose ankle is within PLANTED_MARGIN of its lowest
+    PLANTED_QUANTILE of heights; their median elevation is the clip's.
+    """
+    names = skeleton.joint_names
+    rest = skeleton.joint_positions(skeleton.rest_state()[None])[0]
+    frames = np.unique(np.linspace(0, clip.n_frames - 1, min(n_samples, clip.n_frames)).astype(int))
+    positions = clip.positions(frames)
+    out = {}
+    for side, (_, ankle, toe) in FOOT_JOINTS.items():
+        if ankle not in names or toe not in names:
+            continue
+        a, t = clip.joint_index(joint_map[ankle]), clip.joint_index(joint_map[toe])
+        height = positions[:, a, 2]
+        planted = height <= np.quantile(height, PLANTED_QUANTILE) + PLANTED_MARGIN
+        clip_elevation = float(np.median(_elevation(positions[planted, t] - positions[planted, a])))
+        ours = float(_elevation(rest[names.index(toe)] - rest[names.index(ankle)]))
+        out[side] = ours - clip_elevation
+    return out
+
+
+def level_feet(targets: np.ndarray, names: list[str], corrections: dict[str, float]
+               ) -> np.ndarray:
+    """Targets (T, J, 3) with each toe turned about its ankle by its side's correction,
+    towards the knee (+) or away, in the plane of shin and foot."""
+    out = np.array(targets, dtype=np.float64)
+    for side, angle in corrections.items():
+        knee, ankle, toe = (names.index(n) for n in FOOT_JOINTS[side])
+        foot = out[:, toe] - out[:, ankle]
+        length = np.linalg.norm(foot, axis=-1, keepdims=True)
+        along = foot / np.maximum(length, 1e-12)
+        up_shin = out[:, knee] - out[:, ankle]
+        across = up_shin - np.sum(up_shin * along, axis=-1, keepdims=True) * along
+        norm = np.linalg.norm(across, axis=-1, keepdims=True)
+        ok = norm[:, 0] > 1e-9  # a foot along the shin has no plane to turn in
+        across = across / np.maximum(norm, 1e-12)
+        turned = length * (np.cos(angle) * along + np.sin(angle) * across)
+        out[ok, toe] = out[ok, ankle] + turned[ok]
+    return out
 
 
 def _kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -206,14 +271,16 @@ def _ancestor_dofs(skeleton: Skeleton, joint: int) -> np.ndarray:
 
 def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] | None = None,
                   frames: slice | np.ndarray | None = None, max_iter: int = 20,
-                  restart_mm: float = 50.0, n_restarts: int = 8) -> RetargetResult:
+                  restart_mm: float = 50.0, n_restarts: int = 8,
+                  feet: bool = True) -> RetargetResult:
     """Fit ``skeleton`` to ``clip``: its bone lengths, then its state at every frame.
 
     ``joint_map`` maps the skeleton's joint names to the clip's (None: a built-in
     map chosen from the clip's names). A frame whose worst joint stays more
     than ``restart_mm`` off is fitted again ``n_restarts`` times from random
-    turns of that joint's ancestors (seeded, so runs repeat). Returns states
-    (T, D), the fitted skeleton and residuals (T, J) in mm.
+    turns of that joint's ancestors (seeded, so runs repeat). ``feet``: level the
+    feet first (see the module's docstring). Returns states (T, D), the fitted
+    skeleton, the targets and the residuals (T, J) in mm against them.
     """
     joint_map = choose_joint_map(skeleton, clip) if joint_map is None else joint_map
     missing = [name for name in skeleton.joint_names if name not in joint_map]
@@ -227,6 +294,8 @@ def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] |
     targets = clip.positions(frames)[:, columns]
     if len(targets) == 0:
         raise InputError(f"{clip.source or 'the clip'}: frames {frames!r} selects no frame")
+    corrections = foot_pitch_corrections(fitted, clip, joint_map) if feet else {}
+    targets = level_feet(targets, fitted.joint_names, corrections)
     solver = _Solver(fitted)
     layout = fitted.layout
     x = fitted.rest_state()
@@ -267,4 +336,6 @@ def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] |
         states[t] = x
     residuals = np.linalg.norm(fitted.joint_positions(states) - targets, axis=-1) * 1000.0
     return RetargetResult(states=states, skeleton=fitted, residuals_mm=residuals,
-                          joint_map=joint_map, iterations=iterations)
+                          joint_map=joint_map, iterations=iterations, targets=targets,
+                          foot_corrections_deg={side: float(np.degrees(angle))
+                                                for side, angle in corrections.items()})
