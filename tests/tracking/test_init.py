@@ -7,14 +7,18 @@ import pytest
 
 from pfmocap import cli
 from pfmocap.body import load_body_model
+from pfmocap.body.skeletons import standard
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
 from pfmocap.tracking.init import (
+    facing_alike,
+    heading_dof,
     initialise,
     mask_heights,
     posed_silhouette_height,
     read_subject,
     triangulate_mask_centres,
+    turned_round,
     write_subject,
 )
 from pfmocap.vision.observation import Observation, observe
@@ -52,6 +56,23 @@ def test_the_true_body_meets_the_masks_tops(synthetic_session):
     bent[model.skeleton.dof_indices(["neck"])] += 0.5  # a nod lowers the model's top
     lower = posed_silhouette_height(clean, model, truth["shape"], bent, centre, list(seen))
     assert all(lower[c] < seen[c] - 0.01 for c in seen)
+
+
+@pytest.mark.parametrize("parameterisation", ["expmap", "euler"])
+def test_turned_round_faces_the_other_way(parameterisation):
+    skeleton = standard(parameterisation)
+    state = skeleton.rest_state()
+    heading = heading_dof(skeleton)
+    for turn in (0.0, 0.6, 2.0):
+        a = state.copy()
+        a[heading] = turn
+        b = turned_round(skeleton, a, heading)
+        assert facing_alike(skeleton, a, a) and not facing_alike(skeleton, a, b)
+        joints = skeleton.joint_positions(np.stack([a, b]))
+        # half a turn about the vertical through the root: heights kept, plan reversed
+        np.testing.assert_allclose(joints[1, :, 2], joints[0, :, 2], atol=1e-9)
+        np.testing.assert_allclose(joints[1, :, :2] - joints[1, 0, :2],
+                                   -(joints[0, :, :2] - joints[0, 0, :2]), atol=1e-9)
 
 
 def test_initialisation_finds_the_subject(session, tmp_path):

@@ -238,6 +238,16 @@ def turned_round(skeleton, state: np.ndarray, heading: int) -> np.ndarray:
     return flipped
 
 
+def facing_alike(skeleton, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two states face within 90° of each other (their hips' left-right axes,
+    seen from above)."""
+    names = skeleton.joint_names
+    left, right = names.index("l_hip"), names.index("r_hip")
+    joints = skeleton.joint_positions(np.stack([a, b]))
+    across = joints[:, left, :2] - joints[:, right, :2]
+    return float(across[0] @ across[1]) > 0.0
+
+
 class _Search:
     """Annealing over chosen DOFs of one frame, the others fixed."""
 
@@ -334,12 +344,17 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         everything = np.arange(layout.size)
         return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
 
-    def fit_pose(like, observation, state, coarse: bool) -> np.ndarray:
+    def fit_pose(like, observation, state) -> np.ndarray:
+        """The pose refined from ``state``: the torso, each limb, then everything."""
         search = _Search(like, observation, rng, n_particles, n_layers)
         torso = skeleton.dof_indices(TORSO)
-        if not coarse:
-            state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
-            return fit_limbs(search, state, coarse=False)
+        state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
+        return fit_limbs(search, state, coarse=False)
+
+    def search_pose(like, observation, state) -> list[tuple[float, np.ndarray]]:
+        """Candidate first poses (log-likelihood, state), the best first."""
+        search = _Search(like, observation, rng, n_particles, n_layers)
+        torso = skeleton.dof_indices(TORSO)
         # 2. heading: a grid all round, the position and torso searched briefly at each
         brief = _Search(like, observation, rng, max(n_particles // 2, 50), max(n_layers - 3, 3))
         spread = _spread(torso, 0.1, 0.05, 0.2)
@@ -352,20 +367,28 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             scored.append((float(like.log_likelihood(found[None], observation)[0]), found))
         scored.sort(key=lambda item: -item[0])
         # the best few headings, and the best one's opposite (silhouettes hardly tell
-        # front from back), each carried through the limbs' search; the best kept
+        # front from back), each carried through the limbs' search
         candidates = [found for _, found in scored[:HEADING_CANDIDATES]]
         candidates.append(turned_round(skeleton, candidates[0], heading))
-        best, best_ll = state, -np.inf
+        results = []
         for candidate in candidates:
             candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
             candidate = fit_limbs(search, candidate, coarse=True)
-            ll = float(like.log_likelihood(candidate[None], observation)[0])
-            if ll > best_ll:
-                best, best_ll = candidate, ll
-        return best
+            results.append((float(like.log_likelihood(candidate[None], observation)[0]),
+                            candidate))
+        results.sort(key=lambda item: -item[0])
+        return results
 
-    states = {first: fit_pose(likelihood, observations[first], state, coarse=True)}
-    report("found the first pose")
+    found = search_pose(likelihood, observations[first], state)
+    # the best, and the best facing the other way, refined at the finer level: front and
+    # back that the coarse level hardly tells apart
+    rivals = [found[0][1]] + [s for _, s in found[1:]
+                              if not facing_alike(skeleton, s, found[0][1])][:1]
+    likelihood = likelihood_for(beta, refine_level)
+    refined = [fit_pose(likelihood, observations[first], s) for s in rivals]
+    scores = likelihood.log_likelihood(np.stack(refined), observations[first])
+    states = {first: refined[int(np.argmax(scores))]}
+    report(f"found the first pose ({len(rivals)} facings compared)")
     if height is not None:  # the masks' height against the posed model's, seen alike
         seen = mask_heights(session, observations[first], centre)
         for _ in range(HEIGHT_ROUNDS):
@@ -380,15 +403,11 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             beta = shape_for_height(model, stature * (1.0 + excess / posed_top))
             likelihood = likelihood_for(beta, refine_level)
             skeleton = likelihood.skeleton
-            states[first] = fit_pose(likelihood, observations[first], states[first],
-                                     coarse=False)
+            states[first] = fit_pose(likelihood, observations[first], states[first])
             report(f"height {model.measurements(beta)['height']:.3f} m for the posture found "
                    f"(the masks' tops were {1000 * excess:+.0f} mm from the model's)")
-    if likelihood.settings.level != refine_level:
-        likelihood = likelihood_for(beta, refine_level)
-        states[first] = fit_pose(likelihood, observations[first], states[first], coarse=False)
     for t in frames[1:]:
-        states[t] = fit_pose(likelihood, observations[t], states[first], coarse=False)
+        states[t] = fit_pose(likelihood, observations[t], states[first])
 
     if estimate_shape:  # 4. shape under its prior, alternating with the poses
         k = rings.n_components
@@ -412,7 +431,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             beta[:k] = found.best
             likelihood = likelihood_for(beta, refine_level)
             for t in frames:
-                states[t] = fit_pose(likelihood, observations[t], states[t], coarse=False)
+                states[t] = fit_pose(likelihood, observations[t], states[t])
             report("refined the shape and the poses")
     return InitialisationResult(model.name, beta, model.measurements(beta), states[first],
                                 states, time.perf_counter() - started)
