@@ -187,9 +187,10 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
 
     Particle by particle, each over all cameras (its part frames are read once; the
     four maps' regions round the body stay in the cache — 5 % faster than camera by
-    camera, which reread every particle's frames per camera). The quadrilateral's corners are linear in the part's frame: origin ∓ r·w (+ L·z), with
-    w the world direction across the ray, so each part needs three camera-space vectors
-    and four perspective divisions. Frames are read element by element (no array
+    camera, which reread every particle's frames per camera). The quadrilateral's
+    corners are linear in the part's frame: origin ∓ r·w (+ L·z), with w the world
+    direction across the ray, so each part needs three camera-space vectors and four
+    perspective divisions. Frames are read element by element (no array
     views: their reference counting cost more than the arithmetic).
     """
     n_cameras, height, width = maps.shape
