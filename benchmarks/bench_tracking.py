@@ -22,9 +22,8 @@ import numpy as np
 from pfmocap.body import load_body_model
 from pfmocap.evaluate import motion_errors
 from pfmocap.io.session import load_session
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.synth.generate import synthesise
-from pfmocap.tracking import Tracker, TrackerSettings
+from pfmocap.tracking import TRACKING_LEVEL, Tracker, TrackerSettings, tracking_likelihood
 from pfmocap.tracking.init import initialise
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
@@ -38,8 +37,9 @@ def main() -> None:
     parser.add_argument("--strategies", nargs="+", default=["hierarchical"])
     parser.add_argument("--particles", type=int, default=300)
     parser.add_argument("--layers", type=int, default=5)
+    parser.add_argument("--explore", type=float, default=TrackerSettings().explore)
     parser.add_argument("--clips", nargs="*", default=None)
-    parser.add_argument("--level", type=int, default=SilhouetteEdgeSettings().level,
+    parser.add_argument("--level", type=int, default=TRACKING_LEVEL,
                         help="pyramid level of the tracking likelihood")
     args = parser.parse_args()
     clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
@@ -67,12 +67,12 @@ def main() -> None:
                 subject.initial_state[None])
             first_error = motion_errors(first, truth["positions"][:1],
                                         model.skeleton.joint_names)["mpjpe_mm"]
-            likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras,
-                                                    SilhouetteEdgeSettings(level=args.level))
+            likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
             for strategy in args.strategies:
                 tracker = Tracker(model, subject.shape, likelihood,
                                   TrackerSettings(strategy=strategy, n_particles=args.particles,
-                                                  n_layers=args.layers, seed=k))
+                                                  n_layers=args.layers, seed=k,
+                                                  explore=args.explore))
                 started = time.perf_counter()
                 result = tracker.track(session, subject.initial_state, progress=False)
                 per_frame = (time.perf_counter() - started) / session.n_frames

@@ -260,7 +260,7 @@ def _run_init(args) -> int:
 
 
 def _add_track(commands) -> None:
-    from pfmocap.tracking.tracker import STRATEGIES
+    from pfmocap.tracking.tracker import STRATEGIES, TRACKING_LEVEL
 
     track = commands.add_parser("track", help="track the subject through a session",
                                 description="Track the subject's motion with a particle "
@@ -272,6 +272,9 @@ def _add_track(commands) -> None:
     track.add_argument("--layers", type=int, default=5, help="annealing layers (5)")
     track.add_argument("--self-intersection", action="store_true",
                        help="penalise poses with a limb through the body")
+    track.add_argument("--level", type=int, default=TRACKING_LEVEL,
+                       help=f"pyramid level of the likelihood ({TRACKING_LEVEL}; 3 is "
+                            "faster, biased by ~20 mm)")
     track.add_argument("--frames", default=None, help="frames A:B to track (default all)")
     track.add_argument("--seed", type=int, default=0)
     track.add_argument("--out", required=True, help="the result folder to write")
@@ -295,8 +298,7 @@ def _run_track(args) -> int:
     from pfmocap.errors import InputError
     from pfmocap.io.results import write_result
     from pfmocap.io.session import load_session
-    from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
-    from pfmocap.tracking import Tracker, TrackerSettings
+    from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
     from pfmocap.tracking.init import read_subject
     from pfmocap.tracking.tracker import TrackState
 
@@ -311,7 +313,9 @@ def _run_track(args) -> int:
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
                                self_intersection=args.self_intersection)
-    likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
+    if args.level < 0:
+        raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {args.level}")
+    likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
     tracker = Tracker(model, subject.shape, likelihood, settings)
     start = subject.frame_states.get(frames[0], subject.initial_state)
     # checkpoints beside the result: an interrupted run carries on when run again
@@ -320,7 +324,7 @@ def _run_track(args) -> int:
     checkpoint, fingerprint_file = partial / "checkpoint.npz", partial / "run.json"
     fingerprint = json.dumps({"session": str(Path(args.session).resolve()),
                               "frames": [frames.start, frames.stop],
-                              "settings": asdict(settings),
+                              "settings": asdict(settings), "level": args.level,
                               "shape": np.round(subject.shape, 9).tolist(),
                               "start": np.round(start, 9).tolist()}, sort_keys=True)
     if out.exists() and not args.overwrite:
@@ -344,6 +348,8 @@ def _run_track(args) -> int:
     seconds = time.perf_counter() - started
     path = write_result(args.out, result, subject.shape, model.skeleton.joint_names,
                         model.name, {"tracker": result.settings,
+                                     "likelihood": {"kind": likelihood.kind,
+                                                    "level": args.level},
                                      "session": str(Path(args.session).resolve()),
                                      "subject": subject.to_json(),
                                      "seconds": seconds, "fps": session.fps,

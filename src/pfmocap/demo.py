@@ -28,9 +28,8 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     from pfmocap.io.exports import export
     from pfmocap.io.results import read_result, write_result
     from pfmocap.io.session import load_session
-    from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
     from pfmocap.synth.generate import synthesise
-    from pfmocap.tracking import Tracker, TrackerSettings
+    from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
     from pfmocap.tracking.init import initialise, write_subject
 
     out = Path(out)
@@ -50,7 +49,7 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     print("2/6 initialising the subject from the session alone …", flush=True)
     subject = initialise(session, model, frames=[0], progress=False)
     print("3/6 tracking …", flush=True)
-    likelihood = SilhouetteEdgeLikelihood(model, subject.shape, session.cameras)
+    likelihood = tracking_likelihood(model, subject.shape, session.cameras)
     settings = TrackerSettings(strategy="hierarchical", n_particles=particles, n_layers=layers)
     tracking_started = time.perf_counter()
     result = Tracker(model, subject.shape, likelihood, settings).track(session,

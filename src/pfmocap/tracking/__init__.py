@@ -1,5 +1,11 @@
-"""Tracking: motion models, the particle-filter tracker, and (later) automatic initialisation."""
+"""Tracking: motion models, the particle-filter tracker and automatic initialisation."""
 
-from pfmocap.tracking.tracker import Tracker, TrackerSettings, TrackResult
+from pfmocap.tracking.tracker import (
+    TRACKING_LEVEL,
+    Tracker,
+    TrackerSettings,
+    TrackResult,
+    tracking_likelihood,
+)
 
-__all__ = ["TrackResult", "Tracker", "TrackerSettings"]
+__all__ = ["TRACKING_LEVEL", "TrackResult", "Tracker", "TrackerSettings", "tracking_likelihood"]

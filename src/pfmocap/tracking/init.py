@@ -35,8 +35,8 @@ import numpy as np
 from pfmocap.errors import InputError
 from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, matrix_to_expmap
 from pfmocap.io.files import atomic_output
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.smc.annealing import anneal
+from pfmocap.tracking.tracker import TRACKING_LEVEL, tracking_likelihood
 from pfmocap.vision.observation import observe
 
 TORSO = ("pelvis", "spine", "thorax", "neck", "head")
@@ -49,7 +49,7 @@ HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
 LIMB_EXPLORE = 0.3  # the share of a coarse limb search's particles drawn within the limits
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
-REFINE_LEVEL = 2  # and of the refinements and the shape (level 3 is biased by ~20 mm)
+REFINE_LEVEL = TRACKING_LEVEL  # and of the refinements and the shape, as the tracker's
 
 
 @dataclass
@@ -311,8 +311,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
     def likelihood_for(shape, level=search_level):
         chain = rings.at(shape) if rings is not None else None
-        return SilhouetteEdgeLikelihood(model, shape, session.cameras,
-                                        SilhouetteEdgeSettings(level=level), chain=chain)
+        return tracking_likelihood(model, shape, session.cameras, level, chain=chain)
 
     observations = {t: observe(session, t) for t in frames}
 

@@ -16,7 +16,11 @@ log-likelihood of the mean, the ESS and each joint's spread over the particles
 (mm). When the best log-likelihood falls far below its running median (a lost
 limb, a frame of bad masks), the frame is searched again from the last good
 estimate with three times the motion noise and twice the layers; such
-recoveries are counted. With ``self_intersection``, poses that put a limb
+recoveries are counted. A slow loss — a limb left behind while the likelihood
+stays fair — is caught by exploration: every frame, a share ``explore`` of the
+particles has one limb (shoulder and elbow, or hip and knee, within the group
+being searched) drawn uniformly within its joint limits, so a limb that the silhouettes show
+elsewhere can be found again. With ``self_intersection``, poses that put a limb
 through the torso or one leg through the other are penalised
 (:mod:`pfmocap.tracking.collisions`).
 """
@@ -33,6 +37,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.io.files import write_npz
+from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
@@ -45,7 +50,21 @@ GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
           ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
            "r_elbow", "r_wrist"),
           ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"))
+#: the limbs that exploration redraws, one per exploring particle: the joints that
+#: place the hand or the foot (clavicle, wrist, ankle and toe stay)
+LIMBS = (("l_shoulder", "l_elbow"), ("r_shoulder", "r_elbow"), ("l_hip", "l_knee"),
+         ("r_hip", "r_knee"))
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
+#: pyramid level of the tracking likelihood: at level 3 (82 × 62 px) poses 20 mm from the
+#: truth outscore it; at level 2 the truth stays the best found (design notes)
+TRACKING_LEVEL = 2
+
+
+def tracking_likelihood(model, shape: np.ndarray, cameras, level: int = TRACKING_LEVEL,
+                        chain=None) -> SilhouetteEdgeLikelihood:
+    """The silhouette+edge likelihood the tracker and the initialiser's refinements use."""
+    return SilhouetteEdgeLikelihood(model, shape, cameras, SilhouetteEdgeSettings(level=level),
+                                    chain=chain)
 
 
 @dataclass(frozen=True)
@@ -58,6 +77,7 @@ class TrackerSettings:
     limits: str = "reflect"
     survival_rate: float = 0.5
     self_intersection: bool = False  # penalise limbs through the body (tracking.collisions)
+    explore: float = 0.1  # share of particles with one limb redrawn within its limits
     seed: int = 0
 
 
@@ -133,6 +153,35 @@ class Tracker:
                        if any(name in self.skeleton.joint_names for name in group)]
         self.collisions = SelfIntersection(self.skeleton) if settings.self_intersection \
             else None
+        if not 0.0 <= settings.explore < 1.0:
+            raise InputError(f"explore is a share of the particles in [0, 1), got "
+                             f"{settings.explore}")
+        layout = self.skeleton.layout
+        self.limbs = []
+        for limb in LIMBS:
+            if all(name in self.skeleton.joint_names for name in limb):
+                dofs = self.skeleton.dof_indices(limb)
+                dofs = dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
+                if dofs.size:
+                    self.limbs.append(dofs)
+
+    def _explore(self, particles: np.ndarray, group: np.ndarray,
+                 rng: np.random.Generator) -> np.ndarray:
+        """Particles with, for a share ``explore`` of them (never the first: the last
+        best pose), one limb of ``group`` drawn uniformly within its limits."""
+        limbs = [limb for limb in self.limbs if np.isin(limb, group).all()]
+        n_wide = int(self.settings.explore * len(particles))
+        if not limbs or n_wide == 0:
+            return particles
+        particles = particles.copy()
+        rows = 1 + rng.choice(len(particles) - 1, size=n_wide, replace=False)
+        which = rng.integers(len(limbs), size=n_wide)
+        lower, upper = self.skeleton.layout.lower, self.skeleton.layout.upper
+        for k, limb in enumerate(limbs):
+            chosen = rows[which == k]
+            particles[np.ix_(chosen, limb)] = rng.uniform(lower[limb], upper[limb],
+                                                          (len(chosen), len(limb)))
+        return particles
 
     def _motion(self, fps: float):
         kinds = {"random_walk": RandomWalk, "constant_velocity": ConstantVelocity}
@@ -175,6 +224,7 @@ class Tracker:
                 columns = group if motion.state_size == d else np.concatenate([group, group + d])
                 particles = particles.copy()
                 particles[:, columns] = moved[:, columns]
+            particles = self._explore(particles, group, rng)
             sigma[:] = 0.0
             sigma[group] = noise_scale * motion.sigma[group]
             result = anneal(log_likelihood, particles, sigma, s.n_layers * layer_scale,
