@@ -51,6 +51,7 @@ bench-likelihood: install
 
 bench-real-frame: install
 	$(PY) benchmarks/bench_real_frame.py --out /tmp/real_frame_overlay.png
+	$(PY) benchmarks/bench_real_frame.py --model pca --out /tmp/real_frame_overlay_pca.png
 
 bench-tracking: install  # long: about an hour at its defaults (5 s of each clip at 60 Hz)
 	$(PY) benchmarks/bench_tracking.py

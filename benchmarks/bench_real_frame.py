@@ -1,12 +1,13 @@
 """The real frame of PARSEC bodytrack: automatic initialisation against the reference.
 
-Initialises the primitive model (its given shape) from no initial pose on
-``sequenceB_1`` and prints, per camera, the IoU of its silhouette with the FG masks
-next to that of the reference implementation's pose (``reference_output/``), and
-the mean joint distance between the two poses; writes an overlay of both on the
-four pictures (yellow: found, cyan: reference).
+Initialises the primitive model (its given shape), or with ``--model pca`` the
+data-driven body (shape estimated too), from no initial pose on ``sequenceB_1`` and
+prints, per camera, the IoU of its silhouette with the FG masks next to that of the
+reference implementation's pose (``reference_output/``, primitive model), and the
+mean joint distance between the two poses (the joints both skeletons have); writes an
+overlay of both on the four pictures (yellow: found, cyan: reference).
 
-    make bench-real-frame     # or: python benchmarks/bench_real_frame.py [--out overlay.png]
+    make bench-real-frame     # or: python benchmarks/bench_real_frame.py [--model pca]
 """
 
 from __future__ import annotations
@@ -36,19 +37,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=1000)
     parser.add_argument("--layers", type=int, default=12)
-    parser.add_argument("--out", type=Path, default=Path("real_frame_overlay.png"))
+    parser.add_argument("--model", choices=("bodytrack", "pca"), default="bodytrack")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="overlay image (default real_frame_overlay_MODEL.png)")
     args = parser.parse_args()
+    out = args.out or Path(f"real_frame_overlay_{args.model}.png")
     folder = DATA / "sequenceB_1"
     session = load_session(folder)
-    model = load_body_model("bodytrack", folder / "BodyShapeParameters.txt")
+    primitive = load_body_model("bodytrack", folder / "BodyShapeParameters.txt")
+    model = primitive if args.model == "bodytrack" else load_body_model("pca")
     reference = read_poses(DATA / "reference_output" / "poses_4000p_5l.txt")[0]
     started = time.perf_counter()
     found = initialise(session, model, frames=[0], n_particles=args.particles,
                        n_layers=args.layers, progress=False)
     seconds = time.perf_counter() - started
-    beta = model.default_shape()
-    ours = silhouettes(model, beta, found.initial_state, session.cameras)
-    theirs = silhouettes(model, beta, reference, session.cameras)
+    ours = silhouettes(model, found.shape, found.initial_state, session.cameras)
+    theirs = silhouettes(primitive, primitive.default_shape(), reference, session.cameras)
     print("| camera | IoU, found from no initial pose | IoU, reference implementation |")
     print("|---|---:|---:|")
     rows = []
@@ -59,10 +63,16 @@ def main() -> None:
         print(f"| {camera.name} | {rows[-1][0]:.3f} | {rows[-1][1]:.3f} |")
     means = np.mean(rows, axis=0)
     print(f"| mean | {means[0]:.3f} | {means[1]:.3f} |")
-    distance = np.linalg.norm(model.joints(beta, found.initial_state[None])[0]
-                              - model.joints(beta, reference[None])[0], axis=1).mean()
+    found_joints = model.skeleton_for(found.shape).joint_positions(found.initial_state[None])[0]
+    reference_joints = primitive.skeleton_for(primitive.default_shape()).joint_positions(
+        reference[None])[0]
+    names = model.skeleton.joint_names
+    common = [n for n in primitive.skeleton.joint_names if n in names]
+    distance = np.mean([np.linalg.norm(found_joints[names.index(n)] - reference_joints[
+        primitive.skeleton.joint_names.index(n)]) for n in common])
     print(f"\nfound in {seconds:.1f} s ({args.particles} particles × {args.layers} layers); "
-          f"mean joint distance to the reference pose {distance * 1000:.0f} mm")
+          f"mean distance of {len(common)} joints to the reference pose {distance * 1000:.0f} mm"
+          f"; height {found.measurements.get('height', float('nan')):.3f} m")
     tiles = []
     for c in range(len(session.cameras)):
         picture = cv2.cvtColor(session.frame(0, c), cv2.COLOR_GRAY2BGR)
@@ -72,8 +82,8 @@ def main() -> None:
             cv2.drawContours(picture, contours, -1, colour, 1)
         tiles.append(picture)
     overlay = np.vstack([np.hstack(tiles[:2]), np.hstack(tiles[2:])])
-    cv2.imwrite(str(args.out), overlay)
-    print(f"wrote {args.out}")
+    cv2.imwrite(str(out), overlay)
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -106,3 +106,4 @@ def test_exploration_redraws_one_limb_of_a_share_of_the_particles(setup):
     none = Tracker(model, session.truth["shape"], likelihood, TrackerSettings(explore=0.0))
     np.testing.assert_array_equal(none._explore(particles, group, np.random.default_rng(0)),
                                   particles)
+

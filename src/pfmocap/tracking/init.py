@@ -36,17 +36,14 @@ from pfmocap.errors import InputError
 from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, matrix_to_expmap
 from pfmocap.io.files import atomic_output
 from pfmocap.smc.annealing import anneal
+from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.tracking.tracker import TRACKING_LEVEL, tracking_likelihood
 from pfmocap.vision.observation import observe
 
 TORSO = ("pelvis", "spine", "thorax", "neck", "head")
-LIMBS = (("l_clavicle", "l_shoulder", "l_elbow", "l_wrist"),
-         ("r_clavicle", "r_shoulder", "r_elbow", "r_wrist"),
-         ("l_hip", "l_knee", "l_ankle", "l_toe"), ("r_hip", "r_knee", "r_ankle", "r_toe"))
 ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
-LIMB_EXPLORE = 0.3  # the share of a coarse limb search's particles drawn within the limits
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
 REFINE_LEVEL = TRACKING_LEVEL  # and of the refinements and the shape, as the tracker's
@@ -248,47 +245,6 @@ def facing_alike(skeleton, a: np.ndarray, b: np.ndarray) -> bool:
     return float(across[0] @ across[1]) > 0.0
 
 
-class _Search:
-    """Annealing over chosen DOFs of one frame, the others fixed."""
-
-    def __init__(self, likelihood, observation, rng, n_particles: int, n_layers: int):
-        self.likelihood, self.observation, self.rng = likelihood, observation, rng
-        self.n, self.layers = n_particles, n_layers
-
-    def run(self, state: np.ndarray, dofs: np.ndarray, spread: np.ndarray,
-            restarts: int = 1, explore: float = 0.0) -> np.ndarray:
-        """The best state found; with ``restarts`` > 1, the best of that many searches.
-
-        The first layer's particles spread round ``state`` by ``spread``; a share
-        ``explore`` of them is instead drawn uniformly within the joint limits (of the
-        DOFs with finite limits), for poses far from the start."""
-        best, best_ll = state, -np.inf
-        for _ in range(restarts):
-            found, found_ll = self._run_once(state, dofs, spread, explore)
-            if found_ll > best_ll:
-                best, best_ll = found, found_ll
-        return best
-
-    def _run_once(self, state, dofs, spread, explore):
-        skeleton = self.likelihood.skeleton
-        lower, upper = skeleton.layout.lower, skeleton.layout.upper
-        particles = np.repeat(state[None], self.n, axis=0)
-        particles[:, dofs] += self.rng.normal(0.0, 1.0, (self.n, len(dofs))) * spread
-        wide = int(explore * self.n)
-        if wide:
-            bounded = dofs[np.isfinite(lower[dofs]) & np.isfinite(upper[dofs])]
-            particles[-wide:, bounded] = self.rng.uniform(lower[bounded], upper[bounded],
-                                                          (wide, len(bounded)))
-        particles[0] = state
-        particles = np.clip(particles, lower, upper)
-        sigma = np.zeros(len(state))
-        sigma[dofs] = 0.5 * spread
-        result = anneal(lambda x: self.likelihood.log_likelihood(x, self.observation), particles,
-                        sigma, self.layers, 0.5, bounds=(lower, upper), variance_decay=0.6,
-                        rng=self.rng)
-        return result.best, result.best_log_likelihood
-
-
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
                n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
                progress: bool = True, search_level: int = SEARCH_LEVEL,
@@ -333,11 +289,14 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     state[2] += ANKLE_HEIGHT - rest_joints[:, 2].min()  # standing: the lowest joint ~ ankle
     report("located the subject by its masks")
 
+    def searcher(like, observation, n: int, layers: int) -> LocalSearch:
+        return LocalSearch(lambda x: like.log_likelihood(x, observation), like.skeleton, rng,
+                           n, layers)
+
     def fit_limbs(search, state, coarse: bool) -> np.ndarray:
         for group in LIMBS:  # 3. each limb down the tree, arms first
             dofs = skeleton.dof_indices(group)
-            wide = 0.6 if group[0].endswith("clavicle") else 0.4
-            state = search.run(state, dofs, np.full(len(dofs), wide if coarse else 0.15),
+            state = search.run(state, dofs, np.full(len(dofs), limb_spread(group, coarse)),
                                restarts=3 if coarse else 1,
                                explore=LIMB_EXPLORE if coarse else 0.0)
         everything = np.arange(layout.size)
@@ -345,17 +304,17 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
     def fit_pose(like, observation, state) -> np.ndarray:
         """The pose refined from ``state``: the torso, each limb, then everything."""
-        search = _Search(like, observation, rng, n_particles, n_layers)
+        search = searcher(like, observation, n_particles, n_layers)
         torso = skeleton.dof_indices(TORSO)
         state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
         return fit_limbs(search, state, coarse=False)
 
     def search_pose(like, observation, state) -> list[tuple[float, np.ndarray]]:
         """Candidate first poses (log-likelihood, state), the best first."""
-        search = _Search(like, observation, rng, n_particles, n_layers)
+        search = searcher(like, observation, n_particles, n_layers)
         torso = skeleton.dof_indices(TORSO)
         # 2. heading: a grid all round, the position and torso searched briefly at each
-        brief = _Search(like, observation, rng, max(n_particles // 2, 50), max(n_layers - 3, 3))
+        brief = searcher(like, observation, max(n_particles // 2, 50), max(n_layers - 3, 3))
         spread = _spread(torso, 0.1, 0.05, 0.2)
         spread[torso == heading] = 0.3
         scored = []

@@ -17,11 +17,11 @@ log-likelihood of the mean, the ESS and each joint's spread over the particles
 limb, a frame of bad masks), the frame is searched again from the last good
 estimate with three times the motion noise and twice the layers; such
 recoveries are counted. A slow loss — a limb left behind while the likelihood
-stays fair — is caught by exploration: every frame, a share ``explore`` of the
+stays fair — is fought by exploration: every frame, a share ``explore`` of the
 particles has one limb (shoulder and elbow, or hip and knee, within the group
-being searched) drawn uniformly within its joint limits, so a limb that the silhouettes show
-elsewhere can be found again. With ``self_intersection``, poses that put a limb
-through the torso or one leg through the other are penalised
+being searched) drawn uniformly within its joint limits, so that a limb the
+silhouettes show elsewhere can be found again. With ``self_intersection``, poses
+that put a limb through the torso or one leg through the other are penalised
 (:mod:`pfmocap.tracking.collisions`).
 """
 
@@ -52,7 +52,7 @@ GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
           ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"))
 #: the limbs that exploration redraws, one per exploring particle: the joints that
 #: place the hand or the foot (clavicle, wrist, ankle and toe stay)
-LIMBS = (("l_shoulder", "l_elbow"), ("r_shoulder", "r_elbow"), ("l_hip", "l_knee"),
+EXPLORED_LIMBS = (("l_shoulder", "l_elbow"), ("r_shoulder", "r_elbow"), ("l_hip", "l_knee"),
          ("r_hip", "r_knee"))
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
 #: pyramid level of the tracking likelihood: at level 3 (82 × 62 px) poses 20 mm from the
@@ -158,12 +158,16 @@ class Tracker:
                              f"{settings.explore}")
         layout = self.skeleton.layout
         self.limbs = []
-        for limb in LIMBS:
+        for limb in EXPLORED_LIMBS:
             if all(name in self.skeleton.joint_names for name in limb):
                 dofs = self.skeleton.dof_indices(limb)
                 dofs = dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
                 if dofs.size:
                     self.limbs.append(dofs)
+
+    def _score(self, poses: np.ndarray, observation) -> np.ndarray:
+        ll = self.likelihood.log_likelihood(poses, observation)
+        return ll if self.collisions is None else ll + self.collisions.penalty(poses)
 
     def _explore(self, particles: np.ndarray, group: np.ndarray,
                  rng: np.random.Generator) -> np.ndarray:
@@ -206,9 +210,7 @@ class Tracker:
         d = self.skeleton.layout.size
 
         def log_likelihood(x):
-            poses = motion.pose(x)
-            ll = self.likelihood.log_likelihood(poses, observation)
-            return ll if self.collisions is None else ll + self.collisions.penalty(poses)
+            return self._score(motion.pose(x), observation)
 
         if s.strategy == "sir":
             ll = log_likelihood(particles)
