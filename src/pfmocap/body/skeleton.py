@@ -316,6 +316,16 @@ class Skeleton:
             return transforms[0], positions[0]
         return transforms, positions
 
+    def checked_states(self, states: np.ndarray) -> np.ndarray:
+        """States as a C-contiguous float64 array (N, D), or a clear error."""
+        return np.ascontiguousarray(self._states(states))
+
+    @property
+    def kernel_tables(self) -> tuple[np.ndarray, ...]:
+        """The compiled forward kinematics' tables (for kernels that run it inline:
+        :func:`pfmocap.body._kinematics_kernel.pose_frames`)."""
+        return self._kernel_tables
+
     @cached_property
     def _kernel_tables(self) -> tuple[np.ndarray, ...]:
         J = self.n_joints

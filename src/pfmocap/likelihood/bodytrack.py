@@ -31,6 +31,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from pfmocap.body._kinematics_kernel import pose_frames
 from pfmocap.body.primitive import PART_PLACEMENT, PrimitiveBodyModel, split_shape
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig
@@ -181,8 +182,8 @@ def _to_pixel(K, dist, x, y, z):
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST_MATH)
-def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps, out,
-                      first=0, last=-1):
+def _bodytrack_kernel(states, kinematics, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps,
+                      out, first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``.
 
     Particle by particle, each over all cameras (its part frames are read once; the
@@ -191,11 +192,21 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
     corners are linear in the part's frame: origin ∓ r·w (+ L·z), with w the world
     direction across the ray, so each part needs three camera-space vectors and four
     perspective divisions. Frames are read element by element (no array
-    views: their reference counting cost more than the arithmetic).
+    views: their reference counting cost more than the arithmetic). The forward
+    kinematics (``kinematics``: the skeleton's kernel tables) runs here, particle by
+    particle, into a scratch that stays in the cache.
     """
     n_cameras, height, width = maps.shape
-    last = transforms.shape[0] if last < 0 else last
+    last = states.shape[0] if last < 0 else last
+    (parents, offsets, kinds, starts, orders, factor_dofs, factor_signs, n_factors,
+     hinge_axes, rest, has_rest) = kinematics
+    rotations = np.empty((parents.size, 3, 3))
+    origins = np.empty((parents.size, 3))
+    scratch_a, scratch_b = np.empty((3, 3)), np.empty((3, 3))
     for n in range(first, last):
+        pose_frames(states[n], parents, offsets, kinds, starts, orders, factor_dofs,
+                    factor_signs, n_factors, hinge_axes, rest, has_rest, rotations, origins,
+                    scratch_a, scratch_b)
         edge_error, inside_error = 0.0, np.int64(0)
         edge_samples, inside_samples = np.int64(0), np.int64(0)
         for c in range(n_cameras):
@@ -204,10 +215,10 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
                 j = part_joints[p]
                 bottom, top, length, sx, sy = (geometry[p, 0], geometry[p, 1], geometry[p, 2],
                                                geometry[p, 3], geometry[p, 4])
-                xx, xy, xz = transforms[n, j, 0, 0], transforms[n, j, 1, 0], transforms[n, j, 2, 0]
-                yx, yy, yz = transforms[n, j, 0, 1], transforms[n, j, 1, 1], transforms[n, j, 2, 1]
-                zx, zy, zz = transforms[n, j, 0, 2], transforms[n, j, 1, 2], transforms[n, j, 2, 2]
-                ox, oy, oz = transforms[n, j, 0, 3], transforms[n, j, 1, 3], transforms[n, j, 2, 3]
+                xx, xy, xz = rotations[j, 0, 0], rotations[j, 1, 0], rotations[j, 2, 0]
+                yx, yy, yz = rotations[j, 0, 1], rotations[j, 1, 1], rotations[j, 2, 1]
+                zx, zy, zz = rotations[j, 0, 2], rotations[j, 1, 2], rotations[j, 2, 2]
+                ox, oy, oz = origins[j, 0], origins[j, 1], origins[j, 2]
                 dx, dy, dz = eye[0] - ox, eye[1] - oy, eye[2] - oz
                 ex = (xx * dx + xy * dy + xz * dz) / sx  # the eye in the unscaled section
                 ey = (yx * dx + yy * dy + yz * dz) / sy
@@ -289,14 +300,13 @@ def _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes
 
 
 @numba.njit(cache=True, parallel=True)
-def _bodytrack_parallel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps, out,
-                        n_chunks):
+def _bodytrack_parallel(states, kinematics, part_joints, geometry, Ks, dists, Rs, ts, eyes,
+                        maps, out, n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel."""
-    n = transforms.shape[0]
+    n = states.shape[0]
     for chunk in numba.prange(n_chunks):
-        _bodytrack_kernel(transforms, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps,
-                          out, chunk * n // n_chunks,
-                          (chunk + 1) * n // n_chunks)
+        _bodytrack_kernel(states, kinematics, part_joints, geometry, Ks, dists, Rs, ts, eyes,
+                          maps, out, chunk * n // n_chunks, (chunk + 1) * n // n_chunks)
 
 
 PARALLEL_FROM = 512  # particles: fewer are scored on one thread
@@ -338,12 +348,12 @@ class BodytrackLikelihood:
     def log_likelihood(self, states: np.ndarray, observation: Observation) -> np.ndarray:
         """log p(y | x) (N,) of states (N, 31)."""
         lookup = self._maps(observation)[2]
-        transforms, _ = self._skeleton.forward_kinematics(np.atleast_2d(states))
-        out = np.empty(len(transforms))
-        arguments = (transforms, self._part_joints, self.geometry, self._Ks, self._dists,
-                     self._Rs, self._ts, self._eyes, lookup, out)
+        states = self._skeleton.checked_states(states)
+        out = np.empty(len(states))
+        arguments = (states, self._skeleton.kernel_tables, self._part_joints, self.geometry,
+                     self._Ks, self._dists, self._Rs, self._ts, self._eyes, lookup, out)
         threads = numba.get_num_threads()
-        if threads > 1 and len(transforms) >= PARALLEL_FROM:
+        if threads > 1 and len(states) >= PARALLEL_FROM:
             _bodytrack_parallel(*arguments, threads)
         else:
             _bodytrack_kernel(*arguments)
