@@ -119,7 +119,7 @@ def main() -> None:
                                  cwd=Path(__file__).parent)
             rows.append({**json.loads(out.stdout.strip().splitlines()[-1]), "threads": threads})
     print("| likelihood | data | particles | threads | median (ms) | evaluations/s "
-          "| µs/evaluation | of which FK (µs) |")
+          "| µs/evaluation | FK alone (µs) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     data = {"bodytrack": "real frame, 4 × 640×480, 10 cylinders",
             "silhouette+edge": "humaneva4 synthetic, 4 × 656×490, level 3, 84 frusta"}
@@ -130,12 +130,13 @@ def main() -> None:
               f"| {row['median_ms'] / n * 1e3:.2f} | {row['fk_ms'] / n * 1e3:.2f} |")
     counts = sample_counts()
     one_core = next(r for r in rows if r["kind"] == "bodytrack" and r["threads"] == 1)
-    per_eval_ns = (one_core["median_ms"] - one_core["fk_ms"]) / one_core["particles"] * 1e6
+    per_eval_ns = one_core["median_ms"] / one_core["particles"] * 1e6
     samples = counts["edge"] + counts["inside"]
     print(f"\nbodytrack floor: one evaluation reads {counts['edge']} edge-map and "
           f"{counts['inside']} mask samples ({samples} bytes, scattered over 4 pictures) "
-          f"and projects 160 points; measured {per_eval_ns / samples:.1f} ns a sample "
-          f"after forward kinematics")
+          f"and projects 160 points; measured {per_eval_ns / samples:.1f} ns a sample, "
+          f"the forward kinematics included (the kernel runs it; alone it costs "
+          f"{one_core['fk_ms'] / one_core['particles'] * 1e3:.2f} µs)")
 
 
 if __name__ == "__main__":

@@ -5,9 +5,13 @@ For each clip: a stretch of ``--seconds`` from its start, rendered by ``pfmocap 
 preset; then automatic initialisation on the first frame and tracking with each
 strategy. Prints one row per (clip, noise, strategy) and a summary per (noise,
 strategy): mean MPJPE, its spread over the clips, frames over 100 mm, seconds per frame,
-and the initialisation's height error, first-pose MPJPE and time.
+and the initialisation's height error, first-pose MPJPE and time. Several values of
+``--particles`` and ``--layers`` give the curve of error against particles × layers
+(every combination, from the same initialisation).
 
     make bench-tracking            # or: python benchmarks/bench_tracking.py --seconds 5 --fps 60
+    python benchmarks/bench_tracking.py --seconds 1 --noise realistic --particles 100 300 600 \
+        --layers 3 5 8                                   # the curve
 """
 
 from __future__ import annotations
@@ -35,8 +39,8 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=60.0)
     parser.add_argument("--noise", nargs="+", default=["clean", "realistic"])
     parser.add_argument("--strategies", nargs="+", default=["hierarchical"])
-    parser.add_argument("--particles", type=int, default=300)
-    parser.add_argument("--layers", type=int, default=5)
+    parser.add_argument("--particles", type=int, nargs="+", default=[300])
+    parser.add_argument("--layers", type=int, nargs="+", default=[5])
     parser.add_argument("--explore", type=float, default=TrackerSettings().explore)
     parser.add_argument("--clips", nargs="*", default=None)
     parser.add_argument("--level", type=int, default=TRACKING_LEVEL,
@@ -46,9 +50,12 @@ def main() -> None:
     model = load_body_model("pca")
     folder = Path(tempfile.mkdtemp())
     rows = []
-    print("| clip | noise | strategy | frames | MPJPE (mm) | PA-MPJPE (mm) | >100 mm "
-          "| s/frame | init height error (mm) | init first pose (mm) | init (s) |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    configs = [(strategy, n, layers) for strategy in args.strategies for n in args.particles
+               for layers in args.layers]
+    print("| clip | noise | strategy | particles × layers | frames | MPJPE (mm) "
+          "| PA-MPJPE (mm) | >100 mm | s/frame | init height error (mm) | init first pose (mm) "
+          "| init (s) |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for k, clip in enumerate(clips):
         from pfmocap.io.bvh import read_bvh
 
@@ -68,31 +75,36 @@ def main() -> None:
             first_error = motion_errors(first, truth["positions"][:1],
                                         model.skeleton.joint_names)["mpjpe_mm"]
             likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
-            for strategy in args.strategies:
+            for config in configs:
+                strategy, n_particles, n_layers = config
                 tracker = Tracker(model, subject.shape, likelihood,
-                                  TrackerSettings(strategy=strategy, n_particles=args.particles,
-                                                  n_layers=args.layers, seed=k,
+                                  TrackerSettings(strategy=strategy, n_particles=n_particles,
+                                                  n_layers=n_layers, seed=k,
                                                   explore=args.explore))
                 started = time.perf_counter()
                 result = tracker.track(session, subject.initial_state, progress=False)
                 per_frame = (time.perf_counter() - started) / session.n_frames
                 errors = motion_errors(result.joints, truth["positions"],
                                        model.skeleton.joint_names)
-                rows.append((noise, strategy, errors["mpjpe_mm"], errors["frames_over_100mm"],
+                rows.append((noise, config, errors["mpjpe_mm"], errors["frames_over_100mm"],
                              per_frame, height_error, first_error, subject.seconds))
-                print(f"| {clip.stem} | {noise} | {strategy} | {errors['frames']} "
+                print(f"| {clip.stem} | {noise} | {strategy} | {n_particles} × {n_layers} "
+                      f"| {errors['frames']} "
                       f"| {errors['mpjpe_mm']:.1f} | {errors['pa_mpjpe_mm']:.1f} "
                       f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
                       f"| {first_error:.0f} | {subject.seconds:.1f} |", flush=True)
-    print("\n| noise | strategy | clips | mean MPJPE (mm) | sd over clips | worst clip "
-          "| frames >100 mm | s/frame | init height error (mm) | init first pose (mm) |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("\n| noise | strategy | particles × layers | clips | mean MPJPE (mm) | sd over clips "
+          "| worst clip | frames >100 mm | s/frame | init height error (mm) "
+          "| init first pose (mm) |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for noise in args.noise:
-        for strategy in args.strategies:
-            chosen = np.array([r[2:] for r in rows if r[0] == noise and r[1] == strategy])
+        for config in configs:
+            chosen = np.array([r[2:] for r in rows if r[0] == noise and r[1] == config])
             if len(chosen) == 0:
                 continue
-            print(f"| {noise} | {strategy} | {len(chosen)} | {chosen[:, 0].mean():.1f} "
+            strategy, n_particles, n_layers = config
+            print(f"| {noise} | {strategy} | {n_particles} × {n_layers} | {len(chosen)} "
+                  f"| {chosen[:, 0].mean():.1f} "
                   f"| {chosen[:, 0].std():.1f} | {chosen[:, 0].max():.1f} "
                   f"| {int(chosen[:, 1].sum())} | {np.median(chosen[:, 2]):.2f} "
                   f"| {chosen[:, 3].mean():.0f} | {chosen[:, 4].mean():.0f} |")
