@@ -89,21 +89,20 @@ def test_exploration_redraws_one_limb_of_a_share_of_the_particles(setup):
     tracker = Tracker(model, session.truth["shape"], likelihood, TrackerSettings(explore=0.2))
     layout = tracker.skeleton.layout
     particles = np.repeat(session.truth["states"][:1], 200, axis=0)
-    arms = np.concatenate(tracker.limbs[:2])
+    arms = [dofs for dofs, _ in tracker.exploration.limbs[:2]]
     group = tracker.skeleton.dof_indices(["l_clavicle", "l_shoulder", "l_elbow", "l_wrist",
                                           "r_clavicle", "r_shoulder", "r_elbow", "r_wrist"])
-    explored = tracker._explore(particles, group, np.random.default_rng(0))
+    # without masks: any uniform draw within the limits
+    explored = tracker.exploration.draw(particles, group, 40, np.random.default_rng(0))
     changed = np.abs(explored - particles) > 0
     assert changed.any(axis=1).sum() == 40 and not changed[0].any()  # the best stays
-    assert not changed[:, np.setdiff1d(np.arange(layout.size), arms)].any()  # arms only
+    assert not changed[:, np.setdiff1d(np.arange(layout.size), np.concatenate(arms))].any()
     for row in np.flatnonzero(changed.any(axis=1)):  # one whole limb each
-        limbs = [limb for limb in tracker.limbs[:2] if changed[row, limb].all()]
+        limbs = [limb for limb in arms if changed[row, limb].all()]
         assert len(limbs) == 1 and changed[row].sum() == len(limbs[0])
     lower, upper = np.broadcast_to(layout.lower, changed.shape), np.broadcast_to(
         layout.upper, changed.shape)
     assert (explored[changed] >= lower[changed]).all()
     assert (explored[changed] <= upper[changed]).all()
-    none = Tracker(model, session.truth["shape"], likelihood, TrackerSettings(explore=0.0))
-    np.testing.assert_array_equal(none._explore(particles, group, np.random.default_rng(0)),
-                                  particles)
-
+    np.testing.assert_array_equal(
+        tracker.exploration.draw(particles, group, 0, np.random.default_rng(0)), particles)

@@ -19,8 +19,9 @@ estimate with three times the motion noise and twice the layers; such
 recoveries are counted. A slow loss — a limb left behind while the likelihood
 stays fair — is fought by exploration: every frame, a share ``explore`` of the
 particles has one limb (shoulder and elbow, or hip and knee, within the group
-being searched) drawn uniformly within its joint limits, so that a limb the
-silhouettes show elsewhere can be found again. With ``self_intersection``, poses
+being searched) drawn afresh inside the visual hull of the masks
+(:mod:`pfmocap.tracking.exploration`), so that a limb the silhouettes show
+elsewhere can be found again. With ``self_intersection``, poses
 that put a limb through the torso or one leg through the other are penalised
 (:mod:`pfmocap.tracking.collisions`).
 """
@@ -42,6 +43,7 @@ from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
 from pfmocap.tracking.collisions import SelfIntersection
+from pfmocap.tracking.exploration import LimbExploration
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
 from pfmocap.vision.observation import observe
 
@@ -50,10 +52,6 @@ GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
           ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
            "r_elbow", "r_wrist"),
           ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"))
-#: the limbs that exploration redraws, one per exploring particle: the joints that
-#: place the hand or the foot (clavicle, wrist, ankle and toe stay)
-EXPLORED_LIMBS = (("l_shoulder", "l_elbow"), ("r_shoulder", "r_elbow"), ("l_hip", "l_knee"),
-         ("r_hip", "r_knee"))
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
 #: pyramid level of the tracking likelihood: at level 3 (82 × 62 px) poses 20 mm from the
 #: truth outscore it; at level 2 the truth stays the best found (design notes)
@@ -77,7 +75,10 @@ class TrackerSettings:
     limits: str = "reflect"
     survival_rate: float = 0.5
     self_intersection: bool = False  # penalise limbs through the body (tracking.collisions)
-    explore: float = 0.1  # share of particles with one limb redrawn within its limits
+    explore: float = 0.1  # share of particles with one limb redrawn inside the masks' hull
+    #: search one arm a frame among poses sticking out of the body; None: for the
+    #: hierarchical strategy only (with sir and annealed it took wrong arms: design notes)
+    recover_arms: bool | None = None
     seed: int = 0
 
 
@@ -156,36 +157,38 @@ class Tracker:
         if not 0.0 <= settings.explore < 1.0:
             raise InputError(f"explore is a share of the particles in [0, 1), got "
                              f"{settings.explore}")
-        layout = self.skeleton.layout
-        self.limbs = []
-        for limb in EXPLORED_LIMBS:
-            if all(name in self.skeleton.joint_names for name in limb):
-                dofs = self.skeleton.dof_indices(limb)
-                dofs = dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
-                if dofs.size:
-                    self.limbs.append(dofs)
+        self.exploration = LimbExploration(self.skeleton)
 
     def _score(self, poses: np.ndarray, observation) -> np.ndarray:
         ll = self.likelihood.log_likelihood(poses, observation)
         return ll if self.collisions is None else ll + self.collisions.penalty(poses)
 
-    def _explore(self, particles: np.ndarray, group: np.ndarray,
-                 rng: np.random.Generator) -> np.ndarray:
-        """Particles with, for a share ``explore`` of them (never the first: the last
-        best pose), one limb of ``group`` drawn uniformly within its limits."""
-        limbs = [limb for limb in self.limbs if np.isin(limb, group).all()]
-        n_wide = int(self.settings.explore * len(particles))
-        if not limbs or n_wide == 0:
-            return particles
-        particles = particles.copy()
-        rows = 1 + rng.choice(len(particles) - 1, size=n_wide, replace=False)
-        which = rng.integers(len(limbs), size=n_wide)
-        lower, upper = self.skeleton.layout.lower, self.skeleton.layout.upper
-        for k, limb in enumerate(limbs):
-            chosen = rows[which == k]
-            particles[np.ix_(chosen, limb)] = rng.uniform(lower[limb], upper[limb],
-                                                          (len(chosen), len(limb)))
-        return particles
+    def _recover_arm(self, particles, best, best_ll, motion, observation, rng, state):
+        """:meth:`LimbExploration.recover_arm` on this frame's arm (left and right by
+        turns); an arm found moves in every particle (with the motion model's noise,
+        velocities zeroed) and counts as a recovery."""
+        d = self.skeleton.layout.size
+        pose = motion.pose(best[None])[0]
+        found = self.exploration.recover_arm(
+            pose, state.done % 2, lambda x: self._score(x, observation), rng,
+            getattr(self.likelihood, "cameras", None), observation.masks)
+        if found is None:
+            return particles, best, best_ll
+        new_pose, _ = found
+        changed = np.flatnonzero(new_pose != pose)
+        particles, best = particles.copy(), best.copy()
+        layout = self.skeleton.layout
+        jitter = rng.normal(0.0, 1.0, (len(particles), len(changed))) * motion.sigma[changed]
+        particles[:, changed] = np.clip(new_pose[changed] + jitter, layout.lower[changed],
+                                        layout.upper[changed])
+        best[changed] = new_pose[changed]
+        if motion.state_size > d:  # constant velocity: the found arm starts still
+            particles[:, changed + d] = 0.0
+            best[changed + d] = 0.0
+        if not state.recoveries or state.recoveries[-1] != observation.t:
+            state.recoveries.append(int(observation.t))
+        best_ll = float(self.likelihood.log_likelihood(new_pose[None], observation)[0])
+        return particles, best, best_ll
 
     def _motion(self, fps: float):
         kinds = {"random_walk": RandomWalk, "constant_velocity": ConstantVelocity}
@@ -226,7 +229,10 @@ class Tracker:
                 columns = group if motion.state_size == d else np.concatenate([group, group + d])
                 particles = particles.copy()
                 particles[:, columns] = moved[:, columns]
-            particles = self._explore(particles, group, rng)
+            particles = self.exploration.draw(particles, group,
+                                              int(s.explore * len(particles)), rng,
+                                              getattr(self.likelihood, "cameras", None),
+                                              observation.masks)
             sigma[:] = 0.0
             sigma[group] = noise_scale * motion.sigma[group]
             result = anneal(log_likelihood, particles, sigma, s.n_layers * layer_scale,
@@ -303,6 +309,11 @@ class Tracker:
                 best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                                observation)[0])
                 state.recoveries.append(int(t))
+            recover = s.recover_arms if s.recover_arms is not None \
+                else s.strategy == "hierarchical"
+            if recover:
+                particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
+                                                             observation, rng, state)
             history.append(best_ll)
             poses = motion.pose(particles)
             mean = weights @ poses

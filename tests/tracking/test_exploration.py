@@ -1,0 +1,85 @@
+"""Exploration: limb guesses inside the visual hull, and arms found again."""
+
+import numpy as np
+import pytest
+
+from pfmocap.body import load_body_model
+from pfmocap.tracking import tracking_likelihood
+from pfmocap.tracking.exploration import LimbExploration, hull_consistent
+from pfmocap.tracking.init import neutral_state
+from pfmocap.vision.observation import observe
+
+
+@pytest.fixture(scope="module")
+def raised_arm(synthetic_session):
+    # CMU 01_01 about 0.7 s in: the right arm raised forward, clear of the body
+    session = synthetic_session("01_01.bvh", frames=slice(78, 84), fps=60, noise="clean")
+    return session, load_body_model("pca")
+
+
+def test_the_hull_holds_the_body_and_not_the_air_beside_it(raised_arm):
+    session, model = raised_arm
+    observation = observe(session, 1)
+    body = session.truth["positions"][1]
+    beside = body + np.array([1.0, 0.0, 0.0])  # a metre to the side
+    assert hull_consistent(body[:1], session.cameras, observation.masks).all()  # pelvis
+    assert not hull_consistent(beside, session.cameras, observation.masks).any()
+    # a camera without a mask does not object; with no masks at all, nothing does
+    masks = [None] + observation.masks[1:]
+    assert hull_consistent(body[:1], session.cameras, masks).all()
+    assert hull_consistent(beside, session.cameras, [None] * 4).all()
+    behind = session.cameras[0].centre - 0.5 * (body[0] - session.cameras[0].centre)
+    assert hull_consistent(behind[None], session.cameras[:1], observation.masks[:1]).all()
+
+
+def test_guesses_stay_inside_the_hull(raised_arm):
+    session, model = raised_arm
+    observation = observe(session, 1)
+    skeleton = model.skeleton_for(session.truth["shape"])
+    exploration = LimbExploration(skeleton)
+    particles = np.repeat(session.truth["states"][1:2], 100, axis=0)
+    every = np.arange(skeleton.layout.size)
+    drawn = exploration.draw(particles, every, 60, np.random.default_rng(0), session.cameras,
+                             observation.masks)
+    changed = np.flatnonzero(np.any(drawn != particles, axis=1))
+    assert 0 not in changed and 20 <= len(changed) <= 60  # some find no draw in the hull
+    for dofs, chain in exploration.limbs:
+        rows = changed[np.any(drawn[changed][:, dofs] != particles[changed][:, dofs], axis=1)]
+        if rows.size == 0:
+            continue
+        points, _ = exploration._chain_points(drawn[rows], chain)
+        assert hull_consistent(points.reshape(-1, 3), session.cameras,
+                               observation.masks).all()
+
+
+def test_a_hidden_arm_is_found_again(raised_arm):
+    session, model = raised_arm
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    observation = observe(session, 1)
+    likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
+    arm = skeleton.dof_indices(["r_clavicle", "r_shoulder", "r_elbow", "r_wrist"])
+    hidden = truth["states"][1].copy()
+    hidden[arm] = neutral_state(skeleton)[arm]  # hanging by the hip, inside the silhouette
+    wrist = skeleton.joint_names.index("r_wrist")
+
+    def wrist_error(state):
+        joints = skeleton.joint_positions(np.stack([state, truth["states"][1]]))
+        return np.linalg.norm(joints[0, wrist] - joints[1, wrist])
+
+    def score(poses):
+        return likelihood.log_likelihood(poses, observation)
+
+    assert wrist_error(hidden) > 0.25
+    found = LimbExploration(skeleton).recover_arm(hidden, 1, score, np.random.default_rng(0),
+                                                  session.cameras, observation.masks)
+    assert found is not None
+    pose, found_score = found
+    assert found_score > score(hidden[None])[0]
+    assert wrist_error(pose) < 0.08, wrist_error(pose)
+    # the left arm (not raised) finds nothing better, or nothing at all
+    left = LimbExploration(skeleton).recover_arm(truth["states"][1], 0, score,
+                                                 np.random.default_rng(0), session.cameras,
+                                                 observation.masks)
+    if left is not None:
+        assert wrist_error(left[0]) < 0.05
