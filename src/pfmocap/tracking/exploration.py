@@ -73,6 +73,8 @@ class LimbExploration:
             dofs = dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
             if dofs.size:
                 self.limbs.append((dofs, [names.index(name) for name in chain]))
+        self.arms = [(dofs, chain) for dofs, chain in self.limbs
+                     if names[chain[0]].endswith("shoulder")]
 
     def _chain_points(self, poses: np.ndarray, chain: list[int]) -> np.ndarray:
         """The tested points (K, 4, 3) of a limb's segments, and the joints (K, J, 3)."""
@@ -89,12 +91,10 @@ class LimbExploration:
         the visual hull that stick out of the body; (pose, score) if that beats the
         current arm refined alike, by ``score`` (poses (N, D) → (N,)), else None."""
         names = self.skeleton.joint_names
-        arms = [(dofs, chain) for dofs, chain in self.limbs
-                if names[chain[0]].endswith("shoulder")]
-        if arm >= len(arms) or masks is None or all(m is None for m in masks) \
+        if arm >= len(self.arms) or masks is None or all(m is None for m in masks) \
                 or "pelvis" not in names or "neck" not in names:
             return None
-        dofs, chain = arms[arm]
+        dofs, chain = self.arms[arm]
         layout = self.skeleton.layout
         lower, upper = layout.lower, layout.upper
         upper_arm = np.intersect1d(dofs, self.skeleton.dof_indices([names[chain[0]]]))

@@ -1,8 +1,9 @@
 """Local search of one frame's pose: annealing over chosen DOFs, the others fixed.
 
-Shared by the initialiser (heading, torso, each limb) and the tracker's periodic limb
-re-search. A share of the first layer's particles can be drawn uniformly within the
-joint limits, for poses far from the start (a raised arm when the start hangs it).
+Shared by the initialiser (heading, torso, each limb) and the tracker's arm recovery
+(:meth:`pfmocap.tracking.exploration.LimbExploration.recover_arm`). A share of the
+first layer's particles can be drawn uniformly within the joint limits, for poses far
+from the start (a raised arm when the start hangs it).
 """
 
 from __future__ import annotations

@@ -21,9 +21,11 @@ stays fair — is fought by exploration: every frame, a share ``explore`` of the
 particles has one limb (shoulder and elbow, or hip and knee, within the group
 being searched) drawn afresh inside the visual hull of the masks
 (:mod:`pfmocap.tracking.exploration`), so that a limb the silhouettes show
-elsewhere can be found again. With ``self_intersection``, poses
-that put a limb through the torso or one leg through the other are penalised
-(:mod:`pfmocap.tracking.collisions`).
+elsewhere can be found again; with ``recover_arms`` (the hierarchical strategy's
+default) one arm a frame is also searched among hull-consistent arms sticking out of
+the body and moved, in every particle, where that beats the current arm (counted as
+a recovery). With ``self_intersection``, poses that put a limb through the torso or
+one leg through the other are penalised (:mod:`pfmocap.tracking.collisions`).
 """
 
 from __future__ import annotations
@@ -158,6 +160,7 @@ class Tracker:
             raise InputError(f"explore is a share of the particles in [0, 1), got "
                              f"{settings.explore}")
         self.exploration = LimbExploration(self.skeleton)
+        self._cameras = getattr(likelihood, "cameras", None)  # for the masks' visual hull
 
     def _score(self, poses: np.ndarray, observation) -> np.ndarray:
         ll = self.likelihood.log_likelihood(poses, observation)
@@ -170,8 +173,8 @@ class Tracker:
         d = self.skeleton.layout.size
         pose = motion.pose(best[None])[0]
         found = self.exploration.recover_arm(
-            pose, state.done % 2, lambda x: self._score(x, observation), rng,
-            getattr(self.likelihood, "cameras", None), observation.masks)
+            pose, state.done % 2, lambda x: self._score(x, observation), rng, self._cameras,
+            observation.masks)
         if found is None:
             return particles, best, best_ll
         new_pose, _ = found
@@ -231,8 +234,7 @@ class Tracker:
                 particles[:, columns] = moved[:, columns]
             particles = self.exploration.draw(particles, group,
                                               int(s.explore * len(particles)), rng,
-                                              getattr(self.likelihood, "cameras", None),
-                                              observation.masks)
+                                              self._cameras, observation.masks)
             sigma[:] = 0.0
             sigma[group] = noise_scale * motion.sigma[group]
             result = anneal(log_likelihood, particles, sigma, s.n_layers * layer_scale,
