@@ -106,3 +106,41 @@ def test_exploration_redraws_one_limb_of_a_share_of_the_particles(setup):
     assert (explored[changed] <= upper[changed]).all()
     np.testing.assert_array_equal(
         tracker.exploration.draw(particles, group, 0, np.random.default_rng(0)), particles)
+
+
+def test_the_coupling_stage_anneals_root_spine_and_hips_together(setup):
+    """After the three groups, ``coupling_layers`` more batches per frame, each moving
+    only the COUPLED joints' DOFs of particles resampled from the legs' last batch."""
+    from pfmocap.tracking.tracker import COUPLED
+
+    session, model, likelihood = setup
+    batches = []
+
+    class Recording:
+        cameras = likelihood.cameras
+
+        def log_likelihood(self, poses, observation):
+            batches.append(np.array(poses))
+            return likelihood.log_likelihood(poses, observation)
+
+    settings = TrackerSettings(n_particles=40, n_layers=2, coupling_layers=2, explore=0.0,
+                               recover_arms=False)
+    tracker = Tracker(model, session.truth["shape"], Recording(), settings)
+    tracker.track(session, session.truth["states"][0], frames=range(2), progress=False)
+    searched = [b for b in batches if len(b) == 40]
+    assert len(searched) == 2 * (3 * 2 + 2)  # per frame: 3 groups × 2 layers, then 2
+    coupled = tracker.skeleton.dof_indices(COUPLED)
+    others = np.setdiff1d(np.arange(tracker.skeleton.layout.size), coupled)
+    legs, first, second = searched[5], searched[6], searched[7]
+    rows = {tuple(row) for row in legs[:, others]}
+    for batch in (first, second):
+        assert all(tuple(row) in rows for row in batch[:, others])  # only resampled
+    assert not np.allclose(second[:, coupled], first[:, coupled])  # the coupled DOFs move
+    untouched = Tracker(model, session.truth["shape"], Recording(),
+                        TrackerSettings(n_particles=40, n_layers=2, coupling_layers=0,
+                                        explore=0.0, recover_arms=False))
+    batches.clear()
+    untouched.track(session, session.truth["states"][0], frames=range(1), progress=False)
+    assert len([b for b in batches if len(b) == 40]) == 3 * 2
+    with pytest.raises(InputError, match="coupling_layers"):
+        Tracker(model, session.truth["shape"], likelihood, TrackerSettings(coupling_layers=-1))

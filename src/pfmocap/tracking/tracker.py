@@ -9,7 +9,10 @@ Strategies, all on :mod:`pfmocap.smc`:
 * ``hierarchical``: annealing over subsets of the DOFs down the kinematic tree —
   root and torso (with the head) first, then the arms, then the legs — each group
   diffused alone while the others keep the values of their particles
-  (partitioned sampling); ``n_layers`` layers per group.
+  (partitioned sampling); ``n_layers`` layers per group; then ``coupling_layers``
+  layers over the root, spine and hips together (``COUPLED``), with half the
+  motion noise: partitioned sampling cannot shift the pelvis while bending the
+  spine and hips back, which the silhouettes allow, and drifted there.
 
 Per frame it keeps the weighted-mean and the best pose, their joints, the
 log-likelihood of the mean, the ESS and each joint's spread over the particles
@@ -54,6 +57,11 @@ GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
           ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
            "r_elbow", "r_wrist"),
           ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"))
+#: the joints whose DOFs partitioned sampling splits between its groups although the
+#: silhouettes tie them (the pelvis shifted and the spine and hips bent back), annealed
+#: together at the end of each frame (design notes)
+COUPLED = ("pelvis", "spine", "thorax", "l_hip", "r_hip")
+COUPLING_SCALE = 0.5  # × the motion model's σ, for that last annealing
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
 #: pyramid level of the tracking likelihood: at level 3 (82 × 62 px) poses 20 mm from the
 #: truth outscore it; at level 2 the truth stays the best found (design notes)
@@ -81,6 +89,8 @@ class TrackerSettings:
     #: search one arm a frame among poses sticking out of the body; None: for the
     #: hierarchical strategy only (with sir and annealed it took wrong arms: design notes)
     recover_arms: bool | None = None
+    #: layers of a last annealing, hierarchical only, over COUPLED together (0: none)
+    coupling_layers: int = 3
     seed: int = 0
 
 
@@ -149,11 +159,15 @@ class Tracker:
                              f"{settings.strategy!r}")
         if settings.n_particles < 2 or settings.n_layers < 1:
             raise InputError("the tracker needs at least 2 particles and 1 layer")
+        if settings.coupling_layers < 0:
+            raise InputError(f"coupling_layers must be 0 or more, got {settings.coupling_layers}")
         self.model, self.beta, self.likelihood = model, model.check_shape(beta), likelihood
         self.settings = settings
         self.skeleton = model.skeleton_for(self.beta)
         self.groups = [self.skeleton.dof_indices(group) for group in GROUPS
                        if any(name in self.skeleton.joint_names for name in group)]
+        self.coupled = self.skeleton.dof_indices(
+            tuple(name for name in COUPLED if name in self.skeleton.joint_names))
         self.collisions = SelfIntersection(self.skeleton) if settings.self_intersection \
             else None
         if not 0.0 <= settings.explore < 1.0:
@@ -225,25 +239,30 @@ class Tracker:
         bounds = self._bounds(motion)
         sigma = np.zeros(motion.state_size)
         groups = [np.arange(d)] if s.strategy == "annealed" else self.groups
+        # (DOFs, layers, scale of σ, moved and explored first?) for each annealing
+        stages = [(group, s.n_layers, 1.0, True) for group in groups]
+        if s.strategy == "hierarchical" and s.coupling_layers > 0 and self.coupled.size:
+            stages.append((self.coupled, s.coupling_layers, COUPLING_SCALE, False))
         best, best_ll, weights = particles[0], -np.inf, None
-        for group in groups:
-            if move is not None:  # partitioned sampling: this group moves now, alone
+        for k, (group, layers, scale, partition) in enumerate(stages):
+            if k > 0:
+                particles = particles[resample(weights, "systematic", rng)]
+            if partition and move is not None:  # partitioned sampling: this group moves now
                 moved = move(particles)
                 columns = group if motion.state_size == d else np.concatenate([group, group + d])
                 particles = particles.copy()
                 particles[:, columns] = moved[:, columns]
-            particles = self.exploration.draw(particles, group,
-                                              int(s.explore * len(particles)), rng,
-                                              self._cameras, observation.masks)
+            if partition:
+                particles = self.exploration.draw(particles, group,
+                                                  int(s.explore * len(particles)), rng,
+                                                  self._cameras, observation.masks)
             sigma[:] = 0.0
-            sigma[group] = noise_scale * motion.sigma[group]
-            result = anneal(log_likelihood, particles, sigma, s.n_layers * layer_scale,
+            sigma[group] = noise_scale * scale * motion.sigma[group]
+            result = anneal(log_likelihood, particles, sigma, layers * layer_scale,
                             s.survival_rate, bounds=bounds, rng=rng)
             particles, weights = result.particles, result.weights
             if result.best_log_likelihood > best_ll:
                 best, best_ll = result.best, result.best_log_likelihood
-            if group is not groups[-1]:
-                particles = particles[resample(weights, "systematic", rng)]
         return particles, weights, best
 
     def start(self, initial_state: np.ndarray, fps: float) -> TrackState:
