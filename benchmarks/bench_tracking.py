@@ -29,6 +29,7 @@ from pfmocap.io.session import load_session
 from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import TRACKING_LEVEL, Tracker, TrackerSettings, tracking_likelihood
 from pfmocap.tracking.init import initialise
+from pfmocap.tracking.smoothing import smooth_states
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 
@@ -53,9 +54,9 @@ def main() -> None:
     configs = [(strategy, n, layers) for strategy in args.strategies for n in args.particles
                for layers in args.layers]
     print("| clip | noise | strategy | particles × layers | frames | MPJPE (mm) "
-          "| PA-MPJPE (mm) | >100 mm | s/frame | init height error (mm) | init first pose (mm) "
-          "| init (s) |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| smoothed (mm) | PA-MPJPE (mm) | >100 mm | s/frame | init height error (mm) "
+          "| init first pose (mm) | init (s) |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for k, clip in enumerate(clips):
         from pfmocap.io.bvh import read_bvh
 
@@ -86,17 +87,21 @@ def main() -> None:
                 per_frame = (time.perf_counter() - started) / session.n_frames
                 errors = motion_errors(result.joints, truth["positions"],
                                        model.skeleton.joint_names)
+                smoothed = motion_errors(
+                    tracker.skeleton.joint_positions(
+                        smooth_states(tracker.skeleton, result.states, session.fps)),
+                    truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
                 rows.append((noise, config, errors["mpjpe_mm"], errors["frames_over_100mm"],
-                             per_frame, height_error, first_error, subject.seconds))
+                             per_frame, height_error, first_error, smoothed))
                 print(f"| {clip.stem} | {noise} | {strategy} | {n_particles} × {n_layers} "
                       f"| {errors['frames']} "
-                      f"| {errors['mpjpe_mm']:.1f} | {errors['pa_mpjpe_mm']:.1f} "
+                      f"| {errors['mpjpe_mm']:.1f} | {smoothed:.1f} | {errors['pa_mpjpe_mm']:.1f} "
                       f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
                       f"| {first_error:.0f} | {subject.seconds:.1f} |", flush=True)
     print("\n| noise | strategy | particles × layers | clips | mean MPJPE (mm) | sd over clips "
           "| worst clip | frames >100 mm | s/frame | init height error (mm) "
-          "| init first pose (mm) |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| init first pose (mm) | smoothed offline (mm) |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for noise in args.noise:
         for config in configs:
             chosen = np.array([r[2:] for r in rows if r[0] == noise and r[1] == config])
@@ -107,7 +112,8 @@ def main() -> None:
                   f"| {chosen[:, 0].mean():.1f} "
                   f"| {chosen[:, 0].std():.1f} | {chosen[:, 0].max():.1f} "
                   f"| {int(chosen[:, 1].sum())} | {np.median(chosen[:, 2]):.2f} "
-                  f"| {chosen[:, 3].mean():.0f} | {chosen[:, 4].mean():.0f} |")
+                  f"| {chosen[:, 3].mean():.0f} | {chosen[:, 4].mean():.0f} "
+                  f"| {chosen[:, 5].mean():.1f} |")
 
 
 if __name__ == "__main__":

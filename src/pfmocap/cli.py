@@ -276,6 +276,8 @@ def _add_track(commands) -> None:
                        help=f"pyramid level of the likelihood ({TRACKING_LEVEL}; 3 is "
                             "faster, biased by ~20 mm)")
     track.add_argument("--frames", default=None, help="frames A:B to track (default all)")
+    track.add_argument("--smooth", action="store_true",
+                       help="smooth the motion offline at the end (the filtered one is kept)")
     track.add_argument("--seed", type=int, default=0)
     track.add_argument("--out", required=True, help="the result folder to write")
     track.add_argument("--overwrite", action="store_true")
@@ -346,6 +348,10 @@ def _run_track(args) -> int:
     result = tracker.track(session, start, frames, progress=not args.quiet, resume=resume,
                            on_frame=save)
     seconds = time.perf_counter() - started
+    if args.smooth:
+        from pfmocap.tracking.smoothing import smooth_result
+
+        result = smooth_result(result, tracker.skeleton, session.fps)
     path = write_result(args.out, result, subject.shape, model.skeleton.joint_names,
                         model.name, {"tracker": result.settings,
                                      "likelihood": {"kind": likelihood.kind,

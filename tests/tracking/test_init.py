@@ -10,6 +10,7 @@ from pfmocap.body import load_body_model
 from pfmocap.body.skeletons import standard
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
+from pfmocap.io.results import read_result
 from pfmocap.tracking.init import (
     facing_alike,
     heading_dof,
@@ -108,6 +109,15 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert report["frames"] == 3 and {"mpjpe_mm", "pa_mpjpe_mm", "frames_over_100mm",
                                       "per_joint_mm"} <= set(report)
+    smoothed = tmp_path / "smoothed"
+    assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
+                     "--particles", "60", "--layers", "2", "--out", str(smoothed),
+                     "--quiet", "--smooth"]) == 0
+    raw, smooth = read_result(result), read_result(smoothed)
+    # the same run (same seed), then smoothed: the filtered means kept beside
+    np.testing.assert_allclose(smooth.arrays["filtered_states"], raw.arrays["states"])
+    assert not np.allclose(smooth.arrays["states"], raw.arrays["states"])
+    assert "smoothing" in smooth.settings["tracker"] and "filtered_states" not in raw.arrays
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--out",
                      str(result), "--quiet"]) == 1  # the result exists: refused
     assert "already exists" in capsys.readouterr().err

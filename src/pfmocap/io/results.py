@@ -3,7 +3,9 @@
 ```
 result/
   tracking.npz     frames, states, best, joints (T, J, 3), log_likelihood, ess,
-                   spread_mm (T, J), recoveries, shape, joint_names, model
+                   spread_mm (T, J), recoveries, shape, joint_names, model; smoothed
+                   runs (``pfmocap track --smooth``) also filtered_states and
+                   filtered_joints, the tracker's own before smoothing
   settings.json    the tracker's settings, the session, the subject, timings
 ```
 
@@ -53,7 +55,9 @@ def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names
     partial.mkdir(parents=True, exist_ok=True)
     for leftover in ("checkpoint.npz", "run.json"):  # a finished run needs no checkpoint
         (partial / leftover).unlink(missing_ok=True)
-    write_npz(partial / "tracking.npz", **{k: getattr(result, k) for k in ARRAYS},
+    extra = {} if result.filtered_states is None else {
+        "filtered_states": result.filtered_states, "filtered_joints": result.filtered_joints}
+    write_npz(partial / "tracking.npz", **{k: getattr(result, k) for k in ARRAYS}, **extra,
               recoveries=np.array(result.recoveries, dtype=np.int64), shape=np.asarray(shape),
               joint_names=np.array(joint_names), model=np.array(model))
     (partial / "settings.json").write_text(json.dumps(settings, indent=2, default=str))

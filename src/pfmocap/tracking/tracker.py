@@ -98,7 +98,8 @@ class TrackerSettings:
 class TrackResult:
     """Per frame (T): ``states`` (weighted means), ``best`` states, ``joints`` (T, J, 3) of
     the means, ``log_likelihood`` of the means, ``ess``, ``spread_mm`` (T, J), the session
-    frame numbers ``frames``, the frames that needed a recovery, and the settings."""
+    frame numbers ``frames``, the frames that needed a recovery, and the settings;
+    smoothed offline, ``states`` and ``joints`` are the smoothed ones."""
 
     frames: np.ndarray
     states: np.ndarray
@@ -109,6 +110,9 @@ class TrackResult:
     spread_mm: np.ndarray
     recoveries: list[int] = field(default_factory=list)
     settings: dict = field(default_factory=dict)
+    #: after :func:`pfmocap.tracking.smoothing.smooth_result`: the means before smoothing
+    filtered_states: np.ndarray | None = None
+    filtered_joints: np.ndarray | None = None
 
 
 OUTPUTS = ("states", "best", "log_likelihood", "ess", "spread")

@@ -1,0 +1,132 @@
+"""Offline smoothing of a tracked sequence: a Rauch–Tung–Striebel smoother per DOF.
+
+Each DOF, measured in units of its :data:`~pfmocap.tracking.motion.RATES` entry
+(so that a metre of the root and six radians of an elbow weigh alike), is a
+constant-velocity process driven by white acceleration of spectral density
+``acceleration`` (per s³) and observed by the tracker's per-frame estimate
+with standard deviation ``observation_sd`` (s). Every DOF then has the same
+linear-Gaussian model, so the gains are computed once and applied to all of them.
+Angles are unwrapped first and rotation vectors (the root's) kept on the side
+nearest the previous frame's (the same rotation turned the other way past π),
+so the smoother never averages across a jump; the result is clipped to the joint
+limits.
+
+Why not the particle smoother of :mod:`pfmocap.smc`: with the sharp likelihood
+the tracker's weights are nearly degenerate and FFBSm / FFBSi returned paths
+jerkier than the filtered means (design notes); smoothing the filtered means cut
+the error by 1–1.5 mm on the clean clips instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from pfmocap.body.skeleton import Skeleton
+from pfmocap.errors import InputError
+from pfmocap.tracking.motion import noise_scales
+
+#: measured on 2 s of two clean clips (01_01, walk 020; design notes)
+OBSERVATION_SD = 0.04  # s: 4 cm of the root, 0.24 rad of an elbow
+ACCELERATION = 10.0    # per s³: (m/s²)² s for the root's translation
+
+
+def smoothing_gains(n_frames: int, fps: float, observation_sd: float, acceleration: float
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kalman gains (T, 2), smoother gains (T, 2, 2) and the transition F (2, 2) of the
+    constant-velocity model [position, velocity] observed in its position."""
+    dt = 1.0 / fps
+    F = np.array([[1.0, dt], [0.0, 1.0]])
+    Q = acceleration * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
+    R = observation_sd ** 2
+    kalman, smoother = np.empty((n_frames, 2)), np.zeros((n_frames, 2, 2))
+    P = np.diag([R, 1e2 * R / dt ** 2])  # the first frame: velocity all but unknown
+    filtered = []
+    for t in range(n_frames):
+        if t > 0:
+            P = F @ P @ F.T + Q
+            smoother[t - 1] = filtered[-1] @ F.T @ np.linalg.inv(P)
+        gain = P[:, 0] / (P[0, 0] + R)
+        kalman[t] = gain
+        P = P - np.outer(gain, P[0])
+        filtered.append(P)
+    return kalman, smoother, F
+
+
+def smooth_series(values: np.ndarray, fps: float, observation_sd: float = OBSERVATION_SD,
+                  acceleration: float = ACCELERATION) -> np.ndarray:
+    """RTS-smoothed columns of ``values`` (T, D), each a constant-velocity process."""
+    values = np.asarray(values, dtype=float)
+    if values.ndim != 2 or len(values) == 0:
+        raise InputError(f"smoothing needs values (T, D), got shape {values.shape}")
+    if fps <= 0 or observation_sd <= 0 or acceleration <= 0:
+        raise InputError(f"fps, observation_sd and acceleration must be positive, got "
+                         f"{fps}, {observation_sd}, {acceleration}")
+    T = len(values)
+    kalman, smoother, F = smoothing_gains(T, fps, observation_sd, acceleration)
+    filtered = np.empty(values.shape + (2,))
+    predicted = np.empty_like(filtered)
+    x = np.stack([values[0], np.zeros(values.shape[1])], axis=-1)
+    for t in range(T):
+        if t > 0:
+            x = x @ F.T
+        predicted[t] = x
+        x = x + (values[t] - x[:, 0])[:, None] * kalman[t]
+        filtered[t] = x
+    smoothed = filtered.copy()
+    for t in range(T - 2, -1, -1):
+        smoothed[t] = filtered[t] + (smoothed[t + 1] - predicted[t + 1]) @ smoother[t].T
+    return smoothed[..., 0]
+
+
+def continuous_rotation_vectors(vectors: np.ndarray) -> np.ndarray:
+    """Rotation vectors (T, 3), each replaced where that is nearer the previous one by
+    the same rotation the other way round, v (1 − 2π / |v|)."""
+    out = np.array(vectors, dtype=float)
+    for t in range(1, len(out)):
+        norm = np.linalg.norm(out[t])
+        if norm > 1e-9:
+            other = out[t] * (1.0 - 2.0 * np.pi / norm)
+            if np.linalg.norm(other - out[t - 1]) < np.linalg.norm(out[t] - out[t - 1]):
+                out[t] = other
+    return out
+
+
+def smooth_states(skeleton: Skeleton, states: np.ndarray, fps: float,
+                  observation_sd: float = OBSERVATION_SD,
+                  acceleration: float = ACCELERATION) -> np.ndarray:
+    """The tracked states (T, D) of ``skeleton`` at ``fps``, smoothed offline."""
+    states = np.asarray(states, dtype=float)
+    layout = skeleton.layout
+    if states.ndim != 2 or states.shape[1] != layout.size:
+        raise InputError(f"smoothing needs states (T, {layout.size}), got shape {states.shape}")
+    prepared = states.copy()
+    angles = np.ones(layout.size, dtype=bool)
+    for joint, block in zip(skeleton.joints, skeleton.layout.slices, strict=True):
+        first = block.start
+        if joint.kind == "free":
+            angles[first:first + 3] = False  # the root's translation
+            first += 3
+        if joint.kind in ("free", "ball") and not joint.uses_euler():  # a rotation vector
+            prepared[:, first:first + 3] = continuous_rotation_vectors(
+                prepared[:, first:first + 3])
+            angles[first:first + 3] = False
+    prepared[:, angles] = np.unwrap(prepared[:, angles], axis=0)
+    scale = noise_scales(skeleton, fps) * fps  # each DOF's rate
+    smoothed = smooth_series(prepared / scale, fps, observation_sd, acceleration) * scale
+    return layout.clip(smoothed)
+
+
+def smooth_result(result, skeleton: Skeleton, fps: float,
+                  observation_sd: float = OBSERVATION_SD,
+                  acceleration: float = ACCELERATION):
+    """A :class:`~pfmocap.tracking.TrackResult` whose ``states`` and ``joints`` are smoothed
+    offline (:func:`smooth_states`), the tracker's own kept as ``filtered_states`` and
+    ``filtered_joints``; the settings record the smoother's."""
+    states = smooth_states(skeleton, result.states, fps, observation_sd, acceleration)
+    settings = {**result.settings, "smoothing": {"observation_sd": observation_sd,
+                                                 "acceleration": acceleration}}
+    return replace(result, states=states, joints=skeleton.joint_positions(states),
+                   filtered_states=result.states, filtered_joints=result.joints,
+                   settings=settings)
