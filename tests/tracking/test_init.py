@@ -10,14 +10,19 @@ from pfmocap.body import load_body_model
 from pfmocap.body.skeletons import standard
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
+from pfmocap.io.bodytrack import read_poses
 from pfmocap.io.results import read_result
+from pfmocap.io.session import load_session
 from pfmocap.tracking.init import (
     facing_alike,
     heading_dof,
+    hull_top,
     initialise,
     mask_heights,
+    posed_hull_top,
     posed_silhouette_height,
     read_subject,
+    silhouette_height,
     triangulate_mask_centres,
     turned_round,
     write_subject,
@@ -57,6 +62,33 @@ def test_the_true_body_meets_the_masks_tops(synthetic_session):
     bent[model.skeleton.dof_indices(["neck"])] += 0.5  # a nod lowers the model's top
     lower = posed_silhouette_height(clean, model, truth["shape"], bent, centre, list(seen))
     assert all(lower[c] < seen[c] - 0.01 for c in seen)
+
+
+def test_the_masks_hull_closes_over_the_head(synthetic_session, shared_data):
+    # clean masks: the hull of the true body's silhouettes is the model's own hull
+    clean = synthetic_session(frames=slice(0, 2), fps=30, noise="clean", shape_seed=3)
+    model = load_body_model("pca")
+    observation = observe(clean, 0)
+    centre = triangulate_mask_centres(clean, observation)
+    truth = clean.truth
+    seen = hull_top(clean.cameras, observation.masks, centre)
+    posed = posed_hull_top(clean, model, truth["shape"], truth["states"][0], centre)
+    top = model.vertices(truth["shape"], truth["states"][:1])[0][:, 2].max()
+    assert abs(seen - posed) <= 0.01 and top - 0.01 < seen < top + 0.05, (seen, posed, top)
+    assert hull_top(clean.cameras, [None] * 4, centre) is None
+    # bodytrack's cameras all look down from the ceiling: no mask shows the top of the
+    # head, but the hull of the FG masks closes 5 cm over the reference pose's (1.72 m)
+    folder = shared_data / "bodytrack" / "sequenceB_1"
+    session = load_session(folder)
+    frame = observe(session, 0)
+    centre = triangulate_mask_centres(session, frame)
+    assert silhouette_height(session, frame, centre) is None
+    primitive = load_body_model("bodytrack", folder / "BodyShapeParameters.txt")
+    reference = read_poses(shared_data / "bodytrack" / "reference_output"
+                           / "poses_4000p_5l.txt")[0]
+    theirs = posed_hull_top(session, primitive, primitive.default_shape(), reference, centre)
+    ours = hull_top(session.cameras, frame.masks, centre)
+    assert 1.70 < theirs < 1.75 and 0.0 < ours - theirs < 0.08, (ours, theirs)  # 1.725, 1.77
 
 
 @pytest.mark.parametrize("parameterisation", ["expmap", "euler"])

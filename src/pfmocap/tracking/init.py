@@ -5,7 +5,9 @@ Hierarchical, as the thesis describes:
 1. the root's position, by triangulating the centroids of the masks of every
    camera (the point nearest all their rays), at standing pelvis height, and the
    subject's height from the tops of the masks (the first shape component set
-   to match it);
+   to match it) — or, when every camera looks down from the ceiling, from the
+   top of the masks' visual hull; once the pose is found, the height is
+   corrected by the same reading of the posed model's own silhouettes;
 2. the root's orientation and the torso, by annealing on the likelihood over the
    root and the spine, neck and head, the limbs held in a neutral pose (arms
    down, legs straight), from headings spread all round; silhouettes hardly
@@ -45,6 +47,8 @@ ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
+PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
+HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
 REFINE_LEVEL = TRACKING_LEVEL  # and of the refinements and the shape, as the tracker's
 
@@ -154,6 +158,46 @@ def posed_silhouette_height(session, model, beta: np.ndarray, state: np.ndarray,
     return _heights_through(session.cameras, tops, centre)
 
 
+def hull_top(cameras, masks, centre: np.ndarray, radius: float = HULL_RADIUS,
+             step: float = 0.02, dz: float = 0.005, z_max: float = 2.6) -> float | None:
+    """The top (m) of the masks' visual hull over the body: the highest point, on the
+    verticals within ``radius`` of ``centre``, whose projection falls inside every mask
+    (cameras without a mask left out); None when no point is. From cameras looking down
+    no mask shows the top of the head, but their hull still closes over it."""
+    offsets = np.arange(-radius, radius + step / 2, step)
+    x, y, z = np.meshgrid(centre[0] + offsets, centre[1] + offsets,
+                          np.arange(0.0, z_max, dz), indexing="ij")
+    points = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+    inside = np.ones(len(points), dtype=bool)
+    seen = False
+    for camera, mask in zip(cameras, masks, strict=True):
+        if mask is None:
+            continue
+        seen = True
+        pixels = camera.project(points)
+        finite = np.isfinite(pixels).all(axis=1)
+        u = np.where(finite, np.floor(pixels[:, 0] + 0.5), -1).astype(np.int64)
+        v = np.where(finite, np.floor(pixels[:, 1] + 0.5), -1).astype(np.int64)
+        within = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
+        hit = np.zeros(len(points), dtype=bool)
+        hit[within] = mask[v[within], u[within]] > 0
+        inside &= hit
+    if not seen or not inside.any():
+        return None
+    return float(points[inside, 2].max())
+
+
+def posed_hull_top(session, model, beta: np.ndarray, state: np.ndarray,
+                   centre: np.ndarray) -> float | None:
+    """:func:`hull_top` of the posed model's own silhouettes, seen by the same cameras:
+    compared with the masks', it tells how much taller the subject is than the model."""
+    from pfmocap.vision.raster import rasterise
+
+    vertices = model.vertices(beta, state[None])[0]
+    masks = [rasterise(c.project(vertices), model.faces, c.size) for c in session.cameras]
+    return hull_top(session.cameras, masks, centre)
+
+
 def _heights_through(cameras, tops: dict[int, np.ndarray], centre: np.ndarray
                      ) -> dict[int, float]:
     """Per camera, where the ray through its top pixel meets the vertical through
@@ -165,7 +209,9 @@ def _heights_through(cameras, tops: dict[int, np.ndarray], centre: np.ndarray
         if abs(direction[2]) > STEEP_VIEW:
             continue  # from above, the top of the mask is not the top of the head
         along = (centre[:2] - origin[:2]) @ horizontal / (horizontal @ horizontal)
-        heights[c] = float(origin[2] + along * direction[2])
+        height = float(origin[2] + along * direction[2])
+        if PLAUSIBLE_HEIGHT[0] <= height <= PLAUSIBLE_HEIGHT[1]:  # not a mask cut short
+            heights[c] = height
     return heights
 
 
@@ -276,9 +322,13 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     centre = triangulate_mask_centres(session, observations[first])
     height = silhouette_height(session, observations[first], centre) if estimate_shape \
         else None
+    hull = None  # every camera looks down: the top of the masks' visual hull instead
+    if estimate_shape and height is None:
+        hull = height = hull_top(session.cameras, observations[first].masks, centre)
     if height is not None:
         beta = shape_for_height(model, height)
-        report(f"measured a height of {height:.3f} m")
+        report(f"measured a height of {height:.3f} m"
+               + (" (the top of the masks' hull)" if hull is not None else ""))
     likelihood = likelihood_for(beta)
     skeleton = likelihood.skeleton
     layout = skeleton.layout
@@ -347,17 +397,29 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     scores = likelihood.log_likelihood(np.stack(refined), observations[first])
     states = {first: refined[int(np.argmax(scores))]}
     report(f"found the first pose ({len(rivals)} facings compared)")
+    seen = mask_heights(session, observations[first], centre) if hull is None else {}
+
+    def posed_excess(beta) -> tuple[float, float] | None:
+        """How much higher the masks reach than the posed model, seen alike (m), and the
+        model's height so seen; None when nothing compares."""
+        if hull is not None:
+            top = posed_hull_top(session, model, beta, states[first], centre)
+            return None if top is None else (hull - top, top)
+        model_heights = posed_silhouette_height(session, model, beta, states[first], centre,
+                                                list(seen))
+        common = [c for c in model_heights if c in seen]
+        if not common:
+            return None
+        return (float(np.median([seen[c] - model_heights[c] for c in common])),
+                float(np.median([model_heights[c] for c in common])))
+
     if height is not None:  # the masks' height against the posed model's, seen alike
-        seen = mask_heights(session, observations[first], centre)
         for _ in range(HEIGHT_ROUNDS):
-            model_heights = posed_silhouette_height(session, model, beta, states[first],
-                                                    centre, list(seen))
-            common = [c for c in model_heights if c in seen]
-            if not common:
+            compared = posed_excess(beta)
+            if compared is None:
                 break
-            excess = float(np.median([seen[c] - model_heights[c] for c in common]))
+            excess, posed_top = compared
             stature = model.measurements(beta)["height"]
-            posed_top = float(np.median([model_heights[c] for c in common]))
             beta = shape_for_height(model, stature * (1.0 + excess / posed_top))
             likelihood = likelihood_for(beta, refine_level)
             skeleton = likelihood.skeleton
