@@ -397,7 +397,8 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     scores = likelihood.log_likelihood(np.stack(refined), observations[first])
     states = {first: refined[int(np.argmax(scores))]}
     report(f"found the first pose ({len(rivals)} facings compared)")
-    seen = mask_heights(session, observations[first], centre) if hull is None else {}
+    seen = mask_heights(session, observations[first], centre) \
+        if height is not None and hull is None else {}
 
     def posed_excess(beta) -> tuple[float, float] | None:
         """How much higher the masks reach than the posed model, seen alike (m), and the

@@ -5,7 +5,7 @@ Each DOF, measured in units of its :data:`~pfmocap.tracking.motion.RATES` entry
 constant-velocity process driven by white acceleration of spectral density
 ``acceleration`` (per s³) and observed by the tracker's per-frame estimate
 with standard deviation ``observation_sd`` (s). Every DOF then has the same
-linear-Gaussian model, so the gains are computed once and applied to all of them.
+linear-Gaussian model, smoothed apart by :class:`pfmocap.smc.KalmanFilter`.
 Angles are unwrapped first and rotation vectors (the root's) kept on the side
 nearest the previous frame's (the same rotation turned the other way past π),
 so the smoother never averages across a jump; the result is clipped to the joint
@@ -14,7 +14,7 @@ limits.
 Why not the particle smoother of :mod:`pfmocap.smc`: with the sharp likelihood
 the tracker's weights are nearly degenerate and FFBSm / FFBSi returned paths
 jerkier than the filtered means (design notes); smoothing the filtered means cut
-the error by 1–1.5 mm on the clean clips instead.
+the error by 0.4–1.2 mm on the 2-s benchmark's clips instead.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.errors import InputError
+from pfmocap.smc.kalman import KalmanFilter
 from pfmocap.tracking.motion import noise_scales
 
 #: measured on 2 s of two clean clips (01_01, walk 020; design notes)
@@ -32,52 +33,28 @@ OBSERVATION_SD = 0.04  # s: 4 cm of the root, 0.24 rad of an elbow
 ACCELERATION = 10.0    # per s³: (m/s²)² s for the root's translation
 
 
-def smoothing_gains(n_frames: int, fps: float, observation_sd: float, acceleration: float
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Kalman gains (T, 2), smoother gains (T, 2, 2) and the transition F (2, 2) of the
-    constant-velocity model [position, velocity] observed in its position."""
-    dt = 1.0 / fps
-    F = np.array([[1.0, dt], [0.0, 1.0]])
-    Q = acceleration * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
-    R = observation_sd ** 2
-    kalman, smoother = np.empty((n_frames, 2)), np.zeros((n_frames, 2, 2))
-    P = np.diag([R, 1e2 * R / dt ** 2])  # the first frame: velocity all but unknown
-    filtered = []
-    for t in range(n_frames):
-        if t > 0:
-            P = F @ P @ F.T + Q
-            smoother[t - 1] = filtered[-1] @ F.T @ np.linalg.inv(P)
-        gain = P[:, 0] / (P[0, 0] + R)
-        kalman[t] = gain
-        P = P - np.outer(gain, P[0])
-        filtered.append(P)
-    return kalman, smoother, F
-
-
 def smooth_series(values: np.ndarray, fps: float, observation_sd: float = OBSERVATION_SD,
                   acceleration: float = ACCELERATION) -> np.ndarray:
-    """RTS-smoothed columns of ``values`` (T, D), each a constant-velocity process."""
+    """RTS-smoothed columns of ``values`` (T, D), each a constant-velocity process
+    [position, velocity] observed in its position (:class:`pfmocap.smc.KalmanFilter`)."""
     values = np.asarray(values, dtype=float)
     if values.ndim != 2 or len(values) == 0:
         raise InputError(f"smoothing needs values (T, D), got shape {values.shape}")
     if fps <= 0 or observation_sd <= 0 or acceleration <= 0:
         raise InputError(f"fps, observation_sd and acceleration must be positive, got "
                          f"{fps}, {observation_sd}, {acceleration}")
-    T = len(values)
-    kalman, smoother, F = smoothing_gains(T, fps, observation_sd, acceleration)
-    filtered = np.empty(values.shape + (2,))
-    predicted = np.empty_like(filtered)
-    x = np.stack([values[0], np.zeros(values.shape[1])], axis=-1)
-    for t in range(T):
-        if t > 0:
-            x = x @ F.T
-        predicted[t] = x
-        x = x + (values[t] - x[:, 0])[:, None] * kalman[t]
-        filtered[t] = x
-    smoothed = filtered.copy()
-    for t in range(T - 2, -1, -1):
-        smoothed[t] = filtered[t] + (smoothed[t + 1] - predicted[t + 1]) @ smoother[t].T
-    return smoothed[..., 0]
+    dt = 1.0 / fps
+    F = [[1.0, dt], [0.0, 1.0]]
+    Q = acceleration * np.array([[dt ** 3 / 3, dt ** 2 / 2], [dt ** 2 / 2, dt]])
+    R = observation_sd ** 2
+    P0 = np.diag([R, 1e2 * R / dt ** 2])  # the first frame: velocity all but unknown
+    smoothed = np.empty_like(values)
+    for column in range(values.shape[1]):
+        series = values[:, column]
+        filtered = KalmanFilter(F, Q, [[1.0, 0.0]], [[R]], [series[0], 0.0], P0).run(
+            series[:, None])
+        smoothed[:, column] = filtered.smooth()[0][:, 0]
+    return smoothed
 
 
 def continuous_rotation_vectors(vectors: np.ndarray) -> np.ndarray:

@@ -251,12 +251,13 @@ class Tracker:
         for k, (group, layers, scale, partition) in enumerate(stages):
             if k > 0:
                 particles = particles[resample(weights, "systematic", rng)]
-            if partition and move is not None:  # partitioned sampling: this group moves now
-                moved = move(particles)
-                columns = group if motion.state_size == d else np.concatenate([group, group + d])
-                particles = particles.copy()
-                particles[:, columns] = moved[:, columns]
             if partition:
+                if move is not None:  # partitioned sampling: this group moves now, alone
+                    moved = move(particles)
+                    columns = group if motion.state_size == d \
+                        else np.concatenate([group, group + d])
+                    particles = particles.copy()
+                    particles[:, columns] = moved[:, columns]
                 particles = self.exploration.draw(particles, group,
                                                   int(s.explore * len(particles)), rng,
                                                   self._cameras, observation.masks)
