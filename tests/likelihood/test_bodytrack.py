@@ -57,6 +57,36 @@ def test_kernel_equals_the_plain_version(setup):
     assert len(set(np.round(fast, 6))) == len(fast)  # the shifted states do score differently
 
 
+def test_parts_behind_or_grazing_a_camera_score_as_the_plain_version(setup):
+    likelihood, observation, reference, _ = setup
+    centre = likelihood.cameras[0].centre
+    # the root at, just behind and beside the first camera: parts behind it, through its
+    # plane and grazing it, whose projections explode
+    states = np.repeat(reference[None], 4, axis=0)
+    states[:, :3] = centre + np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.3], [0.2, -0.4, 0.0],
+                                       [-0.5, 0.1, -0.2]])
+    fast = likelihood.log_likelihood(states, observation)
+    edges, masks = likelihood.maps(observation)
+    plain = [log_likelihood_reference(likelihood.model, likelihood.beta, likelihood.cameras,
+                                      list(edges), list(masks.astype(bool)), s) for s in states]
+    np.testing.assert_allclose(fast, plain, rtol=1e-12, atol=1e-12)
+
+
+def test_blocks_of_particles_in_parallel_score_as_one_block(setup):
+    import numba
+
+    from pfmocap.likelihood.bodytrack import PARALLEL_FROM
+    likelihood, observation, reference, sigma = setup
+    states = reference + np.random.default_rng(2).normal(0.0, 1.0, (PARALLEL_FROM + 37, 31)) * sigma
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        serial = likelihood.log_likelihood(states, observation)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(likelihood.log_likelihood(states, observation), serial)
+
+
 def test_lookup_maps_pack_edge_cost_and_mask():
     edges = np.array([[[0, 255], [100, 7]]], np.uint8)
     masks = np.array([[[1, 0], [0, 1]]], np.uint8)

@@ -153,10 +153,21 @@ def log_likelihood_reference(model: PrimitiveBodyModel, beta: np.ndarray, camera
     return -(edge_error / max(edge_samples, 1) + inside_error / max(inside_samples, 1))
 
 
-_FAST_MATH = {"nsz", "arcp", "contract", "afn", "reassoc"}  # NaN checks stay
+#: NaN checks stay, but numba's isfinite(v) is v − v == 0, which nsz + reassoc fold to
+#: True: the kernel tests with :func:`_finite` instead
+_FAST_MATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 #: the lookup map packs each pixel's edge cost (255 − E)² into the low 20 bits and the
 #: mask bit above them: one 32-bit map per camera, one load per sample of either kind
 EDGE_BITS, MASK_SHIFT = 0xFFFFF, 20
+#: the kernel's scratch holds one column per (camera, part) quadrilateral, q = c · 10 + p;
+#: its shape is a compile-time constant, so that LLVM sees constant row strides, proves the
+#: rows apart and vectorises the projection of all quadrilaterals (4 at a time)
+MAX_CAMERAS = 16
+QUAD_COLUMNS = MAX_CAMERAS * len(PART_PLACEMENT)
+#: scratch rows: the per-quadrilateral constants (camera R, t, eye, K, distortion; the
+#: part's geometry), the part's world frame, then what the projection leaves for sampling
+CONSTANT_ROWS, FRAME_ROW, SAMPLING_ROW = 33, 33, 45
+SCRATCH_ROWS = SAMPLING_ROW + 21
 
 
 def lookup_maps(edge_maps: np.ndarray, masks: np.ndarray) -> np.ndarray:
@@ -165,97 +176,162 @@ def lookup_maps(edge_maps: np.ndarray, masks: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(cost | (masks.astype(np.int32) << MASK_SHIFT))
 
 
+def quad_constants(Ks: np.ndarray, dists: np.ndarray, Rs: np.ndarray, ts: np.ndarray,
+                   eyes: np.ndarray, geometry: np.ndarray) -> np.ndarray:
+    """(33, C · P) per quadrilateral: camera R (9), t (3), eye (3), fx, skew, cx, fy, cy,
+    distortion (8), then the part's bottom, top, length, x- and y-scale."""
+    n_cameras, n_parts = len(Ks), len(geometry)
+    table = np.empty((CONSTANT_ROWS, n_cameras * n_parts))
+    for c in range(n_cameras):
+        K = Ks[c]
+        camera = np.r_[Rs[c].ravel(), ts[c], eyes[c], K[0, 0], K[0, 1], K[0, 2], K[1, 1],
+                       K[1, 2], dists[c]]
+        table[:28, c * n_parts:(c + 1) * n_parts] = camera[:, None]
+        table[28:, c * n_parts:(c + 1) * n_parts] = geometry.T
+    return table
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST_MATH)
-def _to_pixel(K, dist, x, y, z):
-    """A point in camera coordinates to distorted pixel coordinates (NaN at or behind)."""
-    if z <= 1e-9:
-        return np.nan, np.nan
+def _finite(v):
+    """Neither NaN nor infinite, whatever the fast-math flags fold."""
+    return not np.isnan(v) and abs(v) < np.inf
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST_MATH)
+def _to_pixel(S, q, x, y, z):
+    """A point in camera q's coordinates to distorted pixel coordinates (NaN at or behind);
+    without branches, so that the loop over quadrilaterals vectorises."""
     inverse_z = 1.0 / z
     u, v = x * inverse_z, y * inverse_z
-    k1, k2, p1, p2, k3 = dist[0], dist[1], dist[2], dist[3], dist[4]
     r2 = u * u + v * v
-    radial = ((1 + r2 * (k1 + r2 * (k2 + r2 * k3)))
-              / (1 + r2 * (dist[5] + r2 * (dist[6] + r2 * dist[7]))))
+    radial = ((1 + r2 * (S[20, q] + r2 * (S[21, q] + r2 * S[24, q])))
+              / (1 + r2 * (S[25, q] + r2 * (S[26, q] + r2 * S[27, q]))))
+    p1, p2 = S[22, q], S[23, q]
     ud = u * radial + 2 * p1 * u * v + p2 * (r2 + 2 * u * u)
     vd = v * radial + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v
-    return K[0, 0] * ud + K[0, 1] * vd + K[0, 2], K[1, 1] * vd + K[1, 2]
+    behind = z <= 1e-9
+    return (np.nan if behind else S[15, q] * ud + S[16, q] * vd + S[17, q],
+            np.nan if behind else S[18, q] * vd + S[19, q])
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST_MATH)
+def _project_quads(S, n_quads, width, height):
+    """Every quadrilateral's corners and sample steps, from the frames in S's frame rows.
+
+    The corners are linear in the part's frame: origin ∓ r·w (+ L·z), with w the world
+    direction across the ray, so each needs three camera-space vectors and four
+    perspective divisions. Step counts stay floats (floor = C's truncation for lengths
+    ≥ 0), so that nothing here is undefined for a part behind the camera.
+    Sampling rows: status (0 skip, 1 partly out of the picture, 2 inside), per edge side
+    start x, y (+ 0.5), step x, y and steps; then n₁, n₂, the silhouette's side steps and
+    corners 0 and 3.
+    """
+    F, U = FRAME_ROW, SAMPLING_ROW
+    for q in range(n_quads):
+        xx, xy, xz = S[F, q], S[F + 1, q], S[F + 2, q]
+        yx, yy, yz = S[F + 3, q], S[F + 4, q], S[F + 5, q]
+        zx, zy, zz = S[F + 6, q], S[F + 7, q], S[F + 8, q]
+        ox, oy, oz = S[F + 9, q], S[F + 10, q], S[F + 11, q]
+        bottom, top, length, sx, sy = S[28, q], S[29, q], S[30, q], S[31, q], S[32, q]
+        dx, dy, dz = S[12, q] - ox, S[13, q] - oy, S[14, q] - oz
+        ex = (xx * dx + xy * dy + xz * dz) / sx  # the eye in the unscaled section
+        ey = (yx * dx + yy * dy + yz * dz) / sy
+        inverse_norm = 1.0 / np.sqrt(ex * ex + ey * ey)
+        wa, wb = sx * ey * inverse_norm, -sy * ex * inverse_norm
+        wx, wy, wz = xx * wa + yx * wb, xy * wa + yy * wb, xz * wa + yz * wb
+        lx, ly, lz = zx * length, zy * length, zz * length
+        cox = S[0, q] * ox + S[1, q] * oy + S[2, q] * oz + S[9, q]
+        coy = S[3, q] * ox + S[4, q] * oy + S[5, q] * oz + S[10, q]
+        coz = S[6, q] * ox + S[7, q] * oy + S[8, q] * oz + S[11, q]
+        cwx = S[0, q] * wx + S[1, q] * wy + S[2, q] * wz
+        cwy = S[3, q] * wx + S[4, q] * wy + S[5, q] * wz
+        cwz = S[6, q] * wx + S[7, q] * wy + S[8, q] * wz
+        ctx = cox + S[0, q] * lx + S[1, q] * ly + S[2, q] * lz
+        cty = coy + S[3, q] * lx + S[4, q] * ly + S[5, q] * lz
+        ctz = coz + S[6, q] * lx + S[7, q] * ly + S[8, q] * lz
+        q0x, q0y = _to_pixel(S, q, cox - bottom * cwx, coy - bottom * cwy, coz - bottom * cwz)
+        q1x, q1y = _to_pixel(S, q, ctx - top * cwx, cty - top * cwy, ctz - top * cwz)
+        q2x, q2y = _to_pixel(S, q, ctx + top * cwx, cty + top * cwy, ctz + top * cwz)
+        q3x, q3y = _to_pixel(S, q, cox + bottom * cwx, coy + bottom * cwy, coz + bottom * cwz)
+        left, right = min(min(q0x, q1x), min(q2x, q3x)), max(max(q0x, q1x), max(q2x, q3x))
+        low, high = min(min(q0y, q1y), min(q2y, q3y)), max(max(q0y, q1y), max(q2y, q3y))
+        finite = _finite(q0x + q0y + q1x + q1y + q2x + q2y + q3x + q3y)
+        # grazing the camera's plane: scored as behind it
+        near = max(max(-left, right), max(-low, high)) <= FAR_OUT * (width + height)
+        inside = left >= 0.0 and right < width - 1.0 and low >= 0.0 and high < height - 1.0
+        S[U, q] = (2.0 if inside else 1.0) if (finite and near) else 0.0
+        vx, vy = q1x - q0x, q1y - q0y
+        steps = max(np.floor(np.sqrt(vx * vx + vy * vy) / EDGE_STEP + 0.5), 4.0)
+        S[U + 1, q], S[U + 2, q] = q0x + 0.5, q0y + 0.5
+        S[U + 3, q], S[U + 4, q], S[U + 5, q] = vx / steps, vy / steps, steps
+        vx, vy = q3x - q2x, q3y - q2y
+        steps = max(np.floor(np.sqrt(vx * vx + vy * vy) / EDGE_STEP + 0.5), 4.0)
+        S[U + 6, q], S[U + 7, q] = q2x + 0.5, q2y + 0.5
+        S[U + 8, q], S[U + 9, q], S[U + 10, q] = vx / steps, vy / steps, steps
+        s1x, s1y = q1x - q0x, q1y - q0y
+        s2x, s2y = q2x - q3x, q2y - q3y
+        mx = (q0x + s1x / 2) - (q3x + s2x / 2)
+        my = (q0y + s1y / 2) - (q3y + s2y / 2)
+        n1 = max(np.floor(np.sqrt(s1x * s1x + s1y * s1y) / INSIDE_STEP_V + 0.5), 4.0)
+        n2 = max(np.floor(np.sqrt(mx * mx + my * my) / INSIDE_STEP_H + 0.5), 4.0)
+        S[U + 11, q], S[U + 12, q] = n1, n2
+        S[U + 13, q], S[U + 14, q] = s1x / n1, s1y / n1
+        S[U + 15, q], S[U + 16, q] = s2x / n1, s2y / n1
+        S[U + 17, q], S[U + 18, q], S[U + 19, q], S[U + 20, q] = q0x, q0y, q3x, q3y
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST_MATH)
-def _bodytrack_kernel(states, kinematics, part_joints, geometry, Ks, dists, Rs, ts, eyes, maps,
-                      out, first=0, last=-1):
+def _bodytrack_kernel(states, kinematics, part_joints, constants, maps, out, first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``.
 
-    Particle by particle, each over all cameras (its part frames are read once; the
-    four maps' regions round the body stay in the cache — 5 % faster than camera by
-    camera, which reread every particle's frames per camera). The quadrilateral's
-    corners are linear in the part's frame: origin ∓ r·w (+ L·z), with w the world
-    direction across the ray, so each part needs three camera-space vectors and four
-    perspective divisions. Frames are read element by element (no array
-    views: their reference counting cost more than the arithmetic). The forward
-    kinematics (``kinematics``: the skeleton's kernel tables) runs here, particle by
-    particle, into a scratch that stays in the cache.
+    Particle by particle: the forward kinematics (``kinematics``: the skeleton's kernel
+    tables) into a scratch that stays in the cache, the part frames copied into one
+    column per quadrilateral, all quadrilaterals projected in one vectorised loop, then
+    camera by camera, part by part (the reference's summation order) the samples.
+    Per particle over all cameras, the four maps' regions round the body stay in the
+    cache (5 % faster than camera by camera, which reread every particle's frames).
     """
     n_cameras, height, width = maps.shape
+    n_parts = part_joints.shape[0]
+    n_quads = n_cameras * n_parts
     last = states.shape[0] if last < 0 else last
     (parents, offsets, kinds, starts, orders, factor_dofs, factor_signs, n_factors,
      hinge_axes, rest, has_rest) = kinematics
     rotations = np.empty((parents.size, 3, 3))
     origins = np.empty((parents.size, 3))
     scratch_a, scratch_b = np.empty((3, 3)), np.empty((3, 3))
+    S = np.empty((SCRATCH_ROWS, QUAD_COLUMNS))
+    S[:CONSTANT_ROWS, :n_quads] = constants
+    F, U = FRAME_ROW, SAMPLING_ROW
     for n in range(first, last):
         pose_frames(states[n], parents, offsets, kinds, starts, orders, factor_dofs,
                     factor_signs, n_factors, hinge_axes, rest, has_rest, rotations, origins,
                     scratch_a, scratch_b)
+        for p in range(n_parts):
+            j = part_joints[p]
+            for c in range(n_cameras):
+                q = c * n_parts + p
+                for a in range(3):
+                    S[F + a, q] = rotations[j, a, 0]
+                    S[F + 3 + a, q] = rotations[j, a, 1]
+                    S[F + 6 + a, q] = rotations[j, a, 2]
+                    S[F + 9 + a, q] = origins[j, a]
+        _project_quads(S, n_quads, width, height)
         edge_error, inside_error = 0.0, np.int64(0)
         edge_samples, inside_samples = np.int64(0), np.int64(0)
         for c in range(n_cameras):
-            K, dist, Rc, tc, eye, lookup = Ks[c], dists[c], Rs[c], ts[c], eyes[c], maps[c]
-            for p in range(part_joints.shape[0]):
-                j = part_joints[p]
-                bottom, top, length, sx, sy = (geometry[p, 0], geometry[p, 1], geometry[p, 2],
-                                               geometry[p, 3], geometry[p, 4])
-                xx, xy, xz = rotations[j, 0, 0], rotations[j, 1, 0], rotations[j, 2, 0]
-                yx, yy, yz = rotations[j, 0, 1], rotations[j, 1, 1], rotations[j, 2, 1]
-                zx, zy, zz = rotations[j, 0, 2], rotations[j, 1, 2], rotations[j, 2, 2]
-                ox, oy, oz = origins[j, 0], origins[j, 1], origins[j, 2]
-                dx, dy, dz = eye[0] - ox, eye[1] - oy, eye[2] - oz
-                ex = (xx * dx + xy * dy + xz * dz) / sx  # the eye in the unscaled section
-                ey = (yx * dx + yy * dy + yz * dz) / sy
-                inverse_norm = 1.0 / np.sqrt(ex * ex + ey * ey)
-                wa, wb = sx * ey * inverse_norm, -sy * ex * inverse_norm
-                wx, wy, wz = xx * wa + yx * wb, xy * wa + yy * wb, xz * wa + yz * wb
-                lx, ly, lz = zx * length, zy * length, zz * length
-                cox = Rc[0, 0] * ox + Rc[0, 1] * oy + Rc[0, 2] * oz + tc[0]
-                coy = Rc[1, 0] * ox + Rc[1, 1] * oy + Rc[1, 2] * oz + tc[1]
-                coz = Rc[2, 0] * ox + Rc[2, 1] * oy + Rc[2, 2] * oz + tc[2]
-                cwx = Rc[0, 0] * wx + Rc[0, 1] * wy + Rc[0, 2] * wz
-                cwy = Rc[1, 0] * wx + Rc[1, 1] * wy + Rc[1, 2] * wz
-                cwz = Rc[2, 0] * wx + Rc[2, 1] * wy + Rc[2, 2] * wz
-                ctx = cox + Rc[0, 0] * lx + Rc[0, 1] * ly + Rc[0, 2] * lz
-                cty = coy + Rc[1, 0] * lx + Rc[1, 1] * ly + Rc[1, 2] * lz
-                ctz = coz + Rc[2, 0] * lx + Rc[2, 1] * ly + Rc[2, 2] * lz
-                q0x, q0y = _to_pixel(K, dist, cox - bottom * cwx, coy - bottom * cwy,
-                                     coz - bottom * cwz)
-                q1x, q1y = _to_pixel(K, dist, ctx - top * cwx, cty - top * cwy, ctz - top * cwz)
-                q2x, q2y = _to_pixel(K, dist, ctx + top * cwx, cty + top * cwy, ctz + top * cwz)
-                q3x, q3y = _to_pixel(K, dist, cox + bottom * cwx, coy + bottom * cwy,
-                                     coz + bottom * cwz)
-                if not np.isfinite(q0x + q0y + q1x + q1y + q2x + q2y + q3x + q3y):
+            lookup = maps[c]
+            for p in range(n_parts):
+                q = c * n_parts + p
+                status = S[U, q]
+                if status == 0.0:
                     continue  # a part at or behind the camera: no samples
-                left, right = min(min(q0x, q1x), min(q2x, q3x)), max(max(q0x, q1x), max(q2x, q3x))
-                low, high = min(min(q0y, q1y), min(q2y, q3y)), max(max(q0y, q1y), max(q2y, q3y))
-                if max(max(-left, right), max(-low, high)) > FAR_OUT * (width + height):
-                    continue  # grazing the camera's plane: scored as behind it
-                inside_image = (left >= 0.0 and right < width - 1.0
-                                and low >= 0.0 and high < height - 1.0)
+                inside_image = status == 2.0
                 ssd = np.int64(0)
                 for side in range(2):
-                    ax, ay, bx, by = (q0x, q0y, q1x, q1y) if side == 0 else (q2x, q2y, q3x, q3y)
-                    x0, y0 = ax + 0.5, ay + 0.5
-                    vx, vy = bx - ax, by - ay
-                    steps = max(int(np.sqrt(vx * vx + vy * vy) / EDGE_STEP + 0.5), 4)
-                    ux, uy = vx / steps, vy / steps
+                    r = U + 1 + 5 * side
+                    x0, y0, ux, uy = S[r, q], S[r + 1, q], S[r + 2, q], S[r + 3, q]
+                    steps = int(S[r + 4, q])
                     if inside_image:  # no bounds to test
                         for k in range(steps + 1):
                             ssd += lookup[int(y0 + k * uy), int(x0 + k * ux)] & EDGE_BITS
@@ -268,14 +344,9 @@ def _bodytrack_kernel(states, kinematics, part_joints, geometry, Ks, dists, Rs, 
                             ssd += lookup[y, x] & EDGE_BITS
                             edge_samples += 1
                 edge_error += ssd / (255.0 * 255.0)
-                s1x, s1y = q1x - q0x, q1y - q0y
-                s2x, s2y = q2x - q3x, q2y - q3y
-                mx = (q0x + s1x / 2) - (q3x + s2x / 2)
-                my = (q0y + s1y / 2) - (q3y + s2y / 2)
-                n1 = max(int(np.sqrt(s1x * s1x + s1y * s1y) / INSIDE_STEP_V + 0.5), 4)
-                n2 = max(int(np.sqrt(mx * mx + my * my) / INSIDE_STEP_H + 0.5), 4)
-                a1x, a1y = s1x / n1, s1y / n1
-                a2x, a2y = s2x / n1, s2y / n1
+                n1, n2 = int(S[U + 11, q]), int(S[U + 12, q])
+                a1x, a1y, a2x, a2y = S[U + 13, q], S[U + 14, q], S[U + 15, q], S[U + 16, q]
+                q0x, q0y, q3x, q3y = S[U + 17, q], S[U + 18, q], S[U + 19, q], S[U + 20, q]
                 covered = np.int64(0)  # samples on the mask
                 for i in range(n1 + 1):
                     e1x, e1y = q0x + i * a1x, q0y + i * a1y
@@ -300,13 +371,12 @@ def _bodytrack_kernel(states, kinematics, part_joints, geometry, Ks, dists, Rs, 
 
 
 @numba.njit(cache=True, parallel=True)
-def _bodytrack_parallel(states, kinematics, part_joints, geometry, Ks, dists, Rs, ts, eyes,
-                        maps, out, n_chunks):
+def _bodytrack_parallel(states, kinematics, part_joints, constants, maps, out, n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel."""
     n = states.shape[0]
     for chunk in numba.prange(n_chunks):
-        _bodytrack_kernel(states, kinematics, part_joints, geometry, Ks, dists, Rs, ts, eyes,
-                          maps, out, chunk * n // n_chunks, (chunk + 1) * n // n_chunks)
+        _bodytrack_kernel(states, kinematics, part_joints, constants, maps, out,
+                          chunk * n // n_chunks, (chunk + 1) * n // n_chunks)
 
 
 PARALLEL_FROM = 512  # particles: fewer are scored on one thread
@@ -325,7 +395,11 @@ class BodytrackLikelihood:
         self._skeleton = model.skeleton_for(self.beta)
         self._part_joints = np.array([model.skeleton.joint_index(joint)
                                       for joint, _, _ in PART_PLACEMENT])
-        self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
+        if len(cameras) > MAX_CAMERAS:
+            raise InputError(f"the bodytrack likelihood takes at most {MAX_CAMERAS} cameras, "
+                             f"got {len(cameras)}")
+        Ks, dists, Rs, ts, eyes = CameraRig(cameras).arrays()
+        self._constants = quad_constants(Ks, dists, Rs, ts, eyes, self.geometry)
 
     def maps(self, observation: Observation) -> tuple[np.ndarray, np.ndarray]:
         """The frame's edge maps and 0/1 masks (C, H, W), computed once per observation."""
@@ -350,8 +424,8 @@ class BodytrackLikelihood:
         lookup = self._maps(observation)[2]
         states = self._skeleton.checked_states(states)
         out = np.empty(len(states))
-        arguments = (states, self._skeleton.kernel_tables, self._part_joints, self.geometry,
-                     self._Ks, self._dists, self._Rs, self._ts, self._eyes, lookup, out)
+        arguments = (states, self._skeleton.kernel_tables, self._part_joints, self._constants,
+                     lookup, out)
         threads = numba.get_num_threads()
         if threads > 1 and len(states) >= PARALLEL_FROM:
             _bodytrack_parallel(*arguments, threads)
