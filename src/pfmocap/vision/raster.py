@@ -14,40 +14,14 @@ from pfmocap.errors import InputError
 
 
 @numba.njit(cache=True, inline="always")
-def _inside(sign, ax, ay, bx, by, cx, cy, x, y) -> bool:
-    """Whether pixel centre (x, y) is inside or on the triangle (edge functions ≥ 0)."""
-    return (sign * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) >= 0.0
-            and sign * ((cx - bx) * (y - by) - (cy - by) * (x - bx)) >= 0.0
-            and sign * ((ax - cx) * (y - cy) - (ay - cy) * (x - cx)) >= 0.0)
-
-
-@numba.njit(cache=True, inline="always")
-def _edge_bound(sign, px, py, qx, qy):
-    slope = -sign * (qy - py)  # the edge function is slope·x + offset(y) on row y
-    if slope > 0.0 or slope < 0.0:
-        return (sign * (qx - px) / -slope, sign * ((qy - py) * px - (qx - px) * py) / -slope,
-                1 if slope > 0.0 else -1)
-    return sign * (qx - px), -sign * (qx - px) * py, 0
-
-
-@numba.njit(cache=True, inline="always")
-def _apply_bound(low, high, bound, kind):
-    if kind > 0:
-        return max(low, bound), high
-    if kind < 0:
-        return low, min(high, bound)
-    if bound < 0.0:
-        return 1.0, 0.0
-    return low, high
-
-
-@numba.njit(cache=True, inline="always")
 def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> None:
     """Set the pixels of one triangle within [x_min, x_max] × [y_min, y_max] to 1.
 
-    Row by row, the span between the edges' crossings is filled at once; only its two
-    end pixels are tested (with the edge functions, so the result is exactly the
-    per-pixel rule of :func:`rasterise_numpy`).
+    Every pixel centre of the triangle's bounding box is tested with the three edge
+    functions, each written as :func:`rasterise_numpy` writes it (so the result is
+    exactly its per-pixel rule), without branches: the row loop vectorises. At the
+    likelihood's pyramid levels a triangle covers a few pixels, and this costs a third
+    less than filling spans between the edges' crossings and testing their ends.
     """
     area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
     if not (area > 0.0 or area < 0.0):  # degenerate, or NaN (behind the camera)
@@ -57,27 +31,16 @@ def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> N
     x1 = min(int(np.floor(max(ax, max(bx, cx)))), x_max)
     y0 = max(int(np.ceil(min(ay, min(by, cy)))), y_min)
     y1 = min(int(np.floor(max(ay, max(by, cy)))), y_max)
-    # each edge bounds x on row y by rate · y + base: from below where its edge function
-    # grows with x (kind 1), from above where it falls (−1); a horizontal edge (0) keeps
-    # the row where rate · y + base ≥ 0 and empties it elsewhere
-    r0, b0, k0 = _edge_bound(sign, ax, ay, bx, by)
-    r1, b1, k1 = _edge_bound(sign, bx, by, cx, cy)
-    r2, b2, k2 = _edge_bound(sign, cx, cy, ax, ay)
+    rise_ab, rise_bc, rise_ca = by - ay, cy - by, ay - cy
     for y in range(y0, y1 + 1):
-        low, high = float(x0), float(x1)
-        low, high = _apply_bound(low, high, r0 * y + b0, k0)
-        low, high = _apply_bound(low, high, r1 * y + b1, k1)
-        low, high = _apply_bound(low, high, r2 * y + b2, k2)
-        if low > high + 1.0:  # empty (within a pixel, the end tests below decide)
-            continue
-        start = max(int(np.ceil(low)) - 1, x0)
-        stop = min(int(np.floor(high)) + 1, x1)
-        while start <= stop and not _inside(sign, ax, ay, bx, by, cx, cy, start, y):
-            start += 1
-        while stop >= start and not _inside(sign, ax, ay, bx, by, cx, cy, stop, y):
-            stop -= 1
-        for x in range(start, stop + 1):
-            mask[y, x] = 1
+        # the edge function of p → q at (x, y): (qx − px)(y − py) − (qy − py)(x − px)
+        run_ab, run_bc, run_ca = (bx - ax) * (y - ay), (cx - bx) * (y - by), (ax - cx) * (y - cy)
+        row = mask[y]
+        for x in range(x0, x1 + 1):
+            inside = ((sign * (run_ab - rise_ab * (x - ax)) >= 0.0)
+                      & (sign * (run_bc - rise_bc * (x - bx)) >= 0.0)
+                      & (sign * (run_ca - rise_ca * (x - cx)) >= 0.0))
+            row[x] |= np.uint8(inside)
 
 
 @numba.njit(cache=True)
