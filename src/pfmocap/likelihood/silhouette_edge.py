@@ -135,40 +135,130 @@ def log_likelihood_reference(model, beta: np.ndarray, cameras: CameraRig, maps: 
     return -settings.sharpness * total
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _project_level(vertices, K, dist, R, t, scale, out):
-    """Pixels of pyramid level ``scale`` = 2^L (OpenCV's distortion model)."""
-    k1, k2, p1, p2, k3, k4, k5, k6 = (dist[0], dist[1], dist[2], dist[3], dist[4], dist[5],
-                                      dist[6], dist[7])
-    for v in range(vertices.shape[0]):
-        x, y, z = vertices[v, 0], vertices[v, 1], vertices[v, 2]
-        cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
-        cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
-        cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
-        if cz <= 1e-9:
-            out[v, 0], out[v, 1] = np.nan, np.nan
-            continue
-        u, w = cx / cz, cy / cz
-        r2 = u * u + w * w
-        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
-        ud = u * radial + 2 * p1 * u * w + p2 * (r2 + 2 * u * u)
-        wd = w * radial + p1 * (r2 + 2 * w * w) + 2 * p2 * u * w
-        out[v, 0] = (K[0, 0] * ud + K[0, 1] * wd + K[0, 2] + 0.5) / scale - 0.5
-        out[v, 1] = (K[1, 1] * wd + K[1, 2] + 0.5) / scale - 0.5
+#: the kernel's scratch holds one column per frustum; its shape is a compile-time constant,
+#: so that LLVM sees constant row strides, proves the rows apart and vectorises the loops
+#: over frusta (outlines and projections: 4 at a time). 136 columns, not 128: rows
+#: 1,088 bytes apart do not all fall into the same cache sets
+MAX_FRUSTA, MAX_RING_POINTS = 136, 24
+#: scratch rows: the ring centres in the world, the outline's direction m, each ring's
+#: lowest and highest reach along it, then the four corners' level pixels (x, y) and each
+#: frustum's pixel bounding box; the ring points (ring i, point k, axis a) in the world
+#: have a scratch of their own, which LLVM checks against this one once per loop
+_CENTRES = 0
+_DIRECTION = _CENTRES + 6
+_LOW, _HIGH = _DIRECTION + 3, _DIRECTION + 5
+_PIXELS = _HIGH + 2
+_BOX = _PIXELS + 8
+_ROWS = _BOX + 4
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _level_pixel(camera, x, y, z):
+    """A world point to pixels of the pyramid level (``camera``: :func:`_camera_scalars`;
+    OpenCV's distortion model; NaN at or behind the camera), without branches: the loop
+    over frusta vectorises."""
+    (r00, r01, r02, r10, r11, r12, r20, r21, r22, t0, t1, t2, fx, skew, cx0, fy, cy0,
+     k1, k2, p1, p2, k3, k4, k5, k6, scale) = camera
+    cx = r00 * x + r01 * y + r02 * z + t0
+    cy = r10 * x + r11 * y + r12 * z + t1
+    cz = r20 * x + r21 * y + r22 * z + t2
+    u, w = cx / cz, cy / cz
+    r2 = u * u + w * w
+    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    ud = u * radial + 2 * p1 * u * w + p2 * (r2 + 2 * u * u)
+    wd = w * radial + p1 * (r2 + 2 * w * w) + 2 * p2 * u * w
+    behind = cz <= 1e-9
+    return (np.nan if behind else (fx * ud + skew * wd + cx0 + 0.5) / scale - 0.5,
+            np.nan if behind else (fy * wd + cy0 + 0.5) / scale - 0.5)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _camera_scalars(K, dist, R, t, scale):
+    """One camera's parameters as scalars (loops reading arrays besides the scratch would
+    need alias checks, and do not vectorise)."""
+    return (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2],
+            t[0], t[1], t[2], K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2], dist[0], dist[1],
+            dist[2], dist[3], dist[4], dist[5], dist[6], dist[7], scale)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _or(value, default):
+    """``value``, or ``default`` where it is NaN."""
+    return value if value == value else default
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _reach_extremes(S, points, n_frusta, n_points, i):
+    """Each frustum's lowest and highest reach of ring ``i`` along its outline direction
+    (``i`` a constant where inlined: the rows are then too, and the loop vectorises)."""
+    C = _CENTRES + 3 * i
+    for p in range(n_frusta):
+        S[_LOW + i, p], S[_HIGH + i, p] = np.inf, -np.inf
+    for k in range(n_points):
+        row = (i * MAX_RING_POINTS + k) * 3
+        for p in range(n_frusta):
+            reach = ((points[row, p] - S[C, p]) * S[_DIRECTION, p]
+                     + (points[row + 1, p] - S[C + 1, p]) * S[_DIRECTION + 1, p]
+                     + (points[row + 2, p] - S[C + 2, p]) * S[_DIRECTION + 2, p])
+            S[_LOW + i, p] = min(S[_LOW + i, p], reach)
+            S[_HIGH + i, p] = max(S[_HIGH + i, p], reach)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _corner_pixel(S, camera, p, i, reach, mx, my, mz):
+    """Pixels of the point ``reach`` along m from frustum p's ring centre ``i``."""
+    C = _CENTRES + 3 * i
+    return _level_pixel(camera, S[C, p] + reach * mx, S[C + 1, p] + reach * my,
+                        S[C + 2, p] + reach * mz)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _outline_pixels(S, points, n_frusta, n_points, K, dist, R, t, eye, scale):
+    """Every frustum's outline quadrilateral seen from ``eye`` (as
+    :func:`pfmocap.body.rings.outline_quads`), projected: S's pixel and box rows."""
+    C = _CENTRES
+    camera = _camera_scalars(K, dist, R, t, scale)
+    ex, ey, ez = eye[0], eye[1], eye[2]  # scalars: the loops then read S and points alone
+    for p in range(n_frusta):
+        ax, ay, az = S[C + 3, p] - S[C, p], S[C + 4, p] - S[C + 1, p], S[C + 5, p] - S[C + 2, p]
+        rx = 0.5 * (S[C, p] + S[C + 3, p]) - ex
+        ry = 0.5 * (S[C + 1, p] + S[C + 4, p]) - ey
+        rz = 0.5 * (S[C + 2, p] + S[C + 5, p]) - ez
+        mx, my, mz = ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx
+        norm = np.sqrt(mx * mx + my * my + mz * mz)
+        S[_DIRECTION, p], S[_DIRECTION + 1, p] = mx / norm, my / norm
+        S[_DIRECTION + 2, p] = mz / norm
+    _reach_extremes(S, points, n_frusta, n_points, 0)
+    _reach_extremes(S, points, n_frusta, n_points, 1)
+    for p in range(n_frusta):
+        mx, my, mz = S[_DIRECTION, p], S[_DIRECTION + 1, p], S[_DIRECTION + 2, p]
+        # ring 0 low, ring 1 low, ring 1 high, ring 0 high
+        x0, y0 = _corner_pixel(S, camera, p, 0, S[_LOW, p], mx, my, mz)
+        x1, y1 = _corner_pixel(S, camera, p, 1, S[_LOW + 1, p], mx, my, mz)
+        x2, y2 = _corner_pixel(S, camera, p, 1, S[_HIGH + 1, p], mx, my, mz)
+        x3, y3 = _corner_pixel(S, camera, p, 0, S[_HIGH, p], mx, my, mz)
+        P = _PIXELS
+        S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p] = x0, y0, x1, y1
+        S[P + 4, p], S[P + 5, p], S[P + 6, p], S[P + 7, p] = x2, y2, x3, y3
+        left = min(min(_or(x0, np.inf), _or(x1, np.inf)), min(_or(x2, np.inf), _or(x3, np.inf)))
+        right = max(max(_or(x0, -np.inf), _or(x1, -np.inf)),
+                    max(_or(x2, -np.inf), _or(x3, -np.inf)))
+        top = min(min(_or(y0, np.inf), _or(y1, np.inf)), min(_or(y2, np.inf), _or(y3, np.inf)))
+        bottom = max(max(_or(y0, -np.inf), _or(y1, -np.inf)),
+                     max(_or(y2, -np.inf), _or(y3, -np.inf)))
+        S[_BOX, p], S[_BOX + 1, p], S[_BOX + 2, p], S[_BOX + 3, p] = left, right, top, bottom
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs, ts,
+def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
                             eyes, scale, masks, areas, edge_distance, has_mask,
                             silhouette_weight, edge_weight, cap, sharpness, out, first=0,
                             last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``."""
     n_cameras, height, width = masks.shape
     n_frusta, n_points = rings.shape[0], rings.shape[2]
-    world = np.empty((n_frusta, 2, n_points, 3))
-    middle = np.empty((n_frusta, 2, 3))
-    corners = np.empty((4 * n_frusta, 3))
-    pixels = np.empty((4 * n_frusta, 2))
+    S = np.empty((_ROWS, MAX_FRUSTA))
+    points = np.empty((2 * MAX_RING_POINTS * 3, MAX_FRUSTA))
     buffer = np.zeros((height, width), dtype=np.uint8)
     last = transforms.shape[0] if last < 0 else last
     for n in range(first, last):
@@ -178,49 +268,32 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, 
                 for k in range(n_points + 1):
                     if k < n_points:
                         x, y, z = rings[p, i, k, 0], rings[p, i, k, 1], rings[p, i, k, 2]
+                        row = (i * MAX_RING_POINTS + k) * 3
                     else:
                         x, y, z = centres[p, i, 0], centres[p, i, 1], centres[p, i, 2]
                     for a in range(3):
                         v = f[a, 0] * x + f[a, 1] * y + f[a, 2] * z + f[a, 3]
                         if k < n_points:
-                            world[p, i, k, a] = v
+                            points[row + a, p] = v
                         else:
-                            middle[p, i, a] = v
+                            S[_CENTRES + 3 * i + a, p] = v
         total = 0.0
         for c in range(n_cameras):
             if not has_mask[c]:
                 continue
-            eye = eyes[c]
-            for p in range(n_frusta):  # the outline quadrilaterals seen from this camera
-                ax, ay, az = (middle[p, 1, 0] - middle[p, 0, 0], middle[p, 1, 1] - middle[p, 0, 1],
-                              middle[p, 1, 2] - middle[p, 0, 2])
-                rx = 0.5 * (middle[p, 0, 0] + middle[p, 1, 0]) - eye[0]
-                ry = 0.5 * (middle[p, 0, 1] + middle[p, 1, 1]) - eye[1]
-                rz = 0.5 * (middle[p, 0, 2] + middle[p, 1, 2]) - eye[2]
-                mx, my, mz = ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx
-                norm = np.sqrt(mx * mx + my * my + mz * mz)
-                mx, my, mz = mx / norm, my / norm, mz / norm
-                for i in range(2):
-                    low, high = np.inf, -np.inf
-                    for k in range(n_points):
-                        reach = ((world[p, i, k, 0] - middle[p, i, 0]) * mx
-                                 + (world[p, i, k, 1] - middle[p, i, 1]) * my
-                                 + (world[p, i, k, 2] - middle[p, i, 2]) * mz)
-                        low, high = min(low, reach), max(high, reach)
-                    low_corner = 4 * p + i  # ring 0 low → 0, ring 1 low → 1
-                    high_corner = 4 * p + 3 - i  # ring 1 high → 2, ring 0 high → 3
-                    for a, direction in ((0, mx), (1, my), (2, mz)):
-                        corners[low_corner, a] = middle[p, i, a] + low * direction
-                        corners[high_corner, a] = middle[p, i, a] + high * direction
-            _project_level(corners, Ks[c], dists[c], Rs[c], ts[c], scale, pixels)
+            _outline_pixels(S, points, n_frusta, n_points, Ks[c], dists[c], Rs[c], ts[c], eyes[c],
+                            scale)
+            left, right, top, bottom = np.inf, -np.inf, np.inf, -np.inf
+            for p in range(n_frusta):
+                left, right = min(left, S[_BOX, p]), max(right, S[_BOX + 1, p])
+                top, bottom = min(top, S[_BOX + 2, p]), max(bottom, S[_BOX + 3, p])
             x0, y0, x1, y1 = width, height, -1, -1
-            for v in range(pixels.shape[0]):
-                px, py = pixels[v, 0], pixels[v, 1]
-                if px == px and py == py:  # not NaN
-                    x0 = min(x0, int(np.ceil(px)))
-                    x1 = max(x1, int(np.floor(px)))
-                    y0 = min(y0, int(np.ceil(py)))
-                    y1 = max(y1, int(np.floor(py)))
+            if right >= left:  # some corner in front of the camera
+                # clamped first: a corner near the camera's plane projects anywhere
+                x0 = int(np.ceil(min(max(left, -1.0), width)))
+                x1 = int(np.floor(max(min(right, width), -1.0)))
+                y0 = int(np.ceil(min(max(top, -1.0), height)))
+                y1 = int(np.floor(max(min(bottom, height), -1.0)))
             x0, y0 = max(x0, 0), max(y0, 0)
             x1, y1 = min(x1, width - 1), min(y1, height - 1)
             mask, distance = masks[c], edge_distance[c]
@@ -232,10 +305,12 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, 
             if x1 >= x0 and y1 >= y0:
                 # clear one pixel more all round: the contour test reads the neighbours
                 buffer[max(y0 - 1, 0):min(y1 + 2, height), max(x0 - 1, 0):min(x1 + 2, width)] = 0
-                for f in range(faces.shape[0]):
-                    a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
-                    fill_triangle(buffer, pixels[a, 0], pixels[a, 1], pixels[b, 0],
-                                  pixels[b, 1], pixels[d, 0], pixels[d, 1], x0, x1, y0, y1)
+                P = _PIXELS
+                for p in range(n_frusta):  # triangles (0, 1, 2) and (0, 2, 3)
+                    fill_triangle(buffer, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
+                                  S[P + 4, p], S[P + 5, p], x0, x1, y0, y1)
+                    fill_triangle(buffer, S[P, p], S[P + 1, p], S[P + 4, p], S[P + 5, p],
+                                  S[P + 6, p], S[P + 7, p], x0, x1, y0, y1)
                 for y in range(y0, y1 + 1):
                     for x in range(x0, x1 + 1):
                         if buffer[y, x] == 0:
@@ -259,15 +334,15 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, 
 
 
 @numba.njit(cache=True, parallel=True)
-def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs,
-                              ts, eyes, scale, masks, areas, edge_distance, has_mask,
+def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
+                              eyes, scale, masks, areas, edge_distance, has_mask,
                               silhouette_weight, edge_weight, cap, sharpness, out, n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel (one scratch each)."""
     n = transforms.shape[0]
     for chunk in numba.prange(n_chunks):
         first, last = chunk * n // n_chunks, (chunk + 1) * n // n_chunks
-        _silhouette_edge_kernel(transforms, ring_joints, rings, centres, faces, Ks, dists, Rs,
-                                ts, eyes, scale, masks, areas, edge_distance, has_mask,
+        _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
+                                eyes, scale, masks, areas, edge_distance, has_mask,
                                 silhouette_weight, edge_weight, cap, sharpness, out, first,
                                 last)
 
@@ -285,7 +360,11 @@ class SilhouetteEdgeLikelihood:
         self.settings = settings
         self.chain = model.ring_chain(self.beta) if chain is None else chain
         self.skeleton = model.skeleton_for(self.beta)
-        self._faces = quad_faces(self.chain.n_frusta)
+        rings = self.chain.rings
+        if rings.shape[0] > MAX_FRUSTA or rings.shape[2] > MAX_RING_POINTS:
+            raise InputError(f"the silhouette+edge kernel takes at most {MAX_FRUSTA} frusta of "
+                             f"{MAX_RING_POINTS} ring points, the ring chain has "
+                             f"{rings.shape[0]} of {rings.shape[2]}")
         self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
     def maps(self, observation: Observation) -> LevelMaps:
@@ -300,7 +379,7 @@ class SilhouetteEdgeLikelihood:
         transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
-        arguments = (transforms, chain.joints, chain.rings, chain.centres, self._faces, self._Ks,
+        arguments = (transforms, chain.joints, chain.rings, chain.centres, self._Ks,
                      self._dists, self._Rs, self._ts, self._eyes, 2.0 ** s.level, maps.masks,
                      maps.areas, maps.edge_distance, maps.has_mask, s.silhouette_weight,
                      s.edge_weight, s.edge_cap_px, s.sharpness, out)
