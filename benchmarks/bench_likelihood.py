@@ -6,8 +6,9 @@
   compared at pyramid level 3), 1000 particles round the true pose.
 
 Each configuration runs in its own process (NUMBA_NUM_THREADS is read when numba
-starts); medians of 7 runs after a warm-up. Then where the time goes, and the floor:
-what one evaluation must at least read.
+starts); a run is the median of 7 calls after a warm-up, and the table gives the median
+of 5 runs of each, interleaved, with their range. Then where the time goes, and the
+floor: what one evaluation must at least read.
 
     make bench-likelihood          # or: python benchmarks/bench_likelihood.py
 """
@@ -25,6 +26,7 @@ import numpy as np
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 REPEATS = 7
+ROUNDS = 5
 
 
 def bodytrack_setup():
@@ -110,14 +112,25 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp()) / "session"
     synthesise(SHARED / "mocap" / "131_01.bvh", folder, frames=slice(0, 120), fps=60,
                noise="realistic", progress=False)
-    rows = []
-    for kind in ("bodytrack", "silhouette+edge"):
-        for threads in (1, 2):
+    configurations = [(kind, threads) for kind in ("bodytrack", "silhouette+edge")
+                      for threads in (1, 2)]
+    runs = {c: [] for c in configurations}
+    for _ in range(ROUNDS):  # rounds interleaved: the machine's slow spells hit all alike
+        for kind, threads in configurations:
             env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
             out = subprocess.run([sys.executable, __file__, "--one", kind, str(folder)],
                                  env=env, capture_output=True, text=True, check=True,
                                  cwd=Path(__file__).parent)
-            rows.append({**json.loads(out.stdout.strip().splitlines()[-1]), "threads": threads})
+            runs[kind, threads].append(json.loads(out.stdout.strip().splitlines()[-1]))
+    rows = []
+    for (kind, threads), measured in runs.items():
+        medians = sorted(r["median_ms"] for r in measured)
+        rows.append({"kind": kind, "threads": threads, "particles": measured[0]["particles"],
+                     "median_ms": float(np.median(medians)), "low_ms": medians[0],
+                     "high_ms": medians[-1],
+                     "fk_ms": float(np.median([r["fk_ms"] for r in measured]))})
+    print(f"medians of {ROUNDS} runs (each the median of {REPEATS} calls), their range "
+          "in brackets\n")
     print("| likelihood | data | particles | threads | median (ms) | evaluations/s "
           "| µs/evaluation | FK alone (µs) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
@@ -126,7 +139,8 @@ def main() -> None:
     for row in rows:
         n = row["particles"]
         print(f"| {row['kind']} | {data[row['kind']]} | {n} | {row['threads']} "
-              f"| {row['median_ms']:.1f} | {n / row['median_ms'] * 1e3:,.0f} "
+              f"| {row['median_ms']:.1f} [{row['low_ms']:.1f}–{row['high_ms']:.1f}] "
+              f"| {n / row['median_ms'] * 1e3:,.0f} "
               f"| {row['median_ms'] / n * 1e3:.2f} | {row['fk_ms'] / n * 1e3:.2f} |")
     counts = sample_counts()
     one_core = next(r for r in rows if r["kind"] == "bodytrack" and r["threads"] == 1)
