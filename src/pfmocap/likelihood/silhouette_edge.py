@@ -249,6 +249,28 @@ def _outline_pixels(S, points, n_frusta, n_points, K, dist, R, t, eye, scale):
         S[_BOX, p], S[_BOX + 1, p], S[_BOX + 2, p], S[_BOX + 3, p] = left, right, top, bottom
 
 
+@numba.njit(cache=True, error_model="numpy", fastmath={"reassoc"})
+def _count_pixels(buffer, mask, distance, x0, x1, y0, y1, cap):
+    """(area, covered, contour, chamfer) of the silhouette in ``buffer`` (pixel (x, y) at
+    [y + 1, x + 1], zeros all round) over [x0, x1] × [y0, y1]: its pixels, those on the
+    mask, those with a neighbour off the silhouette (the contour; the picture's border
+    counts as off) and their capped edge distances' sum. Without branches, so that the
+    rows vectorise; ``reassoc`` lets the chamfer's sum be split into lanes."""
+    area, covered, contour, chamfer = 0, 0, 0, 0.0
+    for y in range(y0, y1 + 1):
+        above, here, below = buffer[y], buffer[y + 1], buffer[y + 2]
+        mask_row, distance_row = mask[y], distance[y]
+        for x in range(x0, x1 + 1):
+            inside = here[x + 1]
+            interior = here[x] & here[x + 2] & above[x + 1] & below[x + 1]
+            edge = inside & (interior ^ 1)
+            area += inside
+            covered += inside & mask_row[x]
+            contour += edge
+            chamfer += edge * min(distance_row[x], cap)
+    return area, covered, contour, chamfer
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
                             eyes, scale, masks, areas, edge_distance, has_mask,
@@ -259,7 +281,7 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
     points = np.empty((2 * MAX_RING_POINTS * 3, MAX_FRUSTA))
-    buffer = np.zeros((height, width), dtype=np.uint8)
+    buffer = np.zeros((height + 2, width + 2), dtype=np.uint8)  # a margin of zeros
     last = transforms.shape[0] if last < 0 else last
     for n in range(first, last):
         for p in range(n_frusta):  # the rings in the world
@@ -304,28 +326,16 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
             chamfer = 0.0
             if x1 >= x0 and y1 >= y0:
                 # clear one pixel more all round: the contour test reads the neighbours
-                buffer[max(y0 - 1, 0):min(y1 + 2, height), max(x0 - 1, 0):min(x1 + 2, width)] = 0
+                buffer[y0:y1 + 3, x0:x1 + 3] = 0
                 P = _PIXELS
                 for p in range(n_frusta):  # triangles (0, 1, 2) and (0, 2, 3)
                     fill_triangle(buffer, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
-                                  S[P + 4, p], S[P + 5, p], x0, x1, y0, y1)
+                                  S[P + 4, p], S[P + 5, p], x0, x1, y0, y1, 1)
                     fill_triangle(buffer, S[P, p], S[P + 1, p], S[P + 4, p], S[P + 5, p],
-                                  S[P + 6, p], S[P + 7, p], x0, x1, y0, y1)
-                for y in range(y0, y1 + 1):
-                    for x in range(x0, x1 + 1):
-                        if buffer[y, x] == 0:
-                            continue
-                        area += 1
-                        if mask[y, x]:
-                            covered += 1
-                        else:
-                            outside += 1
-                        if ((x == 0 or buffer[y, x - 1] == 0)
-                                or (x == width - 1 or buffer[y, x + 1] == 0)
-                                or (y == 0 or buffer[y - 1, x] == 0)
-                                or (y == height - 1 or buffer[y + 1, x] == 0)):
-                            contour += 1
-                            chamfer += min(distance[y, x], cap)
+                                  S[P + 6, p], S[P + 7, p], x0, x1, y0, y1, 1)
+                area, covered, contour, chamfer = _count_pixels(buffer, mask, distance, x0, x1,
+                                                                y0, y1, cap)
+                outside = area - covered
             outside_fraction = outside / area if area > 0 else 1.0
             uncovered = (areas[c] - covered) / areas[c] if areas[c] > 0 else 0.0
             chamfer_mean = chamfer / contour / cap if contour > 0 else 1.0

@@ -14,8 +14,9 @@ from pfmocap.errors import InputError
 
 
 @numba.njit(cache=True, inline="always")
-def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> None:
-    """Set the pixels of one triangle within [x_min, x_max] × [y_min, y_max] to 1.
+def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max, margin=0) -> None:
+    """Set the pixels of one triangle within [x_min, x_max] × [y_min, y_max] to 1 (pixel
+    (x, y) at mask[y + margin, x + margin]: a mask with a margin of zeros all round).
 
     Every pixel centre of the triangle's bounding box is tested with the three edge
     functions, each written as :func:`rasterise_numpy` writes it (so the result is
@@ -35,12 +36,12 @@ def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max) -> N
     for y in range(y0, y1 + 1):
         # the edge function of p → q at (x, y): (qx − px)(y − py) − (qy − py)(x − px)
         run_ab, run_bc, run_ca = (bx - ax) * (y - ay), (cx - bx) * (y - by), (ax - cx) * (y - cy)
-        row = mask[y]
+        row = mask[y + margin]
         for x in range(x0, x1 + 1):
             inside = ((sign * (run_ab - rise_ab * (x - ax)) >= 0.0)
                       & (sign * (run_bc - rise_bc * (x - bx)) >= 0.0)
                       & (sign * (run_ca - rise_ca * (x - cx)) >= 0.0))
-            row[x] |= np.uint8(inside)
+            row[x + margin] |= np.uint8(inside)
 
 
 @numba.njit(cache=True)
