@@ -40,8 +40,9 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=60.0)
     parser.add_argument("--noise", nargs="+", default=["clean", "realistic"])
     parser.add_argument("--strategies", nargs="+", default=["hierarchical"])
-    parser.add_argument("--particles", type=int, nargs="+", default=[300])
-    parser.add_argument("--layers", type=int, nargs="+", default=[5])
+    parser.add_argument("--particles", type=int, nargs="+",
+                        default=[TrackerSettings().n_particles])
+    parser.add_argument("--layers", type=int, nargs="+", default=[TrackerSettings().n_layers])
     parser.add_argument("--explore", type=float, default=TrackerSettings().explore)
     parser.add_argument("--clips", nargs="*", default=None)
     parser.add_argument("--level", type=int, default=TRACKING_LEVEL,

@@ -260,7 +260,7 @@ def _run_init(args) -> int:
 
 
 def _add_track(commands) -> None:
-    from pfmocap.tracking.tracker import STRATEGIES, TRACKING_LEVEL
+    from pfmocap.tracking.tracker import STRATEGIES, TRACKING_LEVEL, TrackerSettings
 
     track = commands.add_parser("track", help="track the subject through a session",
                                 description="Track the subject's motion with a particle "
@@ -268,8 +268,11 @@ def _add_track(commands) -> None:
     track.add_argument("session")
     track.add_argument("--subject", help="subject.json from pfmocap init")
     track.add_argument("--strategy", default="hierarchical", choices=STRATEGIES)
-    track.add_argument("--particles", type=int, default=300, help="particles (300)")
-    track.add_argument("--layers", type=int, default=5, help="annealing layers (5)")
+    defaults = TrackerSettings()
+    track.add_argument("--particles", type=int, default=defaults.n_particles,
+                       help=f"particles ({defaults.n_particles})")
+    track.add_argument("--layers", type=int, default=defaults.n_layers,
+                       help=f"annealing layers ({defaults.n_layers})")
     track.add_argument("--self-intersection", action="store_true",
                        help="penalise poses with a limb through the body")
     track.add_argument("--level", type=int, default=TRACKING_LEVEL,

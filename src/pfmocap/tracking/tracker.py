@@ -78,7 +78,7 @@ def tracking_likelihood(model, shape: np.ndarray, cameras, level: int = TRACKING
 @dataclass(frozen=True)
 class TrackerSettings:
     strategy: str = "hierarchical"
-    n_particles: int = 500
+    n_particles: int = 600  # 2-s clean sessions: 600 × 5 27.8 mm, 300 × 5 30.2 (README)
     n_layers: int = 5
     motion: str = "random_walk"  # or "constant_velocity"
     motion_scale: float = 0.5  # × the RATES of tracking.motion
