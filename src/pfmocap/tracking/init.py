@@ -39,7 +39,7 @@ from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, ma
 from pfmocap.io.files import atomic_output
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
-from pfmocap.tracking.tracker import TRACKING_LEVEL, tracking_likelihood
+from pfmocap.tracking.tracker import tracking_likelihood
 from pfmocap.vision.observation import observe
 
 TORSO = ("pelvis", "spine", "thorax", "neck", "head")
@@ -50,7 +50,10 @@ HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
-REFINE_LEVEL = TRACKING_LEVEL  # and of the refinements and the shape, as the tracker's
+#: and of the refinements and the shape: one finer than the tracker's (over 14 synthetic
+#: sessions height errors 19.3 → 16.8 mm, first poses 32.2 → 28.9 mm, 7 → 13 s; on the real
+#: frame IoU 0.655 → 0.670; design notes)
+REFINE_LEVEL = 1
 
 
 @dataclass
