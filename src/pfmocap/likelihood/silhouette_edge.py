@@ -319,11 +319,7 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
             x0, y0 = max(x0, 0), max(y0, 0)
             x1, y1 = min(x1, width - 1), min(y1, height - 1)
             mask, distance = masks[c], edge_distance[c]
-            area = 0
-            outside = 0
-            covered = 0
-            contour = 0
-            chamfer = 0.0
+            area, outside, covered, contour, chamfer = 0, 0, 0, 0, 0.0
             if x1 >= x0 and y1 >= y0:
                 # clear one pixel more all round: the contour test reads the neighbours
                 buffer[y0:y1 + 3, x0:x1 + 3] = 0
