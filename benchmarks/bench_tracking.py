@@ -34,6 +34,17 @@ from pfmocap.tracking.smoothing import smooth_states
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 
 
+def save_run(path: Path, result, truth: dict, subject) -> None:
+    """One run's filtered states and joints beside the truth, written atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial.npz")
+    np.savez_compressed(partial, states=result.states, joints=result.joints,
+                        log_likelihood=result.log_likelihood, ess=result.ess,
+                        truth_positions=truth["positions"], shape=subject.shape,
+                        initial_state=subject.initial_state)
+    partial.replace(path)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
@@ -47,6 +58,8 @@ def main() -> None:
     parser.add_argument("--clips", nargs="*", default=None)
     parser.add_argument("--level", type=int, default=TRACKING_LEVEL,
                         help="pyramid level of the tracking likelihood")
+    parser.add_argument("--save", type=Path, default=None,
+                        help="folder for each run's states, joints and truth (.npz)")
     args = parser.parse_args()
     clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
     model = load_body_model("pca")
@@ -92,6 +105,9 @@ def main() -> None:
                     tracker.skeleton.joint_positions(
                         smooth_states(tracker.skeleton, result.states, session.fps)),
                     truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
+                if args.save is not None:
+                    save_run(args.save / f"{clip.stem}-{noise}-{strategy}-{n_particles}x"
+                             f"{n_layers}.npz", result, truth, subject)
                 rows.append((noise, config, errors["mpjpe_mm"], errors["frames_over_100mm"],
                              per_frame, height_error, first_error, smoothed))
                 print(f"| {clip.stem} | {noise} | {strategy} | {n_particles} × {n_layers} "

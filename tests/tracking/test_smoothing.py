@@ -8,6 +8,7 @@ from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.smc.kalman import KalmanFilter
 from pfmocap.tracking.smoothing import (
+    canonical_rotation_vectors,
     continuous_rotation_vectors,
     smooth_series,
     smooth_states,
@@ -61,3 +62,49 @@ def test_rotation_vectors_stay_on_one_side_of_pi():
     assert np.abs(np.diff(continuous[:, 2])).max() < 0.06
     same = Rotation.from_rotvec(continuous) * rotations.inv()
     np.testing.assert_allclose(same.magnitude(), 0, atol=1e-9)
+
+
+def test_pieces_between_breaks_are_smoothed_apart():
+    rng = np.random.default_rng(2)
+    values = np.cumsum(rng.normal(0, 0.02, (40, 2)), axis=0)
+    values[25:, 0] += 3.0  # a jump in the first column
+    breaks = np.zeros(values.shape, dtype=bool)
+    breaks[25, 0] = True
+    smoothed = smooth_series(values, 60.0, breaks=breaks)
+    np.testing.assert_allclose(smoothed[:25, 0], smooth_series(values[:25, :1], 60.0)[:, 0])
+    np.testing.assert_allclose(smoothed[25:, 0], smooth_series(values[25:, :1], 60.0)[:, 0])
+    np.testing.assert_allclose(smoothed[:, 1], smooth_series(values[:, 1:], 60.0)[:, 0])
+    with pytest.raises(InputError, match="breaks"):
+        smooth_series(values, 60.0, breaks=breaks[:, :1])
+
+
+def test_canonical_rotation_vectors_are_the_same_rotations_within_pi():
+    rng = np.random.default_rng(3)
+    axes = rng.normal(size=(200, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    vectors = axes * rng.uniform(0, 2 * np.pi, (200, 1))
+    canonical = canonical_rotation_vectors(vectors)
+    assert np.all(np.linalg.norm(canonical, axis=1) <= np.pi + 1e-12)
+    same = Rotation.from_rotvec(canonical) * Rotation.from_rotvec(vectors).inv()
+    np.testing.assert_allclose(same.magnitude(), 0, atol=1e-9)
+    within = np.linalg.norm(vectors, axis=1) <= np.pi
+    np.testing.assert_array_equal(canonical[within], vectors[within])
+
+
+def test_a_jump_of_a_shoulder_to_near_pi_survives_smoothing():
+    # 01_01 over 5 s (realistic): the tracker moved the left shoulder from (0, 1.9, 0) to
+    # a rotation of 3.14 rad; kept on the far side of π and clipped to the limits, the
+    # smoothed arm had turned elsewhere (the error 35 → 52 mm)
+    model = load_body_model("pca")
+    skeleton = model.skeleton
+    states = np.tile(skeleton.layout.clip(np.zeros(skeleton.layout.size)), (60, 1))
+    shoulder = skeleton.dof_indices(["l_shoulder"])
+    rng = np.random.default_rng(4)
+    states[:30, shoulder] = [0.0, 1.9, 0.0]
+    states[30:, shoulder] = [1.05, -1.56, -2.51]
+    states[:, shoulder] += rng.normal(0, 0.01, (60, 3))
+    states = skeleton.layout.clip(states)
+    smoothed = smooth_states(skeleton, states, 60.0)
+    turned = Rotation.from_rotvec(smoothed[:, shoulder]) \
+        * Rotation.from_rotvec(states[:, shoulder]).inv()
+    assert turned.magnitude().max() < 0.05, turned.magnitude().max()
