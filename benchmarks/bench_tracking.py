@@ -17,6 +17,7 @@ and the initialisation's height error, first-pose MPJPE and time. Several values
 from __future__ import annotations
 
 import argparse
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -41,7 +42,8 @@ def save_run(path: Path, result, truth: dict, subject) -> None:
     np.savez_compressed(partial, states=result.states, joints=result.joints,
                         log_likelihood=result.log_likelihood, ess=result.ess,
                         truth_positions=truth["positions"], shape=subject.shape,
-                        initial_state=subject.initial_state)
+                        initial_state=subject.initial_state,
+                        recoveries=np.array(result.recoveries, dtype=np.int64))
     partial.replace(path)
 
 
@@ -59,11 +61,12 @@ def main() -> None:
     parser.add_argument("--level", type=int, default=TRACKING_LEVEL,
                         help="pyramid level of the tracking likelihood")
     parser.add_argument("--save", type=Path, default=None,
-                        help="folder for each run's states, joints and truth (.npz)")
+                        help="folder for each run's states, joints and truth (.npz), and "
+                             "the sessions (else deleted after their runs)")
     args = parser.parse_args()
     clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
     model = load_body_model("pca")
-    folder = Path(tempfile.mkdtemp())
+    folder = args.save / "sessions" if args.save is not None else Path(tempfile.mkdtemp())
     rows = []
     configs = [(strategy, n, layers) for strategy in args.strategies for n in args.particles
                for layers in args.layers]
@@ -115,6 +118,8 @@ def main() -> None:
                       f"| {errors['mpjpe_mm']:.1f} | {smoothed:.1f} | {errors['pa_mpjpe_mm']:.1f} "
                       f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
                       f"| {first_error:.0f} | {subject.seconds:.1f} |", flush=True)
+            if args.save is None:
+                shutil.rmtree(out)
     print("\n| noise | strategy | particles × layers | clips | mean MPJPE (mm) | sd over clips "
           "| worst clip | frames >100 mm | s/frame | init height error (mm) "
           "| init first pose (mm) | smoothed offline (mm) |")

@@ -144,3 +144,40 @@ def test_the_coupling_stage_anneals_root_spine_and_hips_together(setup):
     assert len([b for b in batches if len(b) == 40]) == 3 * 2
     with pytest.raises(InputError, match="coupling_layers"):
         Tracker(model, session.truth["shape"], likelihood, TrackerSettings(coupling_layers=-1))
+
+
+class FlatLikelihood:
+    """Every pose alike: what moves the particles is the motion model alone."""
+
+    def __init__(self, cameras) -> None:
+        self.cameras = cameras
+
+    def log_likelihood(self, poses, observation):
+        return np.zeros(len(poses))
+
+
+def test_the_root_follows_the_masks_centroid(synthetic_session):
+    from pfmocap.tracking.centroids import triangulate_mask_centres
+    from pfmocap.vision.observation import observe
+
+    session = synthetic_session(frames=slice(240, 360), fps=20, noise="clean", seed=2)
+    model = load_body_model("pca")
+    truth = session.truth
+    walked = np.linalg.norm(truth["states"][-1, :3] - truth["states"][0, :3])
+    assert walked > 0.3  # the subject walks; standing still would prove nothing
+    centres = np.array([triangulate_mask_centres(session, observe(session, t))
+                        for t in range(session.n_frames)])
+    ends = {}
+    for follow in (False, True):
+        tracker = Tracker(model, truth["shape"], FlatLikelihood(session.cameras),
+                          TrackerSettings(strategy="annealed", n_particles=40, n_layers=1,
+                                          follow_centroid=follow, recover_arms=False,
+                                          explore=0.0))
+        result = tracker.track(session, truth["states"][0], progress=False)
+        ends[follow] = np.linalg.norm(result.states[-1, :3] - truth["states"][-1, :3])
+        if follow:  # each frame's root moved as the centroid did, give or take the noise
+            moved = result.states[:, :3] - result.states[0, :3]
+            np.testing.assert_allclose(moved, centres - centres[0], atol=0.05)
+    # starting to walk, the body's centroid runs ahead of the pelvis (0.89 m against 0.66
+    # here), so the root is not where the truth is, only much nearer it
+    assert ends[True] < 0.5 * ends[False] and ends[False] > 0.5, ends

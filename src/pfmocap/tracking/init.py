@@ -38,6 +38,7 @@ from pfmocap.errors import InputError
 from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, matrix_to_expmap
 from pfmocap.io.files import atomic_output
 from pfmocap.smc.annealing import anneal
+from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.tracking.tracker import tracking_likelihood
 from pfmocap.vision.observation import observe
@@ -102,25 +103,6 @@ def read_subject(path: str | os.PathLike) -> InitialisationResult:
                                 {int(k): np.array(v) for k, v in
                                  data.get("frame_states", {}).items()},
                                 float(data.get("seconds", 0.0)))
-
-
-def triangulate_mask_centres(session, observation) -> np.ndarray:
-    """The point (3,) nearest (least squares) the rays through every mask's centroid."""
-    A, b = np.zeros((3, 3)), np.zeros(3)
-    used = 0
-    for camera, mask in zip(session.cameras, observation.masks, strict=True):
-        if mask is None or not mask.any():
-            continue
-        ys, xs = np.nonzero(mask)
-        origin, direction = camera.ray(np.array([xs.mean(), ys.mean()]))
-        projector = np.eye(3) - np.outer(direction, direction)
-        A += projector
-        b += projector @ origin
-        used += 1
-    if used < 2:
-        raise InputError(f"{session.path}: frame {observation.t} has masks in fewer than two "
-                         "cameras; the subject cannot be located")
-    return np.linalg.solve(A, b)
 
 
 STEEP_VIEW = 0.6  # |vertical component| of a ray beyond which the mask's top is not the head

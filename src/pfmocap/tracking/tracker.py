@@ -47,6 +47,7 @@ from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, Silhoue
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
+from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.collisions import SelfIntersection
 from pfmocap.tracking.exploration import LimbExploration
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
@@ -91,6 +92,9 @@ class TrackerSettings:
     recover_arms: bool | None = None
     #: layers of a last annealing, hierarchical only, over COUPLED together (0: none)
     coupling_layers: int = 3
+    #: move every particle's root by how far the masks' centroid moved since the last
+    #: frame, before the motion model (tracking.centroids)
+    follow_centroid: bool = True
     seed: int = 0
 
 
@@ -132,6 +136,8 @@ class TrackState:
     history: list = field(default_factory=list)
     outputs: dict = field(default_factory=lambda: {k: [] for k in OUTPUTS})
     recoveries: list = field(default_factory=list)
+    #: the masks' centroid at the last frame (tracking.centroids), if known
+    centre: np.ndarray | None = None
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the state atomically (an .npz; the generator's state as JSON)."""
@@ -140,6 +146,7 @@ class TrackState:
                          previous_best=self.previous_best, last_good=self.last_good,
                          history=np.array(self.history, dtype=float),
                          recoveries=np.array(self.recoveries, dtype=np.int64),
+                         centre=np.full(3, np.nan) if self.centre is None else self.centre,
                          rng=np.array(json.dumps(self.rng.bit_generator.state)), **arrays)
 
     @classmethod
@@ -148,9 +155,11 @@ class TrackState:
             rng = np.random.default_rng()
             rng.bit_generator.state = json.loads(str(data["rng"]))
             outputs = {k: list(data[f"output_{k}"]) for k in OUTPUTS}
+            centre = data["centre"].copy() if "centre" in data.files else None
             return cls(int(data["done"]), data["particles"].copy(),
                        data["previous_best"].copy(), data["last_good"].copy(), rng,
-                       list(data["history"]), outputs, [int(v) for v in data["recoveries"]])
+                       list(data["history"]), outputs, [int(v) for v in data["recoveries"]],
+                       None if centre is None or np.isnan(centre).any() else centre)
 
 
 class Tracker:
@@ -179,6 +188,19 @@ class Tracker:
                              f"{settings.explore}")
         self.exploration = LimbExploration(self.skeleton)
         self._cameras = getattr(likelihood, "cameras", None)  # for the masks' visual hull
+        free = [block for joint, block in zip(self.skeleton.joints, self.skeleton.layout.slices,
+                                              strict=True) if joint.kind == "free"]
+        self._translation = slice(free[0].start, free[0].start + 3) if free else None
+
+    def _centre(self, session, observation) -> np.ndarray | None:
+        """The masks' centroid this frame (None if not followed or not found)."""
+        if not self.settings.follow_centroid or self._translation is None \
+                or observation.masks is None:
+            return None
+        try:
+            return triangulate_mask_centres(session, observation)
+        except InputError:  # masks in fewer than two cameras: the motion model alone
+            return None
 
     def _score(self, poses: np.ndarray, observation) -> np.ndarray:
         ll = self.likelihood.log_likelihood(poses, observation)
@@ -312,6 +334,9 @@ class Tracker:
         for t in iterator:
             observation = observe(session, t)
             particles = state.particles
+            mask_centre = self._centre(session, observation)
+            shift = None if mask_centre is None or state.centre is None or state.done == 0 \
+                else mask_centre - state.centre
             move = None
             if state.done > 0:
                 if s.strategy == "hierarchical":
@@ -320,13 +345,18 @@ class Tracker:
                 else:
                     particles = motion.step(rng, particles)
                 particles[0] = state.previous_best  # last frame's best, kept as a candidate
+                if shift is not None:  # where the masks say the body went
+                    particles = particles.copy()
+                    particles[:, self._translation] += shift
             moved = particles
             particles, weights, best = self._search(moved, motion, observation, rng, move=move)
             best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                            observation)[0])
             history = state.history
             if len(history) >= 5 and best_ll < np.median(history[-20:]) - RECOVERY_DROP:
-                last_good = state.last_good
+                last_good = state.last_good.copy()
+                if shift is not None:
+                    last_good[self._translation] += shift
                 start = motion.start(last_good, s.n_particles, rng, spread=3.0)
                 if motion.state_size > len(last_good):  # keep the velocities
                     start[:, len(last_good):] = moved[:, len(last_good):]
@@ -354,7 +384,7 @@ class Tracker:
                 float(self.likelihood.log_likelihood(mean[None], observation)[0]))
             out["ess"].append(float(1.0 / (weights @ weights)))
             out["spread"].append(spread)
-            state.last_good, state.previous_best = mean, best
+            state.last_good, state.previous_best, state.centre = mean, best, mask_centre
             state.particles = particles[resample(weights, "systematic", rng)]
             state.done += 1
             if on_frame is not None:
