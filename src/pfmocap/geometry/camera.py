@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from pfmocap.errors import InputError
@@ -19,6 +20,19 @@ from pfmocap.geometry.rotations import is_rotation_matrix
 
 #: how many undistortion iterations :meth:`Camera.normalised` runs (as cv2.undistortPoints).
 UNDISTORT_ITERATIONS = 20
+
+
+def distortion(u, v, k1, k2, p1, p2, k3, k4, k5, k6):
+    """OpenCV's distortion of normalised coordinates (u, v), arrays or scalars alike:
+    (u'', v''). The likelihood kernels inline the same formula (:data:`distort_point`)."""
+    r2 = u * u + v * v
+    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    return (u * radial + 2 * p1 * u * v + p2 * (r2 + 2 * u * u),
+            v * radial + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v)
+
+
+#: :func:`distortion` of one point, compiled to be inlined into numba kernels
+distort_point = numba.njit(cache=True, inline="always", error_model="numpy")(distortion)
 
 
 @dataclass(frozen=True)
@@ -75,13 +89,8 @@ class Camera:
         """OpenCV's distortion of normalised image points (..., 2)."""
         if not self.has_distortion:
             return normalised
-        k1, k2, p1, p2, k3, k4, k5, k6 = self.distortion
-        x, y = normalised[..., 0], normalised[..., 1]
-        r2 = x * x + y * y
-        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
-        xy = x * y
-        return np.stack([x * radial + 2 * p1 * xy + p2 * (r2 + 2 * x * x),
-                         y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * xy], axis=-1)
+        return np.stack(distortion(normalised[..., 0], normalised[..., 1], *self.distortion),
+                        axis=-1)
 
     def project(self, points: np.ndarray) -> np.ndarray:
         """Pixels (..., 2) of world points (..., 3); points at or behind the camera give NaN."""

@@ -34,7 +34,7 @@ import numpy as np
 from pfmocap.body._kinematics_kernel import pose_frames
 from pfmocap.body.primitive import PART_PLACEMENT, PrimitiveBodyModel, split_shape
 from pfmocap.errors import InputError
-from pfmocap.geometry.camera import CameraRig
+from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.observation import Observation
 
 #: the reference's 7-tap blur of the edge map
@@ -203,12 +203,8 @@ def _to_pixel(S, q, x, y, z):
     without branches, so that the loop over quadrilaterals vectorises."""
     inverse_z = 1.0 / z
     u, v = x * inverse_z, y * inverse_z
-    r2 = u * u + v * v
-    radial = ((1 + r2 * (S[20, q] + r2 * (S[21, q] + r2 * S[24, q])))
-              / (1 + r2 * (S[25, q] + r2 * (S[26, q] + r2 * S[27, q]))))
-    p1, p2 = S[22, q], S[23, q]
-    ud = u * radial + 2 * p1 * u * v + p2 * (r2 + 2 * u * u)
-    vd = v * radial + p1 * (r2 + 2 * v * v) + 2 * p2 * u * v
+    ud, vd = distort_point(u, v, S[20, q], S[21, q], S[22, q], S[23, q], S[24, q], S[25, q],
+                           S[26, q], S[27, q])
     behind = z <= 1e-9
     return (np.nan if behind else S[15, q] * ud + S[16, q] * vd + S[17, q],
             np.nan if behind else S[18, q] * vd + S[19, q])

@@ -30,7 +30,7 @@ import numpy as np
 
 from pfmocap.body.rings import outline_quads
 from pfmocap.errors import InputError
-from pfmocap.geometry.camera import CameraRig
+from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid, pyramid
 from pfmocap.vision.observation import Observation
 from pfmocap.vision.raster import fill_triangle, rasterise
@@ -162,11 +162,7 @@ def _level_pixel(camera, x, y, z):
     cx = r00 * x + r01 * y + r02 * z + t0
     cy = r10 * x + r11 * y + r12 * z + t1
     cz = r20 * x + r21 * y + r22 * z + t2
-    u, w = cx / cz, cy / cz
-    r2 = u * u + w * w
-    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
-    ud = u * radial + 2 * p1 * u * w + p2 * (r2 + 2 * u * u)
-    wd = w * radial + p1 * (r2 + 2 * w * w) + 2 * p2 * u * w
+    ud, wd = distort_point(cx / cz, cy / cz, k1, k2, p1, p2, k3, k4, k5, k6)
     behind = cz <= 1e-9
     return (np.nan if behind else (fx * ud + skew * wd + cx0 + 0.5) / scale - 0.5,
             np.nan if behind else (fy * wd + cy0 + 0.5) / scale - 0.5)
