@@ -85,12 +85,11 @@ class LimbExploration:
         return points, joints
 
     def recover_arm(self, pose: np.ndarray, arm: int, score, rng: np.random.Generator,
-                    cameras, masks, n_particles: int = 100, n_layers: int = 4,
-                    margin: float = 0.0) -> tuple[np.ndarray, float] | None:
+                    cameras, masks, n_particles: int = 100,
+                    n_layers: int = 4) -> tuple[np.ndarray, float] | None:
         """Arm ``arm`` (0 left, 1 right) of ``pose`` searched afresh among draws inside
         the visual hull that stick out of the body; (pose, score) if that beats the
-        current arm refined alike by more than ``margin``, by ``score`` (poses (N, D) →
-        (N,)), else None."""
+        current arm refined alike, by ``score`` (poses (N, D) → (N,)), else None."""
         names = self.skeleton.joint_names
         if arm >= len(self.arms) or masks is None or all(m is None for m in masks) \
                 or "pelvis" not in names or "neck" not in names:
@@ -130,7 +129,7 @@ class LimbExploration:
         # which the tracker does itself, not a lost arm found)
         _, kept_score = search.run_scored(pose, dofs, np.full(len(dofs), 0.1))
         current = max(float(score(pose[None])[0]), kept_score)
-        return (found, found_score) if found_score > current + margin else None
+        return (found, found_score) if found_score > current else None
 
     def draw(self, particles: np.ndarray, group: np.ndarray, n_explore: int,
              rng: np.random.Generator, cameras=None, masks=None) -> np.ndarray:

@@ -86,15 +86,10 @@ class TrackerSettings:
     limits: str = "reflect"
     survival_rate: float = 0.5
     self_intersection: bool = False  # penalise limbs through the body (tracking.collisions)
-    #: σ (rad) of a Gaussian prior on the twist of the spine and thorax (their rotation
-    #: vectors' z): the silhouettes let the torso twist where the truth hardly does
-    torso_twist_sd: float | None = None
     explore: float = 0.1  # share of particles with one limb redrawn inside the masks' hull
     #: search one arm a frame among poses sticking out of the body; None: for the
     #: hierarchical strategy only (with sir and annealed it took wrong arms: design notes)
     recover_arms: bool | None = None
-    #: how much more (log-likelihood) a found arm must score than the current one refined
-    arm_margin: float = 0.0
     #: layers of a last annealing, hierarchical only, over COUPLED together (0: none)
     coupling_layers: int = 3
     #: move every particle's root by how far the masks' centroid moved since the last
@@ -196,14 +191,6 @@ class Tracker:
         free = [block for joint, block in zip(self.skeleton.joints, self.skeleton.layout.slices,
                                               strict=True) if joint.kind == "free"]
         self._translation = slice(free[0].start, free[0].start + 3) if free else None
-        twisted = [block.start + 2 for joint, block in zip(self.skeleton.joints,
-                                                           self.skeleton.layout.slices,
-                                                           strict=True)
-                   if joint.name in ("spine", "thorax") and joint.kind == "ball"
-                   and not joint.uses_euler()]
-        if settings.torso_twist_sd is not None and settings.torso_twist_sd <= 0:
-            raise InputError(f"torso_twist_sd must be positive, got {settings.torso_twist_sd}")
-        self._twist = np.array(twisted if settings.torso_twist_sd else [], dtype=int)
 
     def _centre(self, session, observation) -> np.ndarray | None:
         """The masks' centroid this frame (None if not followed or not found)."""
@@ -217,9 +204,6 @@ class Tracker:
 
     def _score(self, poses: np.ndarray, observation) -> np.ndarray:
         ll = self.likelihood.log_likelihood(poses, observation)
-        if self._twist.size:
-            ll = ll - 0.5 * np.sum((poses[:, self._twist] / self.settings.torso_twist_sd) ** 2,
-                                   axis=1)
         return ll if self.collisions is None else ll + self.collisions.penalty(poses)
 
     def _recover_arm(self, particles, best, best_ll, motion, observation, rng, state):
@@ -230,7 +214,7 @@ class Tracker:
         pose = motion.pose(best[None])[0]
         found = self.exploration.recover_arm(
             pose, state.done % 2, lambda x: self._score(x, observation), rng, self._cameras,
-            observation.masks, margin=self.settings.arm_margin)
+            observation.masks)
         if found is None:
             return particles, best, best_ll
         new_pose, _ = found
