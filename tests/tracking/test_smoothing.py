@@ -8,7 +8,6 @@ from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.smc.kalman import KalmanFilter
 from pfmocap.tracking.smoothing import (
-    canonical_rotation_vectors,
     continuous_rotation_vectors,
     smooth_series,
     smooth_states,
@@ -76,19 +75,6 @@ def test_pieces_between_breaks_are_smoothed_apart():
     np.testing.assert_allclose(smoothed[:, 1], smooth_series(values[:, 1:], 60.0)[:, 0])
     with pytest.raises(InputError, match="breaks"):
         smooth_series(values, 60.0, breaks=breaks[:, :1])
-
-
-def test_canonical_rotation_vectors_are_the_same_rotations_within_pi():
-    rng = np.random.default_rng(3)
-    axes = rng.normal(size=(200, 3))
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    vectors = axes * rng.uniform(0, 2 * np.pi, (200, 1))
-    canonical = canonical_rotation_vectors(vectors)
-    assert np.all(np.linalg.norm(canonical, axis=1) <= np.pi + 1e-12)
-    same = Rotation.from_rotvec(canonical) * Rotation.from_rotvec(vectors).inv()
-    np.testing.assert_allclose(same.magnitude(), 0, atol=1e-9)
-    within = np.linalg.norm(vectors, axis=1) <= np.pi
-    np.testing.assert_array_equal(canonical[within], vectors[within])
 
 
 def test_a_jump_of_a_shoulder_to_near_pi_survives_smoothing():

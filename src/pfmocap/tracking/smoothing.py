@@ -28,6 +28,7 @@ import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.errors import InputError
+from pfmocap.geometry.rotations import reparameterise_expmap
 from pfmocap.smc.kalman import KalmanFilter
 from pfmocap.tracking.motion import noise_scales
 
@@ -84,16 +85,6 @@ def continuous_rotation_vectors(vectors: np.ndarray) -> np.ndarray:
     return out
 
 
-def canonical_rotation_vectors(vectors: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of angle over π replaced by the same rotation the other
-    way round, so that every angle is at most π."""
-    out = np.array(vectors, dtype=float)
-    norm = np.linalg.norm(out, axis=-1, keepdims=True)
-    over = norm[..., 0] > np.pi
-    out[over] *= 1.0 - 2.0 * np.pi / norm[over]
-    return out
-
-
 def smooth_states(skeleton: Skeleton, states: np.ndarray, fps: float,
                   observation_sd: float = OBSERVATION_SD,
                   acceleration: float = ACCELERATION, jump: float = JUMP) -> np.ndarray:
@@ -127,7 +118,7 @@ def smooth_states(skeleton: Skeleton, states: np.ndarray, fps: float,
         breaks[1:, block] = steps[:, block].any(axis=1, keepdims=True)
     smoothed = smooth_series(scaled, fps, observation_sd, acceleration, breaks) * scale
     for first in rotation_vectors:
-        smoothed[:, first:first + 3] = canonical_rotation_vectors(smoothed[:, first:first + 3])
+        smoothed[:, first:first + 3] = reparameterise_expmap(smoothed[:, first:first + 3])
     return layout.clip(smoothed)
 
 

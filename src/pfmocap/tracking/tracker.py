@@ -335,7 +335,7 @@ class Tracker:
             observation = observe(session, t)
             particles = state.particles
             mask_centre = self._centre(session, observation)
-            shift = None if mask_centre is None or state.centre is None or state.done == 0 \
+            shift = None if mask_centre is None or state.centre is None \
                 else mask_centre - state.centre
             move = None
             if state.done > 0:
