@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from pfmocap.errors import InputError
-from pfmocap.vision.raster import intersection_over_union, rasterise, rasterise_numpy
+from pfmocap.vision.bits import unpack_rows
+from pfmocap.vision.raster import (
+    intersection_over_union,
+    rasterise,
+    rasterise_numpy,
+    rasterise_packed,
+)
 
 
 def test_kernel_equals_the_reference_on_random_triangles():
@@ -52,3 +58,30 @@ def test_intersection_over_union_by_hand():
     a[:, :6], b[:, 4:] = True, True  # 60 and 60 pixels sharing 20
     assert intersection_over_union(a, b) == pytest.approx(20 / 100)
     assert intersection_over_union(a & False, b & False) == 1.0
+
+
+def _corners(kind: str, size: int, rng) -> np.ndarray:
+    if kind == "integer":  # pixel centres exactly on edges and corners
+        return rng.integers(-3, size + 3, (30, 2)).astype(float)
+    if kind == "half":
+        return rng.integers(-6, 2 * size, (30, 2)) / 2.0
+    if kind == "slivers":
+        return np.repeat(rng.uniform(0, size, (10, 2)), 3, axis=0) + rng.normal(0, 0.01, (30, 2))
+    corners = rng.uniform(-20, size + 20, (30, 2))
+    if kind == "far":  # corners near a camera's plane project anywhere
+        corners *= np.where(rng.random((30, 1)) < 0.2, 10 ** rng.uniform(5, 12, (30, 1)), 1)
+    return corners
+
+
+@pytest.mark.parametrize("kind", ["uniform", "integer", "half", "slivers", "far"])
+def test_packed_rows_hold_exactly_the_reference_pixels(kind):
+    rng = np.random.default_rng(len(kind))
+    for _ in range(40):
+        width, height = int(rng.integers(5, 200)), int(rng.integers(5, 150))
+        pixels = _corners(kind, max(width, height), rng)
+        faces = rng.integers(0, 30, (25, 3))
+        rows = rasterise_packed(pixels, faces, (width, height))
+        assert not rows[0].any() and not rows[-1].any()
+        assert not unpack_rows(rows, (rows.shape[1] - 2) * 64)[:, width:].any()
+        np.testing.assert_array_equal(unpack_rows(rows[1:-1], width),
+                                      rasterise_numpy(pixels, faces, (width, height)))

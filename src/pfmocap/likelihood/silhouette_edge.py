@@ -31,9 +31,10 @@ import numpy as np
 from pfmocap.body.rings import outline_quads
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
+from pfmocap.vision.bits import pack_rows, popcount, trailing_zeros
 from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid, pyramid
 from pfmocap.vision.observation import Observation
-from pfmocap.vision.raster import fill_triangle, rasterise
+from pfmocap.vision.raster import fill_triangle_bits, rasterise
 
 PARALLEL_FROM = 256  # particles: fewer are scored on one thread (threads cost more to wake)
 
@@ -57,12 +58,14 @@ def level_pixels(pixels: np.ndarray, level: int) -> np.ndarray:
 @dataclass
 class LevelMaps:
     """One frame at the comparison level: masks (C, h, w) uint8 (0 where none), mask areas
-    (C,), edge distances (C, h, w) float32, and which cameras have a mask (C,) bool."""
+    (C,), edge distances (C, h, w) float32, which cameras have a mask (C,) bool, and the
+    masks bit-packed (C, h, words) uint64 (:mod:`pfmocap.vision.bits`)."""
 
     masks: np.ndarray
     areas: np.ndarray
     edge_distance: np.ndarray
     has_mask: np.ndarray
+    mask_bits: np.ndarray
 
 
 def level_maps(observation: Observation, settings: SilhouetteEdgeSettings) -> LevelMaps:
@@ -83,7 +86,8 @@ def level_maps(observation: Observation, settings: SilhouetteEdgeSettings) -> Le
                 has.append(bool(level_mask.any()))
         masks = np.stack(masks)
         return LevelMaps(masks, masks.reshape(len(masks), -1).sum(axis=1).astype(np.float64),
-                         np.stack(distances).astype(np.float32), np.array(has))
+                         np.stack(distances).astype(np.float32), np.array(has),
+                         pack_rows(masks))
 
     return observation.derived(f"silhouette+edge level {settings.level}", -1, compute)
 
@@ -245,39 +249,43 @@ def _outline_pixels(S, points, n_frusta, n_points, K, dist, R, t, eye, scale):
         S[_BOX, p], S[_BOX + 1, p], S[_BOX + 2, p], S[_BOX + 3, p] = left, right, top, bottom
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath={"reassoc"})
-def _count_pixels(buffer, mask, distance, x0, x1, y0, y1, cap):
-    """(area, covered, contour, chamfer) of the silhouette in ``buffer`` (pixel (x, y) at
-    [y + 1, x + 1], zeros all round) over [x0, x1] × [y0, y1]: its pixels, those on the
-    mask, those with a neighbour off the silhouette (the contour; the picture's border
-    counts as off) and their capped edge distances' sum. Without branches, so that the
-    rows vectorise; ``reassoc`` lets the chamfer's sum be split into lanes."""
+@numba.njit(cache=True, error_model="numpy")
+def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
+    """(area, covered, contour, chamfer) of the silhouette in bit-packed ``rows`` (pixel
+    row y at rows[y + 1], zero rows above and below) over rows y0 … y1 and words k0 … k1:
+    its pixels, those on the packed ``mask``, those with a neighbour off the silhouette
+    (the contour; the picture's border counts as off) and their capped edge distances'
+    sum — a word of 64 pixels at a time, the contour's pixels one by one."""
     area, covered, contour, chamfer = 0, 0, 0, 0.0
     for y in range(y0, y1 + 1):
-        above, here, below = buffer[y], buffer[y + 1], buffer[y + 2]
-        mask_row, distance_row = mask[y], distance[y]
-        for x in range(x0, x1 + 1):
-            inside = here[x + 1]
-            interior = here[x] & here[x + 2] & above[x + 1] & below[x + 1]
-            edge = inside & (interior ^ 1)
-            area += inside
-            covered += inside & mask_row[x]
-            contour += edge
-            chamfer += edge * min(distance_row[x], cap)
+        for k in range(k0, k1 + 1):
+            word = rows[y + 1, k]
+            if word == 0:
+                continue
+            left = (word << np.uint64(1)) | (rows[y + 1, k - 1] >> np.uint64(63))
+            right = (word >> np.uint64(1)) | (rows[y + 1, k + 1] << np.uint64(63))
+            edge = word & ~(left & right & rows[y, k] & rows[y + 2, k])
+            area += popcount(word)
+            covered += popcount(word & mask[y, k])
+            contour += popcount(edge)
+            first = (k - 1) * 64
+            while edge:
+                chamfer += min(distance[y, first + trailing_zeros(edge)], cap)
+                edge &= edge - np.uint64(1)
     return area, covered, contour, chamfer
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
-                            eyes, scale, masks, areas, edge_distance, has_mask,
+                            eyes, scale, mask_bits, width, areas, edge_distance, has_mask,
                             silhouette_weight, edge_weight, cap, sharpness, out, first=0,
                             last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``."""
-    n_cameras, height, width = masks.shape
+    n_cameras, height = edge_distance.shape[0], edge_distance.shape[1]
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
     points = np.empty((2 * MAX_RING_POINTS * 3, MAX_FRUSTA))
-    buffer = np.zeros((height + 2, width + 2), dtype=np.uint8)  # a margin of zeros
+    rows = np.zeros((height + 2, mask_bits.shape[2]), dtype=np.uint64)  # zero rows round
     last = transforms.shape[0] if last < 0 else last
     for n in range(first, last):
         for p in range(n_frusta):  # the rings in the world
@@ -314,19 +322,20 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
                 y1 = int(np.floor(max(min(bottom, height), -1.0)))
             x0, y0 = max(x0, 0), max(y0, 0)
             x1, y1 = min(x1, width - 1), min(y1, height - 1)
-            mask, distance = masks[c], edge_distance[c]
             area, outside, covered, contour, chamfer = 0, 0, 0, 0, 0.0
             if x1 >= x0 and y1 >= y0:
-                # clear one pixel more all round: the contour test reads the neighbours
-                buffer[y0:y1 + 3, x0:x1 + 3] = 0
+                # clear a row and a word more all round: the contour test reads neighbours
+                k0, k1 = (x0 >> 6) + 1, (x1 >> 6) + 1
+                rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
                 P = _PIXELS
                 for p in range(n_frusta):  # triangles (0, 1, 2) and (0, 2, 3)
-                    fill_triangle(buffer, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
-                                  S[P + 4, p], S[P + 5, p], x0, x1, y0, y1, 1)
-                    fill_triangle(buffer, S[P, p], S[P + 1, p], S[P + 4, p], S[P + 5, p],
-                                  S[P + 6, p], S[P + 7, p], x0, x1, y0, y1, 1)
-                area, covered, contour, chamfer = _count_pixels(buffer, mask, distance, x0, x1,
-                                                                y0, y1, cap)
+                    fill_triangle_bits(rows, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
+                                       S[P + 4, p], S[P + 5, p], x0, x1, y0, y1)
+                    fill_triangle_bits(rows, S[P, p], S[P + 1, p], S[P + 4, p], S[P + 5, p],
+                                       S[P + 6, p], S[P + 7, p], x0, x1, y0, y1)
+                area, covered, contour, chamfer = _count_pixels(rows, mask_bits[c],
+                                                                edge_distance[c], y0, y1, k0,
+                                                                k1, cap)
                 outside = area - covered
             outside_fraction = outside / area if area > 0 else 1.0
             uncovered = (areas[c] - covered) / areas[c] if areas[c] > 0 else 0.0
@@ -337,16 +346,16 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
 
 @numba.njit(cache=True, parallel=True)
 def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
-                              eyes, scale, masks, areas, edge_distance, has_mask,
+                              eyes, scale, mask_bits, width, areas, edge_distance, has_mask,
                               silhouette_weight, edge_weight, cap, sharpness, out, n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel (one scratch each)."""
     n = transforms.shape[0]
     for chunk in numba.prange(n_chunks):
         first, last = chunk * n // n_chunks, (chunk + 1) * n // n_chunks
         _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
-                                eyes, scale, masks, areas, edge_distance, has_mask,
-                                silhouette_weight, edge_weight, cap, sharpness, out, first,
-                                last)
+                                eyes, scale, mask_bits, width, areas, edge_distance,
+                                has_mask, silhouette_weight, edge_weight, cap, sharpness,
+                                out, first, last)
 
 
 class SilhouetteEdgeLikelihood:
@@ -382,9 +391,10 @@ class SilhouetteEdgeLikelihood:
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
         arguments = (transforms, chain.joints, chain.rings, chain.centres, self._Ks,
-                     self._dists, self._Rs, self._ts, self._eyes, 2.0 ** s.level, maps.masks,
-                     maps.areas, maps.edge_distance, maps.has_mask, s.silhouette_weight,
-                     s.edge_weight, s.edge_cap_px, s.sharpness, out)
+                     self._dists, self._Rs, self._ts, self._eyes, 2.0 ** s.level,
+                     maps.mask_bits, maps.masks.shape[2], maps.areas, maps.edge_distance,
+                     maps.has_mask, s.silhouette_weight, s.edge_weight, s.edge_cap_px,
+                     s.sharpness, out)
         threads = numba.get_num_threads()
         if threads > 1 and len(transforms) >= PARALLEL_FROM:
             _silhouette_edge_parallel(*arguments, threads)

@@ -2,7 +2,9 @@
 
 A pixel belongs to a triangle when its centre (integer coordinates, as in OpenCV)
 lies inside or on the triangle. :func:`rasterise` is a numba kernel over each
-triangle's bounding box; :func:`rasterise_numpy` is the plain reference.
+triangle's bounding box; :func:`rasterise_packed` fills the same pixels a span a row
+into bit-packed rows (what the silhouette likelihood counts); :func:`rasterise_numpy` is
+the plain reference.
 """
 
 from __future__ import annotations
@@ -11,6 +13,21 @@ import numba
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.vision.bits import set_span, words_for
+
+
+@numba.njit(cache=True, inline="always")
+def _triangle_box(ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max):
+    """A triangle's orientation (±1; 0 when degenerate or NaN) and the pixel box
+    x0, x1, y0, y1 of its bounding box within [x_min, x_max] × [y_min, y_max]."""
+    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    sign = 1.0 if area > 0.0 else (-1.0 if area < 0.0 else 0.0)
+    if sign == 0.0:
+        return sign, 0, -1, 0, -1
+    return (sign, max(int(np.ceil(min(ax, min(bx, cx)))), x_min),
+            min(int(np.floor(max(ax, max(bx, cx)))), x_max),
+            max(int(np.ceil(min(ay, min(by, cy)))), y_min),
+            min(int(np.floor(max(ay, max(by, cy)))), y_max))
 
 
 @numba.njit(cache=True, inline="always")
@@ -24,24 +41,102 @@ def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max, marg
     likelihood's pyramid levels a triangle covers a few pixels, and this costs a third
     less than filling spans between the edges' crossings and testing their ends.
     """
-    area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-    if not (area > 0.0 or area < 0.0):  # degenerate, or NaN (behind the camera)
+    sign, x0, x1, y0, y1 = _triangle_box(ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max)
+    if sign == 0.0:  # degenerate, or NaN (behind the camera)
         return
-    sign = 1.0 if area > 0.0 else -1.0
-    x0 = max(int(np.ceil(min(ax, min(bx, cx)))), x_min)
-    x1 = min(int(np.floor(max(ax, max(bx, cx)))), x_max)
-    y0 = max(int(np.ceil(min(ay, min(by, cy)))), y_min)
-    y1 = min(int(np.floor(max(ay, max(by, cy)))), y_max)
     rise_ab, rise_bc, rise_ca = by - ay, cy - by, ay - cy
     for y in range(y0, y1 + 1):
         # the edge function of p → q at (x, y): (qx − px)(y − py) − (qy − py)(x − px)
         run_ab, run_bc, run_ca = (bx - ax) * (y - ay), (cx - bx) * (y - by), (ax - cx) * (y - cy)
         row = mask[y + margin]
         for x in range(x0, x1 + 1):
-            inside = ((sign * (run_ab - rise_ab * (x - ax)) >= 0.0)
-                      & (sign * (run_bc - rise_bc * (x - bx)) >= 0.0)
-                      & (sign * (run_ca - rise_ca * (x - cx)) >= 0.0))
+            inside = _covers(x, sign, ax, bx, cx, run_ab, run_bc, run_ca, rise_ab, rise_bc,
+                             rise_ca)
             row[x + margin] |= np.uint8(inside)
+
+
+@numba.njit(cache=True, inline="always")
+def _covers(x, sign, ax, bx, cx, run_ab, run_bc, run_ca, rise_ab, rise_bc, rise_ca):
+    """Whether pixel x of a row lies inside or on a triangle: its three edge functions
+    (q_x − p_x)(y − p_y) − (q_y − p_y)(x − p_x), ``run`` the first product and ``rise``
+    q_y − p_y, all of the triangle's orientation ``sign`` or zero."""
+    return ((sign * (run_ab - rise_ab * (x - ax)) >= 0.0)
+            & (sign * (run_bc - rise_bc * (x - bx)) >= 0.0)
+            & (sign * (run_ca - rise_ca * (x - cx)) >= 0.0))
+
+
+@numba.njit(cache=True, inline="always")
+def _bound(low, high, y, sign, px, py, rise, slope, run):
+    """Narrow a row's span [low, high] by one edge p → q: its crossing of the row (an
+    estimate: the caller tests the ends exactly), or empty where the edge is level and
+    the row on its outer side."""
+    turn = sign * rise
+    if turn > 0.0:
+        high = min(high, px + slope * (y - py))
+    elif turn < 0.0:
+        low = max(low, px + slope * (y - py))
+    elif sign * run < 0.0:
+        low = np.inf
+    return low, high
+
+
+#: a span's end is tested pixel by pixel where an edge crosses the row within NEAR of a
+#: pixel centre, or where a corner lies FAR from the origin: elsewhere the crossing's
+#: rounding (~1e-16 of the coordinates) cannot change which side a pixel is on
+NEAR, FAR = 1e-6, 1e6
+
+
+@numba.njit(cache=True, inline="always")
+def fill_triangle_bits(rows, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max,
+                       margin=1) -> None:
+    """:func:`fill_triangle` into bit-packed rows (:mod:`pfmocap.vision.bits`; pixel row y
+    at rows[y + margin]): the same pixels, set a span a row. Each span's ends come from the
+    edges' crossings; where one lies within NEAR of a pixel centre, that end is moved
+    until the exact per-pixel rule holds (each edge function is monotonic along a row in
+    floating point too, so the pixels inside are one interval)."""
+    sign, x0, x1, y0, y1 = _triangle_box(ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max)
+    if sign == 0.0:  # degenerate, or NaN (behind the camera)
+        return
+    rise_ab, rise_bc, rise_ca = by - ay, cy - by, ay - cy
+    slope_ab = (bx - ax) / rise_ab if rise_ab != 0.0 else 0.0
+    slope_bc = (cx - bx) / rise_bc if rise_bc != 0.0 else 0.0
+    slope_ca = (ax - cx) / rise_ca if rise_ca != 0.0 else 0.0
+    # far from the picture, rounding may move a crossing by more than NEAR
+    careful = max(max(abs(ax), abs(ay)), max(max(abs(bx), abs(by)), max(abs(cx), abs(cy)))) \
+        > FAR
+    for y in range(y0, y1 + 1):
+        run_ab, run_bc, run_ca = (bx - ax) * (y - ay), (cx - bx) * (y - by), (ax - cx) * (y - cy)
+        low, high = -np.inf, np.inf
+        low, high = _bound(low, high, y, sign, ax, ay, rise_ab, slope_ab, run_ab)
+        low, high = _bound(low, high, y, sign, bx, by, rise_bc, slope_bc, run_bc)
+        low, high = _bound(low, high, y, sign, cx, cy, rise_ca, slope_ca, run_ca)
+        first, last = x0, x1  # a crossing a pixel or more outside the box needs no test
+        test_first = test_last = careful  # then every pixel from the box's ends inwards
+        if not careful:
+            if low > high + 1.0:
+                continue
+            if low > x0 - 1.0:
+                first = int(np.ceil(low))
+                test_first = first - low < NEAR or first - low > 1.0 - NEAR
+            if high < x1 + 1.0:
+                last = int(np.floor(high))
+                test_last = high - last < NEAR or high - last > 1.0 - NEAR
+        if test_first:
+            while first > x0 and _covers(first - 1, sign, ax, bx, cx, run_ab, run_bc, run_ca,
+                                         rise_ab, rise_bc, rise_ca):
+                first -= 1
+            while first <= last and not _covers(first, sign, ax, bx, cx, run_ab, run_bc,
+                                                run_ca, rise_ab, rise_bc, rise_ca):
+                first += 1
+        if test_last:
+            while last < x1 and _covers(last + 1, sign, ax, bx, cx, run_ab, run_bc, run_ca,
+                                        rise_ab, rise_bc, rise_ca):
+                last += 1
+            while last >= first and not _covers(last, sign, ax, bx, cx, run_ab, run_bc,
+                                                run_ca, rise_ab, rise_bc, rise_ca):
+                last -= 1
+        if first <= last:
+            set_span(rows, y + margin, first, last)
 
 
 @numba.njit(cache=True)
@@ -51,6 +146,16 @@ def _fill_triangles(pixels: np.ndarray, faces: np.ndarray, mask: np.ndarray) -> 
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
         fill_triangle(mask, pixels[a, 0], pixels[a, 1], pixels[b, 0], pixels[b, 1],
                       pixels[c, 0], pixels[c, 1], 0, width - 1, 0, height - 1)
+
+
+@numba.njit(cache=True)
+def _fill_triangles_bits(pixels: np.ndarray, faces: np.ndarray, rows: np.ndarray,
+                         width: int) -> None:
+    height = rows.shape[0] - 2
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        fill_triangle_bits(rows, pixels[a, 0], pixels[a, 1], pixels[b, 0], pixels[b, 1],
+                           pixels[c, 0], pixels[c, 1], 0, width - 1, 0, height - 1)
 
 
 def _checked(pixels: np.ndarray, faces: np.ndarray,
@@ -79,6 +184,19 @@ def rasterise(pixels: np.ndarray, faces: np.ndarray, size: tuple[int, int]) -> n
     for i in range(flat.shape[0]):
         _fill_triangles(flat[i], faces, masks[i])
     return masks.reshape(batch + (height, width)).view(bool)
+
+
+def rasterise_packed(pixels: np.ndarray, faces: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """:func:`rasterise` of one image (``pixels`` (V, 2)) into bit-packed rows (height + 2,
+    words) with a zero row above and below (:mod:`pfmocap.vision.bits`), as the
+    silhouette likelihood fills them."""
+    pixels, faces = _checked(pixels, faces, size)
+    if pixels.ndim != 2:
+        raise InputError(f"pixels must be (V, 2) for one packed image, got {pixels.shape}")
+    width, height = size
+    rows = np.zeros((height + 2, words_for(width)), dtype=np.uint64)
+    _fill_triangles_bits(pixels, faces, rows, width)
+    return rows
 
 
 def rasterise_numpy(pixels: np.ndarray, faces: np.ndarray, size: tuple[int, int]) -> np.ndarray:
