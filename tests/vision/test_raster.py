@@ -7,10 +7,13 @@ import pytest
 from pfmocap.errors import InputError
 from pfmocap.vision.bits import unpack_rows
 from pfmocap.vision.raster import (
+    _is_convex,
     intersection_over_union,
     rasterise,
     rasterise_numpy,
     rasterise_packed,
+    rasterise_quads_numpy,
+    rasterise_quads_packed,
 )
 
 
@@ -85,3 +88,33 @@ def test_packed_rows_hold_exactly_the_reference_pixels(kind):
         assert not unpack_rows(rows, (rows.shape[1] - 2) * 64)[:, width:].any()
         np.testing.assert_array_equal(unpack_rows(rows[1:-1], width),
                                       rasterise_numpy(pixels, faces, (width, height)))
+
+
+@pytest.mark.parametrize("kind", ["uniform", "integer", "half", "slivers", "far"])
+def test_packed_quads_hold_exactly_the_reference_pixels(kind):
+    rng = np.random.default_rng(10 + len(kind))
+    convex = 0
+    for _ in range(40):
+        width, height = int(rng.integers(5, 200)), int(rng.integers(5, 150))
+        size = max(width, height)
+        # convex quads (a box's corners, sheared) and arbitrary ones
+        centre = rng.uniform(0, size, (12, 1, 2))
+        box = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * rng.uniform(0.3, 20, (12, 1, 2))
+        box = box @ np.linalg.qr(rng.normal(size=(2, 2)))[0] + centre
+        quads = np.concatenate([box, _corners(kind, size, rng)[:28].reshape(7, 4, 2)])
+        if kind in ("integer", "half"):
+            quads[:12] = np.round(quads[:12] * 2) / 2
+        rows = rasterise_quads_packed(quads, (width, height))
+        np.testing.assert_array_equal(unpack_rows(rows[1:-1], width),
+                                      rasterise_quads_numpy(quads, (width, height)))
+        convex += sum(_is_convex(q)[0] for q in quads)
+    assert convex > 300  # most of the boxes (rounding can fold the smallest)
+
+
+def test_a_convex_quad_covers_its_triangles_pixels():
+    # away from the diagonal the two rules agree; a square by hand
+    square = np.array([[[10.5, 20.5], [50.5, 20.5], [50.5, 40.5], [10.5, 40.5]]])
+    mask = rasterise_quads_numpy(square, (64, 48))
+    assert mask.sum() == 40 * 20 and mask[21:41, 11:51].all()
+    np.testing.assert_array_equal(mask, rasterise(square[0], np.array([[0, 1, 2], [0, 2, 3]]),
+                                                  (64, 48)))

@@ -14,10 +14,12 @@ compared with the observed mask M:
 
 log p(y | x) = −λ Σ_cameras [w_s (outside + uncovered) + w_e chamfer]. A camera
 without a mask in this frame contributes nothing. :func:`log_likelihood_reference`
-is the plain version (rasterising with :func:`pfmocap.vision.raster.rasterise`);
-:class:`SilhouetteEdgeLikelihood` runs one numba pass per particle and camera,
-filling the quadrilaterals (two triangles each, the same coverage rule) into a
-scratch buffer over the silhouette's bounding box.
+is the plain version (rasterising with
+:func:`pfmocap.vision.raster.rasterise_quads_numpy`: a convex quadrilateral covers the
+pixel centres inside or on its edges, any other those of its two triangles);
+:class:`SilhouetteEdgeLikelihood` runs one numba pass per particle and camera, filling
+the same pixels a span a row into bit-packed rows (:mod:`pfmocap.vision.bits`) over the
+silhouette's bounding box, then counting area, coverage and contour 64 pixels at a time.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.bits import pack_rows, popcount, trailing_zeros
 from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid, pyramid
 from pfmocap.vision.observation import Observation
-from pfmocap.vision.raster import fill_triangle_bits, rasterise
+from pfmocap.vision.raster import fill_quad_bits, rasterise_quads_numpy
 
 PARALLEL_FROM = 256  # particles: fewer are scored on one thread (threads cost more to wake)
 
@@ -105,13 +107,6 @@ def camera_errors(silhouette: np.ndarray, mask: np.ndarray, edge_distance: np.nd
     return float(outside), float(uncovered), float(chamfer)
 
 
-def quad_faces(n_quads: int) -> np.ndarray:
-    """Two triangles (0, 1, 2), (0, 2, 3) for each quadrilateral of 4 consecutive points."""
-    base = 4 * np.arange(n_quads)[:, None]
-    return np.concatenate([base + (0, 1, 2), base + (0, 2, 3)]).reshape(2, n_quads, 3) \
-        .transpose(1, 0, 2).reshape(-1, 3)
-
-
 def silhouette_quads(chain, transforms: np.ndarray, camera) -> np.ndarray:
     """Level-0 pixels (P·4, 2) of the outline quadrilaterals of one posed body."""
     points, centres = chain.posed(transforms[None])
@@ -124,14 +119,13 @@ def log_likelihood_reference(model, beta: np.ndarray, cameras: CameraRig, maps: 
     """The plain, readable silhouette+edge likelihood of one state."""
     chain = model.ring_chain(beta)
     transforms, _ = model.skeleton_for(beta).forward_kinematics(np.atleast_2d(state))
-    faces = quad_faces(chain.n_frusta)
     total = 0.0
     for c, camera in enumerate(cameras):
         if not maps.has_mask[c]:
             continue
         h, w = maps.masks[c].shape
         pixels = level_pixels(silhouette_quads(chain, transforms[0], camera), settings.level)
-        silhouette = rasterise(pixels, faces, (w, h))
+        silhouette = rasterise_quads_numpy(pixels.reshape(-1, 4, 2), (w, h))
         outside, uncovered, chamfer = camera_errors(silhouette, maps.masks[c],
                                                     maps.edge_distance[c], settings)
         total += (settings.silhouette_weight * (outside + uncovered)
@@ -328,11 +322,10 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
                 k0, k1 = (x0 >> 6) + 1, (x1 >> 6) + 1
                 rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
                 P = _PIXELS
-                for p in range(n_frusta):  # triangles (0, 1, 2) and (0, 2, 3)
-                    fill_triangle_bits(rows, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
-                                       S[P + 4, p], S[P + 5, p], x0, x1, y0, y1)
-                    fill_triangle_bits(rows, S[P, p], S[P + 1, p], S[P + 4, p], S[P + 5, p],
-                                       S[P + 6, p], S[P + 7, p], x0, x1, y0, y1)
+                for p in range(n_frusta):
+                    fill_quad_bits(rows, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
+                                   S[P + 4, p], S[P + 5, p], S[P + 6, p], S[P + 7, p], x0, x1,
+                                   y0, y1)
                 area, covered, contour, chamfer = _count_pixels(rows, mask_bits[c],
                                                                 edge_distance[c], y0, y1, k0,
                                                                 k1, cap)

@@ -66,6 +66,15 @@ def _covers(x, sign, ax, bx, cx, run_ab, run_bc, run_ca, rise_ab, rise_bc, rise_
 
 
 @numba.njit(cache=True, inline="always")
+def _covers4(x, sign, ax, bx, cx, dx, run_ab, run_bc, run_cd, run_da, rise_ab, rise_bc,
+             rise_cd, rise_da):
+    """:func:`_covers` of a convex quadrilateral a b c d (for a triangle, d = c: the edge
+    c → d is then zero everywhere)."""
+    return (_covers(x, sign, ax, bx, cx, run_ab, run_bc, run_cd, rise_ab, rise_bc, rise_cd)
+            & (sign * (run_da - rise_da * (x - dx)) >= 0.0))
+
+
+@numba.njit(cache=True, inline="always")
 def _bound(low, high, y, sign, px, py, rise, slope, run):
     """Narrow a row's span [low, high] by one edge p → q: its crossing of the row (an
     estimate: the caller tests the ends exactly), or empty where the edge is level and
@@ -80,10 +89,65 @@ def _bound(low, high, y, sign, px, py, rise, slope, run):
     return low, high
 
 
+@numba.njit(cache=True, inline="always")
+def _slope(px, qx, rise):
+    return (qx - px) / rise if rise != 0.0 else 0.0
+
+
 #: a span's end is tested pixel by pixel where an edge crosses the row within NEAR of a
 #: pixel centre, or where a corner lies FAR from the origin: elsewhere the crossing's
 #: rounding (~1e-16 of the coordinates) cannot change which side a pixel is on
 NEAR, FAR = 1e-6, 1e6
+
+
+@numba.njit(cache=True, inline="always")
+def _fill_convex_bits(rows, sign, ax, ay, bx, by, cx, cy, dx, dy, x0, x1, y0, y1,
+                      margin) -> None:
+    """Set the pixels of the convex quadrilateral a b c d of orientation ``sign`` within
+    the box [x0, x1] × [y0, y1], a span a row (see :func:`fill_triangle_bits`)."""
+    rise_ab, rise_bc, rise_cd, rise_da = by - ay, cy - by, dy - cy, ay - dy
+    slope_ab, slope_bc = _slope(ax, bx, rise_ab), _slope(bx, cx, rise_bc)
+    slope_cd, slope_da = _slope(cx, dx, rise_cd), _slope(dx, ax, rise_da)
+    # far from the picture, rounding may move a crossing by more than NEAR
+    careful = max(max(max(abs(ax), abs(ay)), max(abs(bx), abs(by))),
+                  max(max(abs(cx), abs(cy)), max(abs(dx), abs(dy)))) > FAR
+    for y in range(y0, y1 + 1):
+        run_ab, run_bc = (bx - ax) * (y - ay), (cx - bx) * (y - by)
+        run_cd, run_da = (dx - cx) * (y - cy), (ax - dx) * (y - dy)
+        low, high = -np.inf, np.inf
+        low, high = _bound(low, high, y, sign, ax, ay, rise_ab, slope_ab, run_ab)
+        low, high = _bound(low, high, y, sign, bx, by, rise_bc, slope_bc, run_bc)
+        low, high = _bound(low, high, y, sign, cx, cy, rise_cd, slope_cd, run_cd)
+        low, high = _bound(low, high, y, sign, dx, dy, rise_da, slope_da, run_da)
+        first, last = x0, x1  # a crossing a pixel or more outside the box needs no test
+        test_first = test_last = careful  # then every pixel from the box's ends inwards
+        if not careful:
+            if low > high + 1.0:
+                continue
+            if low > x0 - 1.0:
+                first = int(np.ceil(low))
+                test_first = first - low < NEAR or first - low > 1.0 - NEAR
+            if high < x1 + 1.0:
+                last = int(np.floor(high))
+                test_last = high - last < NEAR or high - last > 1.0 - NEAR
+        if test_first:
+            while first > x0 and _covers4(first - 1, sign, ax, bx, cx, dx, run_ab, run_bc,
+                                          run_cd, run_da, rise_ab, rise_bc, rise_cd, rise_da):
+                first -= 1
+            while first <= last and not _covers4(first, sign, ax, bx, cx, dx, run_ab, run_bc,
+                                                 run_cd, run_da, rise_ab, rise_bc, rise_cd,
+                                                 rise_da):
+                first += 1
+        if test_last:
+            while last < x1 and _covers4(last + 1, sign, ax, bx, cx, dx, run_ab, run_bc,
+                                         run_cd, run_da, rise_ab, rise_bc, rise_cd, rise_da):
+                last += 1
+            while last >= first and not _covers4(last, sign, ax, bx, cx, dx, run_ab, run_bc,
+                                                 run_cd, run_da, rise_ab, rise_bc, rise_cd,
+                                                 rise_da):
+                last -= 1
+        if first <= last:
+            set_span(rows, y + margin, first, last)
 
 
 @numba.njit(cache=True, inline="always")
@@ -97,46 +161,35 @@ def fill_triangle_bits(rows, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max,
     sign, x0, x1, y0, y1 = _triangle_box(ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max)
     if sign == 0.0:  # degenerate, or NaN (behind the camera)
         return
-    rise_ab, rise_bc, rise_ca = by - ay, cy - by, ay - cy
-    slope_ab = (bx - ax) / rise_ab if rise_ab != 0.0 else 0.0
-    slope_bc = (cx - bx) / rise_bc if rise_bc != 0.0 else 0.0
-    slope_ca = (ax - cx) / rise_ca if rise_ca != 0.0 else 0.0
-    # far from the picture, rounding may move a crossing by more than NEAR
-    careful = max(max(abs(ax), abs(ay)), max(max(abs(bx), abs(by)), max(abs(cx), abs(cy)))) \
-        > FAR
-    for y in range(y0, y1 + 1):
-        run_ab, run_bc, run_ca = (bx - ax) * (y - ay), (cx - bx) * (y - by), (ax - cx) * (y - cy)
-        low, high = -np.inf, np.inf
-        low, high = _bound(low, high, y, sign, ax, ay, rise_ab, slope_ab, run_ab)
-        low, high = _bound(low, high, y, sign, bx, by, rise_bc, slope_bc, run_bc)
-        low, high = _bound(low, high, y, sign, cx, cy, rise_ca, slope_ca, run_ca)
-        first, last = x0, x1  # a crossing a pixel or more outside the box needs no test
-        test_first = test_last = careful  # then every pixel from the box's ends inwards
-        if not careful:
-            if low > high + 1.0:
-                continue
-            if low > x0 - 1.0:
-                first = int(np.ceil(low))
-                test_first = first - low < NEAR or first - low > 1.0 - NEAR
-            if high < x1 + 1.0:
-                last = int(np.floor(high))
-                test_last = high - last < NEAR or high - last > 1.0 - NEAR
-        if test_first:
-            while first > x0 and _covers(first - 1, sign, ax, bx, cx, run_ab, run_bc, run_ca,
-                                         rise_ab, rise_bc, rise_ca):
-                first -= 1
-            while first <= last and not _covers(first, sign, ax, bx, cx, run_ab, run_bc,
-                                                run_ca, rise_ab, rise_bc, rise_ca):
-                first += 1
-        if test_last:
-            while last < x1 and _covers(last + 1, sign, ax, bx, cx, run_ab, run_bc, run_ca,
-                                        rise_ab, rise_bc, rise_ca):
-                last += 1
-            while last >= first and not _covers(last, sign, ax, bx, cx, run_ab, run_bc,
-                                                run_ca, rise_ab, rise_bc, rise_ca):
-                last -= 1
-        if first <= last:
-            set_span(rows, y + margin, first, last)
+    _fill_convex_bits(rows, sign, ax, ay, bx, by, cx, cy, cx, cy, x0, x1, y0, y1, margin)
+
+
+@numba.njit(cache=True, inline="always")
+def _turn(ax, ay, bx, by, cx, cy):
+    """(b − a) × (c − b): positive where a b c turns counter-clockwise (y down: clockwise
+    on screen)."""
+    return (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
+
+
+@numba.njit(cache=True, inline="always")
+def fill_quad_bits(rows, ax, ay, bx, by, cx, cy, dx, dy, x_min, x_max, y_min, y_max,
+                   margin=1) -> None:
+    """The quadrilateral a b c d into bit-packed rows: where it is convex (its four turns of
+    one sign), the pixels inside or on all four edges; otherwise (or degenerate, or NaN)
+    those of the triangles a b c and a c d (:func:`rasterise_quads_numpy`)."""
+    t0, t1 = _turn(ax, ay, bx, by, cx, cy), _turn(bx, by, cx, cy, dx, dy)
+    t2, t3 = _turn(cx, cy, dx, dy, ax, ay), _turn(dx, dy, ax, ay, bx, by)
+    if (t0 > 0.0 and t1 > 0.0 and t2 > 0.0 and t3 > 0.0) or \
+            (t0 < 0.0 and t1 < 0.0 and t2 < 0.0 and t3 < 0.0):
+        x0 = max(int(np.ceil(min(min(ax, bx), min(cx, dx)))), x_min)
+        x1 = min(int(np.floor(max(max(ax, bx), max(cx, dx)))), x_max)
+        y0 = max(int(np.ceil(min(min(ay, by), min(cy, dy)))), y_min)
+        y1 = min(int(np.floor(max(max(ay, by), max(cy, dy)))), y_max)
+        _fill_convex_bits(rows, 1.0 if t0 > 0.0 else -1.0, ax, ay, bx, by, cx, cy, dx, dy,
+                          x0, x1, y0, y1, margin)
+    else:
+        fill_triangle_bits(rows, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max, margin)
+        fill_triangle_bits(rows, ax, ay, cx, cy, dx, dy, x_min, x_max, y_min, y_max, margin)
 
 
 @numba.njit(cache=True)
@@ -215,6 +268,58 @@ def rasterise_numpy(pixels: np.ndarray, faces: np.ndarray, size: tuple[int, int]
             inside &= sign * ((q[0] - p[0]) * (ys - p[1]) - (q[1] - p[1]) * (xs - p[0])) >= 0
         mask |= inside
     return mask
+
+
+def _is_convex(quad: np.ndarray) -> tuple[bool, float]:
+    """Whether a quadrilateral (4, 2) turns one way at all four corners, and which."""
+    turns = [(quad[(i + 1) % 4, 0] - quad[i, 0]) * (quad[(i + 2) % 4, 1] - quad[(i + 1) % 4, 1])
+             - (quad[(i + 1) % 4, 1] - quad[i, 1]) * (quad[(i + 2) % 4, 0] - quad[(i + 1) % 4, 0])
+             for i in range(4)]
+    positive, negative = all(t > 0 for t in turns), all(t < 0 for t in turns)
+    return positive or negative, 1.0 if positive else -1.0
+
+
+def rasterise_quads_numpy(quads: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """The plain reference for quadrilaterals ``quads`` (Q, 4, 2): a convex one covers the
+    pixel centres inside or on its four edges, any other those of its triangles
+    (0, 1, 2) and (0, 2, 3) (:func:`rasterise_numpy`)."""
+    quads = np.asarray(quads, dtype=np.float64)
+    if quads.ndim != 3 or quads.shape[1:] != (4, 2):
+        raise InputError(f"quads must be (Q, 4, 2), got shape {quads.shape}")
+    width, height = size
+    ys, xs = np.mgrid[0:height, 0:width]
+    mask = np.zeros((height, width), dtype=bool)
+    for quad in quads:
+        convex, sign = _is_convex(quad)
+        if not convex:
+            mask |= rasterise_numpy(quad, np.array([[0, 1, 2], [0, 2, 3]]), size)
+            continue
+        inside = np.ones_like(mask)
+        for p, q in zip(quad, np.roll(quad, -1, axis=0), strict=True):
+            inside &= sign * ((q[0] - p[0]) * (ys - p[1]) - (q[1] - p[1]) * (xs - p[0])) >= 0
+        mask |= inside
+    return mask
+
+
+@numba.njit(cache=True)
+def _fill_quads_bits(quads: np.ndarray, rows: np.ndarray, width: int) -> None:
+    height = rows.shape[0] - 2
+    for q in range(quads.shape[0]):
+        fill_quad_bits(rows, quads[q, 0, 0], quads[q, 0, 1], quads[q, 1, 0], quads[q, 1, 1],
+                       quads[q, 2, 0], quads[q, 2, 1], quads[q, 3, 0], quads[q, 3, 1],
+                       0, width - 1, 0, height - 1)
+
+
+def rasterise_quads_packed(quads: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """:func:`rasterise_quads_numpy`'s pixels into bit-packed rows (height + 2, words), as
+    the silhouette likelihood fills them."""
+    quads = np.ascontiguousarray(quads, dtype=np.float64)
+    if quads.ndim != 3 or quads.shape[1:] != (4, 2):
+        raise InputError(f"quads must be (Q, 4, 2), got shape {quads.shape}")
+    width, height = size
+    rows = np.zeros((height + 2, words_for(width)), dtype=np.uint64)
+    _fill_quads_bits(quads, rows, width)
+    return rows
 
 
 def intersection_over_union(a: np.ndarray, b: np.ndarray) -> float:
