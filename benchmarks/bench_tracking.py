@@ -63,6 +63,9 @@ def main() -> None:
     parser.add_argument("--save", type=Path, default=None,
                         help="folder for each run's states, joints and truth (.npz), and "
                              "the sessions (else deleted after their runs)")
+    parser.add_argument("--reuse", action="store_true",
+                        help="track the sessions already under --save (same --seconds and "
+                             "--fps) instead of rendering them again")
     args = parser.parse_args()
     clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
     model = load_body_model("pca")
@@ -81,9 +84,12 @@ def main() -> None:
         stop = int(round(args.seconds * clip_fps))
         for noise in args.noise:
             out = folder / f"{clip.stem}-{noise}"
-            session = load_session(synthesise(clip, out, frames=slice(0, stop), fps=args.fps,
-                                              noise=noise, shape_seed=k, seed=k,
-                                              progress=False))
+            if args.reuse and (out / "session.toml").exists():
+                session = load_session(out)
+            else:
+                session = load_session(synthesise(clip, out, frames=slice(0, stop),
+                                                  fps=args.fps, noise=noise, shape_seed=k,
+                                                  seed=k, progress=False))
             truth = session.truth
             subject = initialise(session, model, frames=[0], progress=False, seed=k)
             height_error = 1000 * abs(subject.measurements["height"]
