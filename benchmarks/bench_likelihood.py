@@ -3,7 +3,8 @@
 * ``bodytrack`` on PARSEC bodytrack's real frame (4 cameras × 10 cylinders, 640 × 480),
   4000 particles perturbed by the σ of PoseParameters.txt round the reference pose;
 * ``silhouette+edge`` with the pca body on a ``humaneva4`` synthetic frame (656 × 490,
-  compared at pyramid level 3), 1000 particles round the true pose.
+  compared at pyramid level 3, the likelihood's default, and at level 2, the
+  tracker's), 1000 particles round the true pose.
 
 Each configuration runs in its own process (NUMBA_NUM_THREADS is read when numba
 starts); a run is the median of 7 calls after a warm-up, and the table gives the median
@@ -27,6 +28,8 @@ import numpy as np
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 REPEATS = 7
 ROUNDS = 5
+#: silhouette+edge at the likelihood's default level and at the tracker's
+LEVELS = {"silhouette+edge": 3, "silhouette+edge level 2": 2}
 
 
 def bodytrack_setup():
@@ -48,15 +51,19 @@ def bodytrack_setup():
     return likelihood, observe(session, 0), states
 
 
-def silhouette_setup(session_dir: Path):
+def silhouette_setup(session_dir: Path, level: int):
     from pfmocap.body import load_body_model
     from pfmocap.io.session import load_session
-    from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
+    from pfmocap.likelihood.silhouette_edge import (
+        SilhouetteEdgeLikelihood,
+        SilhouetteEdgeSettings,
+    )
     from pfmocap.vision.observation import observe
 
     session = load_session(session_dir)
     model = load_body_model("pca")
-    likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
+    likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras,
+                                          SilhouetteEdgeSettings(level=level))
     truth = session.truth["states"][5]
     layout = model.skeleton.layout
     sd = np.r_[[0.01] * 3, [0.02] * 3, [0.05] * (layout.size - 6)]
@@ -68,7 +75,7 @@ def measure(kind: str, session_dir: str) -> dict:
     from timing import median_time
 
     likelihood, observation, states = (bodytrack_setup() if kind == "bodytrack"
-                                       else silhouette_setup(Path(session_dir)))
+                                       else silhouette_setup(Path(session_dir), LEVELS[kind]))
     median = median_time(lambda: likelihood.log_likelihood(states, observation), REPEATS)
     row = {"kind": kind, "particles": len(states), "median_ms": median * 1e3}
     skeleton = likelihood.model.skeleton_for(likelihood.beta)
@@ -112,8 +119,7 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp()) / "session"
     synthesise(SHARED / "mocap" / "131_01.bvh", folder, frames=slice(0, 120), fps=60,
                noise="realistic", progress=False)
-    configurations = [(kind, threads) for kind in ("bodytrack", "silhouette+edge")
-                      for threads in (1, 2)]
+    configurations = [(kind, threads) for kind in ("bodytrack", *LEVELS) for threads in (1, 2)]
     runs = {c: [] for c in configurations}
     for _ in range(ROUNDS):  # rounds interleaved: the machine's slow spells hit all alike
         for kind, threads in configurations:
@@ -135,7 +141,8 @@ def main() -> None:
           "| µs/evaluation | FK alone (µs) |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     data = {"bodytrack": "real frame, 4 × 640×480, 10 cylinders",
-            "silhouette+edge": "humaneva4 synthetic, 4 × 656×490, level 3, 84 frusta"}
+            **{kind: f"humaneva4 synthetic, 4 × 656×490, level {level}, 84 frusta"
+               for kind, level in LEVELS.items()}}
     for row in rows:
         n = row["particles"]
         print(f"| {row['kind']} | {data[row['kind']]} | {n} | {row['threads']} "

@@ -47,6 +47,7 @@ TORSO = ("pelvis", "spine", "thorax", "neck", "head")
 ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
+LIMB_RESTARTS = 3  # searches from the start, each limb, in the coarse search
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
@@ -332,7 +333,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         for group in LIMBS:  # 3. each limb down the tree, arms first
             dofs = skeleton.dof_indices(group)
             state = search.run(state, dofs, np.full(len(dofs), limb_spread(group, coarse)),
-                               restarts=3 if coarse else 1,
+                               restarts=LIMB_RESTARTS if coarse else 1,
                                explore=LIMB_EXPLORE if coarse else 0.0)
         everything = np.arange(layout.size)
         return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
