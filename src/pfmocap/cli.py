@@ -225,6 +225,8 @@ def _add_init(commands) -> None:
     init.add_argument("--particles", type=int, default=300, help="particles per search (300)")
     init.add_argument("--layers", type=int, default=8, help="annealing layers (8)")
     init.add_argument("--seed", type=int, default=0)
+    init.add_argument("--starts", type=int, default=None,
+                      help="independent searches, the best-scoring kept (default 2)")
     init.add_argument("--out", required=True, help="the subject.json to write")
     init.set_defaults(handler=_run_init)
 
@@ -240,9 +242,12 @@ def _initialise(args, session, model):
 
     frames = _session_frames(args.frames if args.command == "init" else "0:1",
                              session.n_frames)
+    from pfmocap.tracking.init import STARTS
+
     return initialise(session, model, frames=frames, n_particles=args.particles,
                       n_layers=getattr(args, "init_layers", None) or args.layers,
-                      seed=args.seed, progress=True)
+                      seed=args.seed, progress=True,
+                      starts=getattr(args, "starts", None) or STARTS)
 
 
 def _run_init(args) -> int:

@@ -111,7 +111,7 @@ def test_turned_round_faces_the_other_way(parameterisation):
 def test_initialisation_finds_the_subject(session, tmp_path):
     model = load_body_model("pca")
     result = initialise(session, model, frames=[0], n_particles=150, n_layers=6, n_shape=6,
-                        rounds=1, progress=False)
+                        rounds=1, progress=False, starts=1)
     truth = session.truth
     true_height = model.measurements(truth["shape"])["height"]
     mean_height = model.measurements(model.default_shape())["height"]  # 126 mm off
@@ -127,6 +127,26 @@ def test_initialisation_finds_the_subject(session, tmp_path):
     np.testing.assert_allclose(again.initial_state, result.initial_state)
     assert again.model == "pca" and set(json.loads(path.read_text())) >= {
         "model", "shape", "measurements", "initial_state"}
+
+
+def test_the_best_scoring_start_is_kept(session, monkeypatch):
+    from pfmocap.tracking import init as init_module
+
+    seeds, scores = [], {5: -30.0, 1005: -20.0, 2005: -25.0}
+
+    def search(session, model, frames, observations, rings, rng, *rest):
+        drawn = rng.random()  # which seed the generator was made from
+        seed = next(s for s in scores if np.random.default_rng(s).random() == drawn)
+        seeds.append(seed)
+        result = init_module.InitialisationResult("pca", np.full(3, seed), {}, np.zeros(2))
+        return result, scores[seed]
+
+    monkeypatch.setattr(init_module, "_initialise_once", search)
+    model = load_body_model("pca")
+    result = initialise(session, model, seed=5, starts=3, n_shape=0, progress=False)
+    assert seeds == [5, 1005, 2005] and result.shape[0] == 1005 and result.seconds > 0
+    with pytest.raises(InputError, match="starts"):
+        initialise(session, model, starts=0, progress=False)
 
 
 def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):

@@ -21,7 +21,10 @@ Hierarchical, as the thesis describes:
    refinement, over the chosen frames (the pose of the later ones starts from
    the first's).
 
-It writes nothing itself: :func:`write_subject` saves ``subject.json``.
+The whole search runs ``starts`` times from independent random streams (one search's
+outcome depends on its stream), and the subject whose poses score best — the
+likelihood over the frames plus the shape prior — is kept. It writes nothing itself:
+:func:`write_subject` saves ``subject.json``.
 """
 
 from __future__ import annotations
@@ -48,6 +51,11 @@ ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
 LIMB_RESTARTS = 3  # searches from the start, each limb, in the coarse search
+#: independent searches, the best-scoring kept: over the 14 five-second benchmark sessions
+#: two gave first poses clean 28.9 → 27.0 mm, realistic 45.0 → 34.6, heights 18.4 → 16.2
+#: (one search's outcome depends on its random stream by up to 40 mm; design notes)
+STARTS = 2
+START_SEED_STEP = 1000  # seeds of the starts: seed, seed + 1000, …
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
@@ -280,15 +288,18 @@ def facing_alike(skeleton, a: np.ndarray, b: np.ndarray) -> bool:
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
                n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
                progress: bool = True, search_level: int = SEARCH_LEVEL,
-               refine_level: int = REFINE_LEVEL) -> InitialisationResult:
-    """Shape and first pose of the subject of ``session`` (see the module's docstring)."""
+               refine_level: int = REFINE_LEVEL, starts: int = STARTS) -> InitialisationResult:
+    """Shape and first pose of the subject of ``session`` (see the module's docstring):
+    searched ``starts`` times from independent random streams (seeds ``seed``,
+    ``seed`` + START_SEED_STEP, …), keeping the subject whose poses score best (the
+    likelihood at ``refine_level`` over ``frames``, plus the shape prior)."""
     started = time.perf_counter()
     frames = [0] if frames is None else list(frames)
     if not frames:
         raise InputError("initialise needs at least one frame")
-    rng = np.random.default_rng(seed)
+    if starts < 1:
+        raise InputError(f"starts must be 1 or more, got {starts}")
     report = _progress(progress, started)
-    beta = model.default_shape()
     estimate_shape = model.name == "pca" and n_shape > 0
     rings = None
     if estimate_shape:
@@ -296,12 +307,34 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
         rings = LinearRings(model, min(n_shape, model.n_shape))
         report("linearised the silhouettes in the first shape components")
+    observations = {t: observe(session, t) for t in frames}
+    found = []
+    for start in range(starts):
+        if starts > 1:
+            report(f"start {start + 1} of {starts}")
+        rng = np.random.default_rng(seed + START_SEED_STEP * start)
+        found.append(_initialise_once(session, model, frames, observations, rings, rng, report,
+                                      n_particles, n_layers, rounds, search_level,
+                                      refine_level))
+    scores = [score for _, score in found]
+    best = int(np.argmax(scores))
+    if starts > 1:
+        report(f"kept start {best + 1} (scores {', '.join(f'{v:.2f}' for v in scores)})")
+    result = found[best][0]
+    result.seconds = time.perf_counter() - started
+    return result
+
+
+def _initialise_once(session, model, frames: list[int], observations: dict, rings, rng,
+                     report, n_particles: int, n_layers: int, rounds: int, search_level: int,
+                     refine_level: int) -> tuple[InitialisationResult, float]:
+    """One search of :func:`initialise`, and its score."""
+    beta = model.default_shape()
+    estimate_shape = rings is not None
 
     def likelihood_for(shape, level=search_level):
         chain = rings.at(shape) if rings is not None else None
         return tracking_likelihood(model, shape, session.cameras, level, chain=chain)
-
-    observations = {t: observe(session, t) for t in frames}
 
     # 1. where: the mask centroids' triangulation; how tall: the masks' tops
     first = frames[0]
@@ -440,8 +473,14 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
             for t in frames:
                 states[t] = fit_pose(likelihood, observations[t], states[t])
             report("refined the shape and the poses")
-    return InitialisationResult(model.name, beta, model.measurements(beta), states[first],
-                                states, time.perf_counter() - started)
+    # the score that picks among starts: the exact rings of the shape, not the linearised
+    exact = tracking_likelihood(model, beta, session.cameras, refine_level)
+    score = sum(float(exact.log_likelihood(states[t][None], observations[t])[0])
+                for t in frames)
+    if estimate_shape:
+        score -= 0.5 * float(beta[:rings.n_components] @ beta[:rings.n_components])
+    return (InitialisationResult(model.name, beta, model.measurements(beta), states[first],
+                                 states), score)
 
 
 def _spread(dofs: np.ndarray, translation: float, root_rotation: float,
