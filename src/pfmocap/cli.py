@@ -244,10 +244,11 @@ def _initialise(args, session, model):
                              session.n_frames)
     from pfmocap.tracking.init import STARTS
 
+    starts = getattr(args, "starts", None)  # track initialises with the default
     return initialise(session, model, frames=frames, n_particles=args.particles,
                       n_layers=getattr(args, "init_layers", None) or args.layers,
                       seed=args.seed, progress=True,
-                      starts=getattr(args, "starts", None) or STARTS)
+                      starts=STARTS if starts is None else starts)
 
 
 def _run_init(args) -> int:

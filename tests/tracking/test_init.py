@@ -134,7 +134,8 @@ def test_the_best_scoring_start_is_kept(session, monkeypatch):
 
     seeds, scores = [], {5: -30.0, 1005: -20.0, 2005: -25.0}
 
-    def search(session, model, frames, observations, rings, rng, *rest):
+    def search(session, model, frames, observations, rings, centre, height, hull, beta, rng,
+               *rest):
         drawn = rng.random()  # which seed the generator was made from
         seed = next(s for s in scores if np.random.default_rng(s).random() == drawn)
         seeds.append(seed)

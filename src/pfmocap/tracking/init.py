@@ -308,14 +308,27 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         rings = LinearRings(model, min(n_shape, model.n_shape))
         report("linearised the silhouettes in the first shape components")
     observations = {t: observe(session, t) for t in frames}
+    # 1. where: the mask centroids' triangulation; how tall: the masks' tops (every start)
+    first = frames[0]
+    centre = triangulate_mask_centres(session, observations[first])
+    height = silhouette_height(session, observations[first], centre) if estimate_shape \
+        else None
+    hull = None  # every camera looks down: the top of the masks' visual hull instead
+    if estimate_shape and height is None:
+        hull = height = hull_top(session.cameras, observations[first].masks, centre)
+    beta = model.default_shape()
+    if height is not None:
+        beta = shape_for_height(model, height)
+        report(f"measured a height of {height:.3f} m"
+               + (" (the top of the masks' hull)" if hull is not None else ""))
     found = []
     for start in range(starts):
         if starts > 1:
             report(f"start {start + 1} of {starts}")
         rng = np.random.default_rng(seed + START_SEED_STEP * start)
-        found.append(_initialise_once(session, model, frames, observations, rings, rng, report,
-                                      n_particles, n_layers, rounds, search_level,
-                                      refine_level))
+        found.append(_initialise_once(session, model, frames, observations, rings, centre,
+                                      height, hull, beta, rng, report, n_particles, n_layers,
+                                      rounds, search_level, refine_level))
     scores = [score for _, score in found]
     best = int(np.argmax(scores))
     if starts > 1:
@@ -325,29 +338,21 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     return result
 
 
-def _initialise_once(session, model, frames: list[int], observations: dict, rings, rng,
-                     report, n_particles: int, n_layers: int, rounds: int, search_level: int,
+def _initialise_once(session, model, frames: list[int], observations: dict, rings,
+                     centre: np.ndarray, height: float | None, hull: float | None,
+                     beta: np.ndarray, rng, report, n_particles: int, n_layers: int,
+                     rounds: int, search_level: int,
                      refine_level: int) -> tuple[InitialisationResult, float]:
-    """One search of :func:`initialise`, and its score."""
-    beta = model.default_shape()
+    """One search of :func:`initialise` from where the masks put the subject (``centre``),
+    how tall they show it (``height``, None if unknown; ``hull``: the same, read from the
+    masks' hull) and the shape ``beta`` of that height; and its score."""
     estimate_shape = rings is not None
 
     def likelihood_for(shape, level=search_level):
         chain = rings.at(shape) if rings is not None else None
         return tracking_likelihood(model, shape, session.cameras, level, chain=chain)
 
-    # 1. where: the mask centroids' triangulation; how tall: the masks' tops
     first = frames[0]
-    centre = triangulate_mask_centres(session, observations[first])
-    height = silhouette_height(session, observations[first], centre) if estimate_shape \
-        else None
-    hull = None  # every camera looks down: the top of the masks' visual hull instead
-    if estimate_shape and height is None:
-        hull = height = hull_top(session.cameras, observations[first].masks, centre)
-    if height is not None:
-        beta = shape_for_height(model, height)
-        report(f"measured a height of {height:.3f} m"
-               + (" (the top of the masks' hull)" if hull is not None else ""))
     likelihood = likelihood_for(beta)
     skeleton = likelihood.skeleton
     layout = skeleton.layout

@@ -38,8 +38,9 @@ def fill_triangle(mask, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max, marg
     Every pixel centre of the triangle's bounding box is tested with the three edge
     functions, each written as :func:`rasterise_numpy` writes it (so the result is
     exactly its per-pixel rule), without branches: the row loop vectorises. At the
-    likelihood's pyramid levels a triangle covers a few pixels, and this costs a third
-    less than filling spans between the edges' crossings and testing their ends.
+    likelihood's pyramid levels a triangle covers a few pixels, and into a byte mask this
+    costs a third less than filling spans between the edges' crossings and testing their
+    ends (into bit-packed rows spans win: :func:`fill_triangle_bits`).
     """
     sign, x0, x1, y0, y1 = _triangle_box(ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max)
     if sign == 0.0:  # degenerate, or NaN (behind the camera)
