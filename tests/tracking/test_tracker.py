@@ -8,6 +8,7 @@ from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
 from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
 from pfmocap.tracking import Tracker, TrackerSettings
+from pfmocap.vision.observation import observe
 
 
 @pytest.fixture(scope="module")
@@ -181,3 +182,18 @@ def test_the_root_follows_the_masks_centroid(synthetic_session):
     # starting to walk, the body's centroid runs ahead of the pelvis (0.89 m against 0.66
     # here), so the root is not where the truth is, only much nearer it
     assert ends[True] < 0.5 * ends[False] and ends[False] > 0.5, ends
+
+
+def test_the_floor_option_costs_only_poses_below_the_floor(setup):
+    session, model, likelihood = setup
+    truth = session.truth
+    plain = Tracker(model, truth["shape"], likelihood)
+    floored = Tracker(model, truth["shape"], likelihood, TrackerSettings(floor=True))
+    assert plain.floor is None
+    observation = observe(session, 0)
+    poses = np.repeat(truth["states"][:1], 3, axis=0)
+    poses[:, 2] += floored.floor.sigma - floored.floor.lowest(poses[:1])[0]  # σ above
+    poses[1, 2] -= 2.0 * floored.floor.sigma  # σ below
+    poses[2, 2] -= 3.0 * floored.floor.sigma  # 2σ below
+    difference = floored._score(poses, observation) - plain._score(poses, observation)
+    np.testing.assert_allclose(difference, [0.0, -0.5, -2.0], atol=1e-9)

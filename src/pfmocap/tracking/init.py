@@ -42,6 +42,7 @@ from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, ma
 from pfmocap.io.files import atomic_output
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
+from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.tracking.tracker import tracking_likelihood
 from pfmocap.vision.observation import observe
@@ -56,6 +57,7 @@ LIMB_RESTARTS = 3  # searches from the start, each limb, in the coarse search
 #: (one search's outcome depends on its random stream by up to 40 mm; design notes)
 STARTS = 2
 START_SEED_STEP = 1000  # seeds of the starts: seed, seed + 1000, …
+ON_FLOOR = True  # the poses searched stand on the floor (tracking.floor)
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
@@ -363,8 +365,15 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
     state[2] += ANKLE_HEIGHT - rest_joints[:, 2].min()  # standing: the lowest joint ~ ankle
     report("located the subject by its masks")
 
+    def score(like, states, observation) -> np.ndarray:
+        """The likelihood of poses (N, D), standing on the floor."""
+        out = like.log_likelihood(states, observation)
+        if ON_FLOOR:
+            out = out + FloorContact(like.chain, like.skeleton).log_prior(states)
+        return out
+
     def searcher(like, observation, n: int, layers: int) -> LocalSearch:
-        return LocalSearch(lambda x: like.log_likelihood(x, observation), like.skeleton, rng,
+        return LocalSearch(lambda x: score(like, x, observation), like.skeleton, rng,
                            n, layers)
 
     def fit_limbs(search, state, coarse: bool) -> np.ndarray:
@@ -396,7 +405,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
             start = state.copy()
             start[heading] = turn
             found = brief.run(start, torso, spread)
-            scored.append((float(like.log_likelihood(found[None], observation)[0]), found))
+            scored.append((float(score(like, found[None], observation)[0]), found))
         scored.sort(key=lambda item: -item[0])
         # the best few headings, and the best one's opposite (silhouettes hardly tell
         # front from back), each carried through the limbs' search
@@ -406,8 +415,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
         for candidate in candidates:
             candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
             candidate = fit_limbs(search, candidate, coarse=True)
-            results.append((float(like.log_likelihood(candidate[None], observation)[0]),
-                            candidate))
+            results.append((float(score(like, candidate[None], observation)[0]), candidate))
         results.sort(key=lambda item: -item[0])
         return results
 
@@ -418,7 +426,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                               if not facing_alike(skeleton, s, found[0][1])][:1]
     likelihood = likelihood_for(beta, refine_level)
     refined = [fit_pose(likelihood, observations[first], s) for s in rivals]
-    scores = likelihood.log_likelihood(np.stack(refined), observations[first])
+    scores = score(likelihood, np.stack(refined), observations[first])
     states = {first: refined[int(np.argmax(scores))]}
     report(f"found the first pose ({len(rivals)} facings compared)")
     seen = mask_heights(session, observations[first], centre) \
@@ -465,7 +473,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                     shape = base.copy()
                     shape[:k] = c
                     like = likelihood_for(shape, refine_level)
-                    out[i] = sum(like.log_likelihood(states[t][None], observations[t])[0]
+                    out[i] = sum(score(like, states[t][None], observations[t])[0]
                                  for t in frames) - 0.5 * float(c @ c)
                 return out
 
@@ -480,12 +488,11 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
             report("refined the shape and the poses")
     # the score that picks among starts: the exact rings of the shape, not the linearised
     exact = tracking_likelihood(model, beta, session.cameras, refine_level)
-    score = sum(float(exact.log_likelihood(states[t][None], observations[t])[0])
-                for t in frames)
+    total = sum(float(score(exact, states[t][None], observations[t])[0]) for t in frames)
     if estimate_shape:
-        score -= 0.5 * float(beta[:rings.n_components] @ beta[:rings.n_components])
+        total -= 0.5 * float(beta[:rings.n_components] @ beta[:rings.n_components])
     return (InitialisationResult(model.name, beta, model.measurements(beta), states[first],
-                                 states), score)
+                                 states), total)
 
 
 def _spread(dofs: np.ndarray, translation: float, root_rotation: float,

@@ -50,6 +50,7 @@ from pfmocap.smc.weights import Weights
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.collisions import SelfIntersection
 from pfmocap.tracking.exploration import LimbExploration
+from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
 from pfmocap.vision.observation import observe
 
@@ -86,6 +87,8 @@ class TrackerSettings:
     limits: str = "reflect"
     survival_rate: float = 0.5
     self_intersection: bool = False  # penalise limbs through the body (tracking.collisions)
+    #: penalise body points below the floor, z = 0 (tracking.floor); off: no gain measured
+    floor: bool = False
     explore: float = 0.1  # share of particles with one limb redrawn inside the masks' hull
     #: search one arm a frame among poses sticking out of the body; None: for the
     #: hierarchical strategy only (with sir and annealed it took wrong arms: design notes)
@@ -183,6 +186,8 @@ class Tracker:
             tuple(name for name in COUPLED if name in self.skeleton.joint_names))
         self.collisions = SelfIntersection(self.skeleton) if settings.self_intersection \
             else None
+        self.floor = FloorContact(model.ring_chain(self.beta), self.skeleton, standing=False) \
+            if settings.floor else None
         if not 0.0 <= settings.explore < 1.0:
             raise InputError(f"explore is a share of the particles in [0, 1), got "
                              f"{settings.explore}")
@@ -204,7 +209,9 @@ class Tracker:
 
     def _score(self, poses: np.ndarray, observation) -> np.ndarray:
         ll = self.likelihood.log_likelihood(poses, observation)
-        return ll if self.collisions is None else ll + self.collisions.penalty(poses)
+        if self.collisions is not None:
+            ll = ll + self.collisions.penalty(poses)
+        return ll if self.floor is None else ll + self.floor.log_prior(poses)
 
     def _recover_arm(self, particles, best, best_ll, motion, observation, rng, state):
         """:meth:`LimbExploration.recover_arm` on this frame's arm (left and right by
