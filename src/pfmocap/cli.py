@@ -281,6 +281,8 @@ def _add_track(commands) -> None:
                        help=f"annealing layers ({defaults.n_layers})")
     track.add_argument("--self-intersection", action="store_true",
                        help="penalise poses with a limb through the body")
+    track.add_argument("--floor", action="store_true",
+                       help="penalise poses with a body point below the floor, z = 0")
     track.add_argument("--level", type=int, default=TRACKING_LEVEL,
                        help=f"pyramid level of the likelihood ({TRACKING_LEVEL}; 3 is "
                             "faster, biased by ~20 mm)")
@@ -323,7 +325,7 @@ def _run_track(args) -> int:
         subject = _initialise(args, session, model)
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
-                               self_intersection=args.self_intersection)
+                               self_intersection=args.self_intersection, floor=args.floor)
     if args.level < 0:
         raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {args.level}")
     likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)

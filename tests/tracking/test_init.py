@@ -156,7 +156,7 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      "--out", str(subject)]) == 0
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(result),
-                     "--quiet"]) == 0
+                     "--quiet", "--floor"]) == 0
     capsys.readouterr()
     assert cli.main(["eval", str(result), str(session.path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -165,8 +165,9 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
     smoothed = tmp_path / "smoothed"
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(smoothed),
-                     "--quiet", "--smooth"]) == 0
+                     "--quiet", "--floor", "--smooth"]) == 0
     raw, smooth = read_result(result), read_result(smoothed)
+    assert raw.settings["tracker"]["floor"] is True
     # the same run (same seed), then smoothed: the filtered means kept beside
     np.testing.assert_allclose(smooth.arrays["filtered_states"], raw.arrays["states"])
     assert not np.allclose(smooth.arrays["states"], raw.arrays["states"])
