@@ -59,6 +59,8 @@ STARTS = 2
 START_SEED_STEP = 1000  # seeds of the starts: seed, seed + 1000, …
 ON_FLOOR = True  # the poses searched stand on the floor (tracking.floor)
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
+SHAPE_PARTICLES, SHAPE_LAYERS = 40, 6  # the annealing of the shape components, each round
+SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its diffusion
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
@@ -477,9 +479,10 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                                  for t in frames) - 0.5 * float(c @ c)
                 return out
 
-            start = beta[:k] + rng.normal(0.0, 0.7, (40, k))
+            start = beta[:k] + rng.normal(0.0, SHAPE_SPREAD, (SHAPE_PARTICLES, k))
             start[0] = beta[:k]
-            found = anneal(shape_score, start, 0.3, 6, 0.5, rng=rng, variance_decay=0.6)
+            found = anneal(shape_score, start, SHAPE_NOISE, SHAPE_LAYERS, 0.5, rng=rng,
+                           variance_decay=0.6)
             beta = beta.copy()
             beta[:k] = found.best
             likelihood = likelihood_for(beta, refine_level)
