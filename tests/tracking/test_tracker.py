@@ -38,8 +38,8 @@ def test_tracking_stays_on_the_motion(setup, strategy, self_intersection):
     # standing still in the first pose: the error tracking must beat by far
     still = np.repeat(truth["positions"][:1], n, axis=0)
     baseline = motion_errors(still, truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
-    # measured 29–34 mm against 46; with the self-intersection check 37.6 on a fresh
-    # clone (a cost, or this short run's variance: it has not been measured apart yet)
+    # hierarchical, seeds 0–4: 24.4–32.6 mm against 46; with the self-intersection
+    # check 25.6–33.5 (37.6 once on a fresh clone): the spread is this short run's
     bound = 0.9 if self_intersection else 0.8
     assert errors["mpjpe_mm"] < bound * baseline, \
         (errors["mpjpe_mm"], baseline)
