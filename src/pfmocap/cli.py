@@ -226,7 +226,8 @@ def _add_init(commands) -> None:
     init.add_argument("--layers", type=int, default=8, help="annealing layers (8)")
     init.add_argument("--seed", type=int, default=0)
     init.add_argument("--starts", type=int, default=None,
-                      help="independent searches, the best-scoring kept (default 2)")
+                      help="independent searches, the best-scoring kept "
+                           "(default: pfmocap.tracking.init.STARTS)")
     init.add_argument("--out", required=True, help="the subject.json to write")
     init.set_defaults(handler=_run_init)
 

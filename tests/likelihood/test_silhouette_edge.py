@@ -1,5 +1,8 @@
 """The silhouette+edge likelihood on a synthetic session: kernel against the plain version,
-the true pose against poses 30 mm or more away, the fall-off along lines, missing masks."""
+the true pose against poses 30 mm or more away, the fall-off along lines, missing masks,
+and the links between frusta against the mesh's own silhouettes."""
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -9,8 +12,10 @@ from pfmocap.likelihood.silhouette_edge import (
     SilhouetteEdgeLikelihood,
     level_pixels,
     log_likelihood_reference,
+    silhouette_quads,
 )
 from pfmocap.vision.observation import Observation, observe
+from pfmocap.vision.raster import intersection_over_union, rasterise, rasterise_quads_numpy
 
 
 @pytest.fixture(scope="module")
@@ -82,3 +87,27 @@ def test_a_camera_without_a_mask_contributes_nothing(session, likelihood):
     with_all = likelihood.log_likelihood(states, observation)
     without = likelihood.log_likelihood(states, partial)
     assert np.all(np.isfinite(without)) and np.all(without > with_all)
+
+
+def test_links_close_the_cracks_between_frusta(session, likelihood):
+    """Against the posed mesh's silhouette (level 0): with the links the ring chain leaves
+    fewer of its pixels uncovered in every camera (over all, a twentieth fewer or more)
+    and overlaps it more."""
+    model, beta = likelihood.model, likelihood.beta
+    state = session.truth["states"][2]
+    chain = model.ring_chain(beta)
+    assert len(chain.links) > 0
+    unlinked = dataclasses.replace(chain, links=np.zeros((0, 2), dtype=np.int64))
+    transforms, _ = likelihood.skeleton.forward_kinematics(state[None])
+    vertices = model.vertices(beta, state[None])[0]
+    missed = np.zeros(2)
+    for camera in session.cameras:
+        mesh = rasterise(camera.project(vertices), model.faces, camera.size).astype(bool)
+        linked, bare = (rasterise_quads_numpy(silhouette_quads(c, transforms[0], camera)
+                                              .reshape(-1, 4, 2), camera.size)
+                        for c in (chain, unlinked))
+        here = np.array([(mesh & ~linked).sum(), (mesh & ~bare).sum()])
+        assert here[0] < here[1]
+        assert intersection_over_union(linked, mesh) > intersection_over_union(bare, mesh)
+        missed += here
+    assert missed[0] <= 0.95 * missed[1]

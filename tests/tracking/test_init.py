@@ -205,3 +205,26 @@ def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, ca
     assert cli.main(arguments) == 0
     assert "resuming after frame 4 of 6" in capsys.readouterr().out
     assert result.is_dir() and not (tmp_path / "result.partial").exists()
+
+
+def test_the_starts_are_compared_at_full_resolution(session):
+    from pfmocap.tracking import init as init_module
+    from pfmocap.tracking.floor import FloorContact
+    from pfmocap.tracking.tracker import tracking_likelihood
+
+    model = load_body_model("pca")
+    truth = session.truth
+    beta = truth["shape"][:model.n_shape].copy()
+    observations = {t: observe(session, t) for t in (0, 2)}
+    states = {t: truth["states"][t] for t in (0, 2)}
+    score = init_module.subject_score(session, model, beta, states, observations, 10)
+    exact = tracking_likelihood(model, beta, session.cameras, 0)
+    floor = FloorContact(exact.chain, exact.skeleton)
+    by_hand = sum(exact.log_likelihood(states[t][None], observations[t])[0]
+                  + floor.log_prior(states[t][None])[0] for t in (0, 2)) \
+        - 0.5 * beta[:10] @ beta[:10]
+    assert init_module.SELECT_LEVEL == 0
+    assert score == pytest.approx(by_hand, abs=1e-9)
+    moved = {t: s.copy() for t, s in states.items()}
+    moved[0][0] += 0.05  # the first frame's pose 5 cm aside scores lower
+    assert init_module.subject_score(session, model, beta, moved, observations, 10) < score

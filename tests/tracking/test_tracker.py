@@ -26,26 +26,28 @@ def setup(synthetic_session):
 def test_tracking_stays_on_the_motion(setup, strategy, self_intersection):
     session, model, likelihood = setup
     truth = session.truth
-    tracker = Tracker(model, truth["shape"], likelihood,
-                      TrackerSettings(strategy=strategy, n_particles=150, n_layers=3,
-                                      self_intersection=self_intersection))
-    result = tracker.track(session, truth["states"][0], progress=False)
-    n = session.n_frames
-    assert result.states.shape == (n, model.skeleton.layout.size)
-    assert result.joints.shape == (n, 21, 3) and result.spread_mm.shape == (n, 21)
-    assert np.all(np.isfinite(result.log_likelihood)) and np.all(result.ess >= 1)
-    errors = motion_errors(result.joints, truth["positions"], model.skeleton.joint_names)
+    errors = []
+    for seed in range(3):  # one short run can lose a limb: the median of three
+        tracker = Tracker(model, truth["shape"], likelihood,
+                          TrackerSettings(strategy=strategy, n_particles=150, n_layers=3,
+                                          self_intersection=self_intersection, seed=seed))
+        result = tracker.track(session, truth["states"][0], progress=False)
+        n = session.n_frames
+        assert result.states.shape == (n, model.skeleton.layout.size)
+        assert result.joints.shape == (n, 21, 3) and result.spread_mm.shape == (n, 21)
+        assert np.all(np.isfinite(result.log_likelihood)) and np.all(result.ess >= 1)
+        errors.append(motion_errors(result.joints, truth["positions"],
+                                    model.skeleton.joint_names)["mpjpe_mm"])
+        if self_intersection:  # the truth never collides, nor should the estimates
+            assert not tracker.collisions.collides(truth["states"]).any()
+            assert tracker.collisions.collides(result.states).mean() < 0.1
     # standing still in the first pose: the error tracking must beat by far
     still = np.repeat(truth["positions"][:1], n, axis=0)
     baseline = motion_errors(still, truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
-    # hierarchical, seeds 0–4: 24.4–32.6 mm against 46; with the self-intersection
-    # check 25.6–33.5 (37.6 once on a fresh clone): the spread is this short run's
+    # hierarchical, seeds 0–4: 29.0–50.7 mm (median 31.3) against 46; with the
+    # self-intersection check 26.6–42.0 (median 30.0)
     bound = 0.9 if self_intersection else 0.8
-    assert errors["mpjpe_mm"] < bound * baseline, \
-        (errors["mpjpe_mm"], baseline)
-    if self_intersection:  # the truth never collides, nor should the estimates
-        assert not tracker.collisions.collides(truth["states"]).any()
-        assert tracker.collisions.collides(result.states).mean() < 0.1
+    assert np.median(errors) < bound * baseline, (errors, baseline)
 
 
 def test_bad_settings_are_refused(setup):

@@ -7,13 +7,20 @@ the rings' extreme points across the line of sight: with m the unit vector
 perpendicular to the frustum's axis and to the ray to its middle, the corners
 are cᵢ + min_k (pᵢₖ − cᵢ)·m · m and cᵢ + max_k (pᵢₖ − cᵢ)·m · m for both rings i —
 the projection rule of bodytrack's cylinders, for convex rings of any shape.
-Filling those quadrilaterals gives the body's silhouette with about 60 of them
-instead of thousands of triangles.
+Where two frusta meet, their outlines end on different chords of the rings there
+(each frustum's m is its own), which leaves thin wedges uncovered across the
+body. Each such pair is a *link*: where the two share their ring (within a
+segment) both take its chord along the mean of their two m, so their outlines
+meet edge to edge; where they do not (from one segment to the next), the
+quadrilateral between the two chords (first's ring-1 low, second's ring-0 low,
+its ring-0 high, first's ring-1 high) fills the gap. Filling those
+quadrilaterals gives the body's silhouette with about 100 of them instead of
+thousands of triangles.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -23,15 +30,25 @@ from pfmocap.body.needle import NeedleBodyModel
 @dataclass(frozen=True)
 class RingChain:
     """``joints`` (P,) and, in each joint's own frame, the ring points ``rings`` (P, 2, K, 3)
-    and ring centres ``centres`` (P, 2, 3) of every frustum."""
+    and ring centres ``centres`` (P, 2, 3) of every frustum; ``links`` (L, 2): pairs of
+    frusta (p, q) where p's ring 1 meets q's ring 0, whose outlines are joined."""
 
     joints: np.ndarray
     rings: np.ndarray
     centres: np.ndarray
+    links: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
 
     @property
     def n_frusta(self) -> int:
         return len(self.joints)
+
+    def shared_links(self) -> np.ndarray:
+        """Which links (L,) join frusta that share their ring: same joint, same points."""
+        p, q = self.links[:, 0], self.links[:, 1]
+        same = np.all(np.isclose(self.rings[p, 1], self.rings[q, 0], rtol=0.0, atol=1e-12),
+                      axis=(1, 2)) & np.all(np.isclose(self.centres[p, 1], self.centres[q, 0],
+                                                       rtol=0.0, atol=1e-12), axis=1)
+        return (self.joints[p] == self.joints[q]) & same
 
     def posed(self, transforms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Ring points (N, P, 2, K, 3) and centres (N, P, 2, 3) in the world for joint
@@ -43,19 +60,38 @@ class RingChain:
         return points, centres
 
 
-def outline_quads(points: np.ndarray, centres: np.ndarray, eye: np.ndarray) -> np.ndarray:
+def outline_quads(points: np.ndarray, centres: np.ndarray, eye: np.ndarray,
+                  shared: np.ndarray | None = None) -> np.ndarray:
     """3D corners (P, 4, 3) of the frusta's outlines seen from ``eye`` (one posed body:
     points (P, 2, K, 3), centres (P, 2, 3)); corners in the order ring 0 low, ring 1 low,
-    ring 1 high, ring 0 high."""
+    ring 1 high, ring 0 high. For each pair (p, q) in ``shared`` (S, 2), p's ring 1 being
+    q's ring 0, both take that ring's chord along the mean of their m."""
     axis = centres[:, 1] - centres[:, 0]
     ray = 0.5 * (centres[:, 0] + centres[:, 1]) - eye
     m = np.cross(axis, ray)
     m /= np.linalg.norm(m, axis=1, keepdims=True)
-    reach = np.einsum("pikc,pc->pik", points - centres[:, :, None], m)
+    ends = np.stack([m, m], axis=1)  # (P, 2, 3): the direction at each ring
+    if shared is not None and len(shared):
+        p, q = np.asarray(shared, dtype=np.int64).T
+        mean = m[p] + m[q]
+        mean /= np.linalg.norm(mean, axis=1, keepdims=True)
+        ends[p, 1], ends[q, 0] = mean, mean
+    reach = np.einsum("pikc,pic->pik", points - centres[:, :, None], ends)
     low, high = reach.min(axis=2), reach.max(axis=2)  # (P, 2)
-    return np.stack([centres[:, 0] + low[:, 0, None] * m, centres[:, 1] + low[:, 1, None] * m,
-                     centres[:, 1] + high[:, 1, None] * m, centres[:, 0] + high[:, 0, None] * m],
-                    axis=1)
+    return np.stack([centres[:, 0] + low[:, 0, None] * ends[:, 0],
+                     centres[:, 1] + low[:, 1, None] * ends[:, 1],
+                     centres[:, 1] + high[:, 1, None] * ends[:, 1],
+                     centres[:, 0] + high[:, 0, None] * ends[:, 0]], axis=1)
+
+
+def link_quads(corners: np.ndarray, links: np.ndarray) -> np.ndarray:
+    """3D corners (L, 4, 3) of the quadrilaterals joining linked frusta's outlines
+    (``corners``: :func:`outline_quads`'): between the first's ring-1 chord and the
+    second's ring-0 chord. Where the chords cross it is not convex, and its two triangles
+    (0, 1, 2) and (0, 2, 3) then cover the wedges on both sides."""
+    links = np.asarray(links, dtype=np.int64).reshape(-1, 2)
+    first, second = corners[links[:, 0]], corners[links[:, 1]]
+    return np.stack([first[:, 1], second[:, 0], second[:, 3], first[:, 2]], axis=1)
 
 
 def rings_from_needles(model: NeedleBodyModel, beta: np.ndarray,
@@ -70,14 +106,23 @@ def rings_from_needles(model: NeedleBodyModel, beta: np.ndarray,
     tips = vertices[:, :-2].reshape(len(model.segments), n, model.n_directions, 3)
     centres = tips.mean(axis=2)
     rest_joints = model.rest_joints(beta)  # the needle skeleton's rest frames are the world's
-    joints, rings, middles = [], [], []
+    joints, rings, middles, links = [], [], [], []
+    first_frustum, last_frustum = {}, {}
     for p, segment in enumerate(model.segments):
         origin = rest_joints[segment.joint]
+        first_frustum[segment.joint] = len(joints)
         for a, b in zip(chosen[:-1], chosen[1:], strict=True):
+            if len(joints) > first_frustum[segment.joint]:  # the previous shares ring a
+                links.append((len(joints) - 1, len(joints)))
             joints.append(segment.joint)
             rings.append(tips[p, [a, b]] - origin)
             middles.append(centres[p, [a, b]] - origin)
-    return RingChain(np.array(joints), np.array(rings), np.array(middles))
+        last_frustum[segment.joint] = len(joints) - 1
+    # and each segment's last frustum to the first of the segment its bone points to
+    links += [(last_frustum[s.joint], first_frustum[s.child]) for s in model.segments
+              if s.child >= 0 and s.child in first_frustum]
+    return RingChain(np.array(joints), np.array(rings), np.array(middles),
+                     np.array(links, dtype=np.int64).reshape(-1, 2))
 
 
 class LinearRings:
@@ -91,6 +136,7 @@ class LinearRings:
         base = model.ring_chain(zero)
         self.n_components = int(n_components)
         self.joints, self.rings, self.centres = base.joints, base.rings, base.centres
+        self.links = base.links
         self.ring_steps, self.centre_steps = [], []
         for k in range(self.n_components):
             beta = zero.copy()
@@ -105,4 +151,4 @@ class LinearRings:
         """The ring chain of shape β (its first ``n_components`` coefficients)."""
         b = np.asarray(beta, dtype=float)[:self.n_components]
         return RingChain(self.joints, self.rings + np.tensordot(b, self.ring_steps, axes=1),
-                         self.centres + np.tensordot(b, self.centre_steps, axes=1))
+                         self.centres + np.tensordot(b, self.centre_steps, axes=1), self.links)

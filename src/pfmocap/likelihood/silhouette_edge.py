@@ -3,7 +3,8 @@
 In each camera with a mask, at pyramid level L (pictures halved L times), the
 model's silhouette S is rasterised from the body's ring chain (each segment as a
 few convex cross-section rings, :mod:`pfmocap.body.rings`: about 84 outline
-quadrilaterals, where the 2,988-triangle tracking proxy cost 25× more) and
+quadrilaterals, meeting edge to edge within a segment, and 16 more joining one
+segment to the next, where the 2,988-triangle tracking proxy cost 25× more) and
 compared with the observed mask M:
 
 * outside = |S ∖ M| / |S|: the part of the model that falls outside the mask;
@@ -30,7 +31,7 @@ import cv2
 import numba
 import numpy as np
 
-from pfmocap.body.rings import outline_quads
+from pfmocap.body.rings import link_quads, outline_quads
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.bits import pack_rows, popcount, trailing_zeros
@@ -108,9 +109,12 @@ def camera_errors(silhouette: np.ndarray, mask: np.ndarray, edge_distance: np.nd
 
 
 def silhouette_quads(chain, transforms: np.ndarray, camera) -> np.ndarray:
-    """Level-0 pixels (P·4, 2) of the outline quadrilaterals of one posed body."""
+    """Level-0 pixels ((P + L)·4, 2) of the outline quadrilaterals of one posed body (its
+    shared rings' chords in common), then those joining its other links."""
     points, centres = chain.posed(transforms[None])
-    corners = outline_quads(points[0], centres[0], camera.centre)
+    shared = chain.shared_links()
+    corners = outline_quads(points[0], centres[0], camera.centre, chain.links[shared])
+    corners = np.concatenate([corners, link_quads(corners, chain.links[~shared])])
     return camera.project(corners.reshape(-1, 3))
 
 
@@ -138,13 +142,14 @@ def log_likelihood_reference(model, beta: np.ndarray, cameras: CameraRig, maps: 
 #: over frusta (outlines and projections: 4 at a time). 136 columns, not 128: rows
 #: 1,088 bytes apart do not all fall into the same cache sets
 MAX_FRUSTA, MAX_RING_POINTS = 136, 24
-#: scratch rows: the ring centres in the world, the outline's direction m, each ring's
-#: lowest and highest reach along it, then the four corners' level pixels (x, y) and each
+#: scratch rows: the ring centres in the world, the outline's direction m at each ring
+#: (the frustum's own, or at a shared ring the mean of both frusta's), each ring's lowest
+#: and highest reach along it, then the four corners' level pixels (x, y) and each
 #: frustum's pixel bounding box; the ring points (ring i, point k, axis a) in the world
 #: have a scratch of their own, which LLVM checks against this one once per loop
 _CENTRES = 0
 _DIRECTION = _CENTRES + 6
-_LOW, _HIGH = _DIRECTION + 3, _DIRECTION + 5
+_LOW, _HIGH = _DIRECTION + 6, _DIRECTION + 8
 _PIXELS = _HIGH + 2
 _BOX = _PIXELS + 8
 _ROWS = _BOX + 4
@@ -183,17 +188,18 @@ def _or(value, default):
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _reach_extremes(S, points, n_frusta, n_points, i):
-    """Each frustum's lowest and highest reach of ring ``i`` along its outline direction
-    (``i`` a constant where inlined: the rows are then too, and the loop vectorises)."""
-    C = _CENTRES + 3 * i
+    """Each frustum's lowest and highest reach of ring ``i`` along the outline's direction
+    there (``i`` a constant where inlined: the rows are then too, and the loop
+    vectorises)."""
+    C, M = _CENTRES + 3 * i, _DIRECTION + 3 * i
     for p in range(n_frusta):
         S[_LOW + i, p], S[_HIGH + i, p] = np.inf, -np.inf
     for k in range(n_points):
         row = (i * MAX_RING_POINTS + k) * 3
         for p in range(n_frusta):
-            reach = ((points[row, p] - S[C, p]) * S[_DIRECTION, p]
-                     + (points[row + 1, p] - S[C + 1, p]) * S[_DIRECTION + 1, p]
-                     + (points[row + 2, p] - S[C + 2, p]) * S[_DIRECTION + 2, p])
+            reach = ((points[row, p] - S[C, p]) * S[M, p]
+                     + (points[row + 1, p] - S[C + 1, p]) * S[M + 1, p]
+                     + (points[row + 2, p] - S[C + 2, p]) * S[M + 2, p])
             S[_LOW + i, p] = min(S[_LOW + i, p], reach)
             S[_HIGH + i, p] = max(S[_HIGH + i, p], reach)
 
@@ -207,9 +213,10 @@ def _corner_pixel(S, camera, p, i, reach, mx, my, mz):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _outline_pixels(S, points, n_frusta, n_points, K, dist, R, t, eye, scale):
+def _outline_pixels(S, points, n_frusta, n_points, shared, K, dist, R, t, eye, scale):
     """Every frustum's outline quadrilateral seen from ``eye`` (as
-    :func:`pfmocap.body.rings.outline_quads`), projected: S's pixel and box rows."""
+    :func:`pfmocap.body.rings.outline_quads`, the pairs ``shared`` taking their ring's
+    chord along the mean of their directions), projected: S's pixel and box rows."""
     C = _CENTRES
     camera = _camera_scalars(K, dist, R, t, scale)
     ex, ey, ez = eye[0], eye[1], eye[2]  # scalars: the loops then read S and points alone
@@ -220,17 +227,30 @@ def _outline_pixels(S, points, n_frusta, n_points, K, dist, R, t, eye, scale):
         rz = 0.5 * (S[C + 2, p] + S[C + 5, p]) - ez
         mx, my, mz = ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx
         norm = np.sqrt(mx * mx + my * my + mz * mz)
-        S[_DIRECTION, p], S[_DIRECTION + 1, p] = mx / norm, my / norm
-        S[_DIRECTION + 2, p] = mz / norm
+        mx, my, mz = mx / norm, my / norm, mz / norm
+        S[_DIRECTION, p], S[_DIRECTION + 1, p], S[_DIRECTION + 2, p] = mx, my, mz
+        S[_DIRECTION + 3, p], S[_DIRECTION + 4, p], S[_DIRECTION + 5, p] = mx, my, mz
+    for k in range(shared.shape[0]):  # p's ring 1 is q's ring 0 (p's ring-1 slot and q's
+        p, q = shared[k, 0], shared[k, 1]  # ring-0 slot are set by this pair alone)
+        mx = S[_DIRECTION + 3, p] + S[_DIRECTION, q]
+        my = S[_DIRECTION + 4, p] + S[_DIRECTION + 1, q]
+        mz = S[_DIRECTION + 5, p] + S[_DIRECTION + 2, q]
+        norm = np.sqrt(mx * mx + my * my + mz * mz)
+        mx, my, mz = mx / norm, my / norm, mz / norm
+        S[_DIRECTION + 3, p], S[_DIRECTION + 4, p], S[_DIRECTION + 5, p] = mx, my, mz
+        S[_DIRECTION, q], S[_DIRECTION + 1, q], S[_DIRECTION + 2, q] = mx, my, mz
     _reach_extremes(S, points, n_frusta, n_points, 0)
     _reach_extremes(S, points, n_frusta, n_points, 1)
+    M = _DIRECTION
     for p in range(n_frusta):
-        mx, my, mz = S[_DIRECTION, p], S[_DIRECTION + 1, p], S[_DIRECTION + 2, p]
         # ring 0 low, ring 1 low, ring 1 high, ring 0 high
-        x0, y0 = _corner_pixel(S, camera, p, 0, S[_LOW, p], mx, my, mz)
-        x1, y1 = _corner_pixel(S, camera, p, 1, S[_LOW + 1, p], mx, my, mz)
-        x2, y2 = _corner_pixel(S, camera, p, 1, S[_HIGH + 1, p], mx, my, mz)
-        x3, y3 = _corner_pixel(S, camera, p, 0, S[_HIGH, p], mx, my, mz)
+        x0, y0 = _corner_pixel(S, camera, p, 0, S[_LOW, p], S[M, p], S[M + 1, p], S[M + 2, p])
+        x1, y1 = _corner_pixel(S, camera, p, 1, S[_LOW + 1, p], S[M + 3, p], S[M + 4, p],
+                               S[M + 5, p])
+        x2, y2 = _corner_pixel(S, camera, p, 1, S[_HIGH + 1, p], S[M + 3, p], S[M + 4, p],
+                               S[M + 5, p])
+        x3, y3 = _corner_pixel(S, camera, p, 0, S[_HIGH, p], S[M, p], S[M + 1, p],
+                               S[M + 2, p])
         P = _PIXELS
         S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p] = x0, y0, x1, y1
         S[P + 4, p], S[P + 5, p], S[P + 6, p], S[P + 7, p] = x2, y2, x3, y3
@@ -270,11 +290,13 @@ def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
-                            eyes, scale, mask_bits, width, areas, edge_distance, has_mask,
-                            silhouette_weight, edge_weight, cap, sharpness, out, first=0,
-                            last=-1):
-    """Scores of particles first … last − 1 (all by default) into ``out``."""
+def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks, dists,
+                            Rs, ts, eyes, scale, mask_bits, width, areas, edge_distance,
+                            has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
+                            first=0, last=-1):
+    """Scores of particles first … last − 1 (all by default) into ``out``; ``shared`` (S, 2)
+    and ``links`` (L, 2): the ring chain's links whose frusta share their ring (one chord)
+    and the others (a quadrilateral between)."""
     n_cameras, height = edge_distance.shape[0], edge_distance.shape[1]
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
@@ -301,8 +323,8 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
         for c in range(n_cameras):
             if not has_mask[c]:
                 continue
-            _outline_pixels(S, points, n_frusta, n_points, Ks[c], dists[c], Rs[c], ts[c], eyes[c],
-                            scale)
+            _outline_pixels(S, points, n_frusta, n_points, shared, Ks[c], dists[c], Rs[c], ts[c],
+                            eyes[c], scale)
             left, right, top, bottom = np.inf, -np.inf, np.inf, -np.inf
             for p in range(n_frusta):
                 left, right = min(left, S[_BOX, p]), max(right, S[_BOX + 1, p])
@@ -326,6 +348,11 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
                     fill_quad_bits(rows, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
                                    S[P + 4, p], S[P + 5, p], S[P + 6, p], S[P + 7, p], x0, x1,
                                    y0, y1)
+                for k in range(links.shape[0]):  # p's ring-1 chord to q's ring-0 chord
+                    p, q = links[k, 0], links[k, 1]
+                    fill_quad_bits(rows, S[P + 2, p], S[P + 3, p], S[P, q], S[P + 1, q],
+                                   S[P + 6, q], S[P + 7, q], S[P + 4, p], S[P + 5, p], x0, x1,
+                                   y0, y1)
                 area, covered, contour, chamfer = _count_pixels(rows, mask_bits[c],
                                                                 edge_distance[c], y0, y1, k0,
                                                                 k1, cap)
@@ -338,15 +365,16 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, 
 
 
 @numba.njit(cache=True, parallel=True)
-def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
-                              eyes, scale, mask_bits, width, areas, edge_distance, has_mask,
-                              silhouette_weight, edge_weight, cap, sharpness, out, n_chunks):
+def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, shared, links, Ks,
+                              dists, Rs, ts, eyes, scale, mask_bits, width, areas, edge_distance,
+                              has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
+                              n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel (one scratch each)."""
     n = transforms.shape[0]
     for chunk in numba.prange(n_chunks):
         first, last = chunk * n // n_chunks, (chunk + 1) * n // n_chunks
-        _silhouette_edge_kernel(transforms, ring_joints, rings, centres, Ks, dists, Rs, ts,
-                                eyes, scale, mask_bits, width, areas, edge_distance,
+        _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks,
+                                dists, Rs, ts, eyes, scale, mask_bits, width, areas, edge_distance,
                                 has_mask, silhouette_weight, edge_weight, cap, sharpness,
                                 out, first, last)
 
@@ -369,6 +397,10 @@ class SilhouetteEdgeLikelihood:
             raise InputError(f"the silhouette+edge kernel takes at most {MAX_FRUSTA} frusta of "
                              f"{MAX_RING_POINTS} ring points, the ring chain has "
                              f"{rings.shape[0]} of {rings.shape[2]}")
+        links = np.asarray(self.chain.links, dtype=np.int64).reshape(-1, 2)
+        shared = self.chain.shared_links()
+        self._shared = np.ascontiguousarray(links[shared])  # chords in common
+        self._links = np.ascontiguousarray(links[~shared])  # quadrilaterals between
         self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
     def maps(self, observation: Observation) -> LevelMaps:
@@ -383,11 +415,11 @@ class SilhouetteEdgeLikelihood:
         transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
-        arguments = (transforms, chain.joints, chain.rings, chain.centres, self._Ks,
-                     self._dists, self._Rs, self._ts, self._eyes, 2.0 ** s.level,
-                     maps.mask_bits, maps.masks.shape[2], maps.areas, maps.edge_distance,
-                     maps.has_mask, s.silhouette_weight, s.edge_weight, s.edge_cap_px,
-                     s.sharpness, out)
+        arguments = (transforms, chain.joints, chain.rings, chain.centres, self._shared,
+                     self._links, self._Ks, self._dists, self._Rs, self._ts, self._eyes,
+                     2.0 ** s.level, maps.mask_bits, maps.masks.shape[2], maps.areas,
+                     maps.edge_distance, maps.has_mask, s.silhouette_weight, s.edge_weight,
+                     s.edge_cap_px, s.sharpness, out)
         threads = numba.get_num_threads()
         if threads > 1 and len(transforms) >= PARALLEL_FROM:
             _silhouette_edge_parallel(*arguments, threads)

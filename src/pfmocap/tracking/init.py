@@ -52,10 +52,11 @@ ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
 LIMB_RESTARTS = 3  # searches from the start, each limb, in the coarse search
-#: independent searches, the best-scoring kept: over the 14 five-second benchmark sessions
-#: two gave first poses clean 28.9 → 27.0 mm, realistic 45.0 → 34.6, heights 18.4 → 16.2
-#: (one search's outcome depends on its random stream by up to 40 mm; design notes)
-STARTS = 2
+#: independent searches, the best-scoring kept (one search's outcome depends on its random
+#: stream by up to 90 mm): over the 14 five-second benchmark sessions, one / two / four
+#: starts gave first poses 39.2 / 37.2 / 31.7 mm (worst 95.6 / 95.6 / 52.8), heights
+#: 20.2 / 17.9 / 15.2 mm (design notes)
+STARTS = 4
 START_SEED_STEP = 1000  # seeds of the starts: seed, seed + 1000, …
 ON_FLOOR = True  # the poses searched stand on the floor (tracking.floor)
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
@@ -68,6 +69,9 @@ SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
 #: sessions height errors 19.3 → 16.8 mm, first poses 32.2 → 28.9 mm, 7 → 13 s; on the real
 #: frame IoU 0.655 → 0.670; design notes)
 REFINE_LEVEL = 1
+#: the pyramid level of the score that picks among the starts: the finest, where the
+#: silhouettes tell the poses apart best (one evaluation a start)
+SELECT_LEVEL = 0
 
 
 @dataclass
@@ -296,7 +300,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     """Shape and first pose of the subject of ``session`` (see the module's docstring):
     searched ``starts`` times from independent random streams (seeds ``seed``,
     ``seed`` + START_SEED_STEP, …), keeping the subject whose poses score best (the
-    likelihood at ``refine_level`` over ``frames``, plus the shape prior)."""
+    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior)."""
     started = time.perf_counter()
     frames = [0] if frames is None else list(frames)
     if not frames:
@@ -489,13 +493,26 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
             for t in frames:
                 states[t] = fit_pose(likelihood, observations[t], states[t])
             report("refined the shape and the poses")
-    # the score that picks among starts: the exact rings of the shape, not the linearised
-    exact = tracking_likelihood(model, beta, session.cameras, refine_level)
-    total = sum(float(score(exact, states[t][None], observations[t])[0]) for t in frames)
-    if estimate_shape:
-        total -= 0.5 * float(beta[:rings.n_components] @ beta[:rings.n_components])
+    total = subject_score(session, model, beta, states, observations,
+                          rings.n_components if estimate_shape else 0)
     return (InitialisationResult(model.name, beta, model.measurements(beta), states[first],
                                  states), total)
+
+
+def subject_score(session, model, beta: np.ndarray, states: dict, observations: dict,
+                  n_shape: int) -> float:
+    """The score that picks among the starts: the log-likelihood of each frame's pose
+    (``states``, by frame) with the exact rings of ``beta`` (not the linearised) at
+    SELECT_LEVEL, standing on the floor when ON_FLOOR, summed, plus the shape prior
+    N(0, I) of its first ``n_shape`` components."""
+    likelihood = tracking_likelihood(model, beta, session.cameras, SELECT_LEVEL)
+    floor = FloorContact(likelihood.chain, likelihood.skeleton) if ON_FLOOR else None
+    total = 0.0
+    for t, state in states.items():
+        total += float(likelihood.log_likelihood(state[None], observations[t])[0])
+        if floor is not None:
+            total += float(floor.log_prior(state[None])[0])
+    return total - 0.5 * float(beta[:n_shape] @ beta[:n_shape])
 
 
 def _spread(dofs: np.ndarray, translation: float, root_rotation: float,

@@ -80,7 +80,8 @@ def tracking_likelihood(model, shape: np.ndarray, cameras, level: int = TRACKING
 @dataclass(frozen=True)
 class TrackerSettings:
     strategy: str = "hierarchical"
-    n_particles: int = 600  # 2-s clean sessions: 600 × 5 27.8 mm, 300 × 5 30.2 (README)
+    #: 5-s benchmark: 800 × 5 realistic 131_01 62.7 → 51.8 mm against 600 (README)
+    n_particles: int = 800
     n_layers: int = 5
     motion: str = "random_walk"  # or "constant_velocity"
     motion_scale: float = 0.5  # × the RATES of tracking.motion
