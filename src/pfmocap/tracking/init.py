@@ -371,15 +371,8 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
     state[2] += ANKLE_HEIGHT - rest_joints[:, 2].min()  # standing: the lowest joint ~ ankle
     report("located the subject by its masks")
 
-    def score(like, states, observation) -> np.ndarray:
-        """The likelihood of poses (N, D), standing on the floor."""
-        out = like.log_likelihood(states, observation)
-        if ON_FLOOR:
-            out = out + FloorContact(like.chain, like.skeleton).log_prior(states)
-        return out
-
     def searcher(like, observation, n: int, layers: int) -> LocalSearch:
-        return LocalSearch(lambda x: score(like, x, observation), like.skeleton, rng,
+        return LocalSearch(lambda x: standing_score(like, x, observation), like.skeleton, rng,
                            n, layers)
 
     def fit_limbs(search, state, coarse: bool) -> np.ndarray:
@@ -411,7 +404,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
             start = state.copy()
             start[heading] = turn
             found = brief.run(start, torso, spread)
-            scored.append((float(score(like, found[None], observation)[0]), found))
+            scored.append((float(standing_score(like, found[None], observation)[0]), found))
         scored.sort(key=lambda item: -item[0])
         # the best few headings, and the best one's opposite (silhouettes hardly tell
         # front from back), each carried through the limbs' search
@@ -421,7 +414,8 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
         for candidate in candidates:
             candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
             candidate = fit_limbs(search, candidate, coarse=True)
-            results.append((float(score(like, candidate[None], observation)[0]), candidate))
+            value = float(standing_score(like, candidate[None], observation)[0])
+            results.append((value, candidate))
         results.sort(key=lambda item: -item[0])
         return results
 
@@ -432,7 +426,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                               if not facing_alike(skeleton, s, found[0][1])][:1]
     likelihood = likelihood_for(beta, refine_level)
     refined = [fit_pose(likelihood, observations[first], s) for s in rivals]
-    scores = score(likelihood, np.stack(refined), observations[first])
+    scores = standing_score(likelihood, np.stack(refined), observations[first])
     states = {first: refined[int(np.argmax(scores))]}
     report(f"found the first pose ({len(rivals)} facings compared)")
     seen = mask_heights(session, observations[first], centre) \
@@ -479,7 +473,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                     shape = base.copy()
                     shape[:k] = c
                     like = likelihood_for(shape, refine_level)
-                    out[i] = sum(score(like, states[t][None], observations[t])[0]
+                    out[i] = sum(standing_score(like, states[t][None], observations[t])[0]
                                  for t in frames) - 0.5 * float(c @ c)
                 return out
 
@@ -506,13 +500,18 @@ def subject_score(session, model, beta: np.ndarray, states: dict, observations: 
     SELECT_LEVEL, standing on the floor when ON_FLOOR, summed, plus the shape prior
     N(0, I) of its first ``n_shape`` components."""
     likelihood = tracking_likelihood(model, beta, session.cameras, SELECT_LEVEL)
-    floor = FloorContact(likelihood.chain, likelihood.skeleton) if ON_FLOOR else None
-    total = 0.0
-    for t, state in states.items():
-        total += float(likelihood.log_likelihood(state[None], observations[t])[0])
-        if floor is not None:
-            total += float(floor.log_prior(state[None])[0])
+    total = sum(float(standing_score(likelihood, state[None], observations[t])[0])
+                for t, state in states.items())
     return total - 0.5 * float(beta[:n_shape] @ beta[:n_shape])
+
+
+def standing_score(likelihood, states: np.ndarray, observation) -> np.ndarray:
+    """The log-likelihood of poses (N, D), standing on the floor when ON_FLOOR (the score
+    every search of the initialiser climbs)."""
+    out = likelihood.log_likelihood(states, observation)
+    if ON_FLOOR:
+        out = out + FloorContact(likelihood.chain, likelihood.skeleton).log_prior(states)
+    return out
 
 
 def _spread(dofs: np.ndarray, translation: float, root_rotation: float,
