@@ -228,6 +228,10 @@ def _add_init(commands) -> None:
     init.add_argument("--starts", type=int, default=None,
                       help="independent searches, the best-scoring kept "
                            "(default: pfmocap.tracking.init.STARTS)")
+    init.add_argument("--polish", type=int, default=None, metavar="N",
+                      help="at the end, search shape and pose together on the whole mesh "
+                           "for N evaluations, ~8 ms each (pca model; 0: none; default: "
+                           "pfmocap.tracking.init.POLISH)")
     init.add_argument("--out", required=True, help="the subject.json to write")
     init.set_defaults(handler=_run_init)
 
@@ -243,13 +247,15 @@ def _initialise(args, session, model):
 
     frames = _session_frames(args.frames if args.command == "init" else "0:1",
                              session.n_frames)
-    from pfmocap.tracking.init import STARTS
+    from pfmocap.tracking.init import POLISH, STARTS
 
-    starts = getattr(args, "starts", None)  # track initialises with the default
+    starts = getattr(args, "starts", None)  # track initialises with the defaults
+    polish = getattr(args, "polish", None)
     return initialise(session, model, frames=frames, n_particles=args.particles,
                       n_layers=getattr(args, "init_layers", None) or args.layers,
                       seed=args.seed, progress=True,
-                      starts=STARTS if starts is None else starts)
+                      starts=STARTS if starts is None else starts,
+                      polish=POLISH if polish is None else polish)
 
 
 def _run_init(args) -> int:

@@ -183,7 +183,7 @@ def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, ca
 
     subject, result = tmp_path / "subject.json", tmp_path / "result"
     assert cli.main(["init", str(session.path), "--particles", "40", "--layers", "2",
-                     "--out", str(subject)]) == 0
+                     "--polish", "0", "--out", str(subject)]) == 0
     arguments = ["track", str(session.path), "--subject", str(subject), "--frames", "0:6",
                  "--particles", "40", "--layers", "2", "--out", str(result), "--quiet"]
     monkeypatch.setattr(cli, "CHECKPOINT_EVERY", 2)
@@ -228,3 +228,69 @@ def test_the_starts_are_compared_at_full_resolution(session):
     moved = {t: s.copy() for t, s in states.items()}
     moved[0][0] += 0.05  # the first frame's pose 5 cm aside scores lower
     assert init_module.subject_score(session, model, beta, moved, observations, 10) < score
+
+
+def taller_than_the_truth(session, model, first: float):
+    """The truth's shape, its first 10 components only, the first raised by ``first``;
+    the true height; frame 0's observation, by frame."""
+    truth = session.truth
+    wrong = truth["shape"][:model.n_shape].copy()
+    wrong[10:] = 0.0
+    wrong[0] += first
+    return wrong, model.measurements(truth["shape"])["height"], {0: observe(session, 0)}
+
+
+def test_the_kept_shape_is_refined_on_its_exact_rings(session):
+    from pfmocap.tracking import init as init_module
+
+    model = load_body_model("pca")
+    truth = session.truth
+    wrong, true_height, observations = taller_than_the_truth(session, model, 0.8)
+    subject = init_module.InitialisationResult(
+        "pca", wrong, model.measurements(wrong), truth["states"][0], {0: truth["states"][0]})
+    score = init_module.subject_score(session, model, wrong, subject.frame_states,
+                                      observations, 10)
+    refined = init_module.refine_shape_exactly(session, model, subject, observations, 10,
+                                               score, np.random.default_rng(0), 60, 3, 1)
+    before = abs(subject.measurements["height"] - true_height)
+    after = abs(refined.measurements["height"] - true_height)
+    print(f"height error {1000 * before:.0f} -> {1000 * after:.0f} mm")
+    assert refined is not subject and after < 0.5 * before
+    assert init_module.subject_score(session, model, refined.shape, refined.frame_states,
+                                     observations, 10) > score
+    np.testing.assert_array_equal(refined.shape[10:], wrong[10:])  # only the first 10
+    # kept only where the score rises: against an unbeatable score the subject stays
+    assert init_module.refine_shape_exactly(session, model, subject, observations, 10,
+                                            np.inf, np.random.default_rng(0), 60, 3,
+                                            1) is subject
+
+
+def test_the_polish_on_the_mesh_moves_a_wrong_pair_towards_the_truth(session):
+    from pfmocap.likelihood.mesh import MeshLikelihood
+    from pfmocap.tracking.polish import polish_subject
+
+    model = load_body_model("pca")
+    truth = session.truth
+    wrong, true_height, observations = taller_than_the_truth(session, model, 0.4)
+    pose = truth["states"][0].copy()
+    pose[2] += 0.02
+    pose[6:] += 0.05
+    shape, states, before, after = polish_subject(session, model, wrong, {0: pose},
+                                                  observations, 10, 600, seed=0)
+    mesh = MeshLikelihood(model, session.cameras, 0)
+    assert after > before
+    assert mesh.log_likelihood(shape, states[0][None], observations[0])[0] > \
+        mesh.log_likelihood(wrong, pose[None], observations[0])[0]
+    height_before = abs(model.measurements(wrong)["height"] - true_height)
+    height_after = abs(model.measurements(shape)["height"] - true_height)
+    print(f"height error {1000 * height_before:.0f} -> {1000 * height_after:.0f} mm")
+    assert height_after < height_before
+    np.testing.assert_array_equal(shape[10:], wrong[10:])
+    # the mesh's score at the truth beats the wrong pair's
+    assert mesh.log_likelihood(truth["shape"], truth["states"][:1], observations[0])[0] > \
+        mesh.log_likelihood(wrong, pose[None], observations[0])[0]
+
+
+def test_a_negative_polish_is_refused_by_name(session, capsys):
+    assert cli.main(["init", str(session.path), "--polish", "-5", "--out", "x.json"]) != 0
+    assert "polish must be 0" in capsys.readouterr().err

@@ -19,7 +19,10 @@ Hierarchical, as the thesis describes:
    silhouettes follow β linearly through :class:`pfmocap.body.rings.LinearRings`),
    annealed under its prior N(0, I) with the pose fixed, alternating with pose
    refinement, over the chosen frames (the pose of the later ones starts from
-   the first's).
+   the first's);
+5. optionally (``polish``), the kept subject's shape and poses searched together on
+   the whole mesh at full resolution (:mod:`pfmocap.tracking.polish`), where the
+   rings' approximation no longer blurs the truth.
 
 The whole search runs ``starts`` times from independent random streams (one search's
 outcome depends on its stream), and the subject whose poses score best — the
@@ -43,6 +46,7 @@ from pfmocap.io.files import atomic_output
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.floor import FloorContact
+from pfmocap.tracking.polish import polish_subject
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.tracking.tracker import tracking_likelihood
 from pfmocap.vision.observation import observe
@@ -62,6 +66,16 @@ ON_FLOOR = True  # the poses searched stand on the floor (tracking.floor)
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 SHAPE_PARTICLES, SHAPE_LAYERS = 40, 6  # the annealing of the shape components, each round
 SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its diffusion
+#: evaluations of the last polish of the kept subject, shape and pose together on the whole
+#: mesh (tracking.polish; ~8 ms each), 0: none. Over the 14 five-second benchmark sessions
+#: 2,000 brought heights from 17.5 / 12.8 mm off to 9.3 / 8.3 (clean / realistic), first
+#: poses 28.0 / 35.4 → 27.0 / 31.8 mm; tracked after 1,500, clean 27.4 → 26.2 mm but
+#: realistic 31.0 → 32.5, with initialisations up to 65 s (design notes)
+POLISH = 0
+#: with a polish, a last round on the kept start's shape scored on its exact rings (a ring
+#: fit a candidate, ~5 s)
+EXACT_SHAPE_PARTICLES, EXACT_SHAPE_LAYERS = 20, 5
+EXACT_SHAPE_SPREAD, EXACT_SHAPE_NOISE = 0.3, 0.15
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
@@ -296,17 +310,23 @@ def facing_alike(skeleton, a: np.ndarray, b: np.ndarray) -> bool:
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
                n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
                progress: bool = True, search_level: int = SEARCH_LEVEL,
-               refine_level: int = REFINE_LEVEL, starts: int = STARTS) -> InitialisationResult:
+               refine_level: int = REFINE_LEVEL, starts: int = STARTS,
+               polish: int = POLISH) -> InitialisationResult:
     """Shape and first pose of the subject of ``session`` (see the module's docstring):
     searched ``starts`` times from independent random streams (seeds ``seed``,
     ``seed`` + START_SEED_STEP, …), keeping the subject whose poses score best (the
-    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior)."""
+    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). With ``polish``
+    > 0 (pca model), the kept shape gets one more round on its exact rings, then shape
+    and poses are searched together on the whole mesh for ``polish`` evaluations
+    (:mod:`pfmocap.tracking.polish`, ~8 ms each)."""
     started = time.perf_counter()
     frames = [0] if frames is None else list(frames)
     if not frames:
         raise InputError("initialise needs at least one frame")
     if starts < 1:
         raise InputError(f"starts must be 1 or more, got {starts}")
+    if polish < 0:
+        raise InputError(f"polish must be 0 (none) or a number of evaluations, got {polish}")
     report = _progress(progress, started)
     estimate_shape = model.name == "pca" and n_shape > 0
     rings = None
@@ -342,6 +362,19 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     if starts > 1:
         report(f"kept start {best + 1} (scores {', '.join(f'{v:.2f}' for v in scores)})")
     result = found[best][0]
+    if estimate_shape and polish > 0:  # 5. the kept subject polished
+        rng = np.random.default_rng(seed + START_SEED_STEP * starts)
+        result = refine_shape_exactly(session, model, result, observations,
+                                      rings.n_components, found[best][1], rng, n_particles,
+                                      n_layers, refine_level)
+        report("refined the kept shape on its exact rings")
+        shape, states, before, after = polish_subject(
+            session, model, result.shape, result.frame_states, observations,
+            rings.n_components, polish, seed)
+        first = next(iter(states))
+        result = InitialisationResult(model.name, shape, model.measurements(shape),
+                                      states[first], states)
+        report(f"polished shape and pose together on the mesh ({before:.2f} → {after:.2f})")
     result.seconds = time.perf_counter() - started
     return result
 
@@ -363,7 +396,6 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
     first = frames[0]
     likelihood = likelihood_for(beta)
     skeleton = likelihood.skeleton
-    layout = skeleton.layout
     state = neutral_state(skeleton)
     heading = heading_dof(skeleton)
     rest_joints = skeleton.joint_positions(state[None])[0]
@@ -372,24 +404,13 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
     report("located the subject by its masks")
 
     def searcher(like, observation, n: int, layers: int) -> LocalSearch:
-        return LocalSearch(lambda x: standing_score(like, x, observation), like.skeleton, rng,
-                           n, layers)
+        return _searcher(like, observation, rng, n, layers)
 
     def fit_limbs(search, state, coarse: bool) -> np.ndarray:
-        for group in LIMBS:  # 3. each limb down the tree, arms first
-            dofs = skeleton.dof_indices(group)
-            state = search.run(state, dofs, np.full(len(dofs), limb_spread(group, coarse)),
-                               restarts=LIMB_RESTARTS if coarse else 1,
-                               explore=LIMB_EXPLORE if coarse else 0.0)
-        everything = np.arange(layout.size)
-        return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
+        return _fit_limbs(search, state, coarse)
 
     def fit_pose(like, observation, state) -> np.ndarray:
-        """The pose refined from ``state``: the torso, each limb, then everything."""
-        search = searcher(like, observation, n_particles, n_layers)
-        torso = skeleton.dof_indices(TORSO)
-        state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
-        return fit_limbs(search, state, coarse=False)
+        return refine_pose(like, observation, state, rng, n_particles, n_layers)
 
     def search_pose(like, observation, state) -> list[tuple[float, np.ndarray]]:
         """Candidate first poses (log-likelihood, state), the best first."""
@@ -491,6 +512,69 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                           rings.n_components if estimate_shape else 0)
     return (InitialisationResult(model.name, beta, model.measurements(beta), states[first],
                                  states), total)
+
+
+def _searcher(likelihood, observation, rng, n_particles: int, n_layers: int) -> LocalSearch:
+    """A local search of one frame's pose on :func:`standing_score`."""
+    return LocalSearch(lambda x: standing_score(likelihood, x, observation),
+                       likelihood.skeleton, rng, n_particles, n_layers)
+
+
+def _fit_limbs(search: LocalSearch, state: np.ndarray, coarse: bool) -> np.ndarray:
+    """Each limb down the tree, arms first, then everything together."""
+    skeleton = search.skeleton
+    for group in LIMBS:
+        dofs = skeleton.dof_indices(group)
+        state = search.run(state, dofs, np.full(len(dofs), limb_spread(group, coarse)),
+                           restarts=LIMB_RESTARTS if coarse else 1,
+                           explore=LIMB_EXPLORE if coarse else 0.0)
+    everything = np.arange(skeleton.layout.size)
+    return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
+
+
+def refine_pose(likelihood, observation, state: np.ndarray, rng, n_particles: int,
+                n_layers: int) -> np.ndarray:
+    """The pose refined from ``state``: the torso, each limb, then everything."""
+    search = _searcher(likelihood, observation, rng, n_particles, n_layers)
+    torso = likelihood.skeleton.dof_indices(TORSO)
+    state = search.run(state, torso, _spread(torso, 0.03, 0.05, 0.1))
+    return _fit_limbs(search, state, coarse=False)
+
+
+def refine_shape_exactly(session, model, subject: InitialisationResult, observations: dict,
+                         n_shape: int, score: float, rng, n_particles: int, n_layers: int,
+                         level: int) -> InitialisationResult:
+    """One more round of the shape (its first ``n_shape`` components) round ``subject``'s,
+    each candidate scored on its own exact rings rather than the linearised ones, the poses
+    refined after; kept only if :func:`subject_score` rises above ``score``."""
+    states = dict(subject.frame_states)
+    k = n_shape
+
+    def shape_score(candidates: np.ndarray) -> np.ndarray:
+        out = np.empty(len(candidates))
+        for i, candidate in enumerate(candidates):
+            shape = subject.shape.copy()
+            shape[:k] = candidate
+            like = tracking_likelihood(model, shape, session.cameras, level)
+            out[i] = sum(float(standing_score(like, state[None], observations[t])[0])
+                         for t, state in states.items()) - 0.5 * float(candidate @ candidate)
+        return out
+
+    start = subject.shape[:k] + rng.normal(0.0, EXACT_SHAPE_SPREAD, (EXACT_SHAPE_PARTICLES, k))
+    start[0] = subject.shape[:k]
+    found = anneal(shape_score, start, EXACT_SHAPE_NOISE, EXACT_SHAPE_LAYERS, 0.5, rng=rng,
+                   variance_decay=0.6)
+    beta = subject.shape.copy()
+    beta[:k] = found.best
+    likelihood = tracking_likelihood(model, beta, session.cameras, level)
+    for t in states:
+        states[t] = refine_pose(likelihood, observations[t], states[t], rng, n_particles,
+                                n_layers)
+    if subject_score(session, model, beta, states, observations, k) <= score:
+        return subject
+    first = next(iter(states))  # the first frame's, as in frames
+    return InitialisationResult(model.name, beta, model.measurements(beta), states[first],
+                                states, subject.seconds)
 
 
 def subject_score(session, model, beta: np.ndarray, states: dict, observations: dict,

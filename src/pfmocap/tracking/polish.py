@@ -1,0 +1,74 @@
+"""A last polish of the initialised subject: shape and poses together, on the whole mesh.
+
+The initialiser's searches score the body's ring chain, whose silhouettes fall short of
+the mesh's (IoU 0.92 at the truth), so a pair of wrong shape and pose can explain the
+masks as well as the truth does; scored on the mesh at full resolution the truth stands
+far above (design notes). Shape and pose trade along ridges, so they are searched
+together, by CMA-ES (``cma``), whose covariance learns those ridges: the first
+``n_shape`` shape components and every frame's pose, from the subject found, each
+dimension's step set by its kind, under the shape prior N(0, I) and standing on the
+floor. ~8 ms an evaluation at level 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pfmocap.likelihood.mesh import MeshLikelihood
+from pfmocap.tracking.floor import FLOOR_SIGMA
+
+#: CMA-ES's steps: of a shape component, and of a pose's translation (m), root rotation
+#: and joint angles (rad)
+SHAPE_STEP = 0.15
+POSE_STEPS = (0.006, 0.009, 0.024)
+POLISH_LEVEL = 0  # the full pictures: at level 1 the mesh hardly tells the truth apart
+POPULATION = 16
+
+
+def polish_subject(session, model, beta: np.ndarray, states: dict, observations: dict,
+                   n_shape: int, evaluations: int, seed: int = 0
+                   ) -> tuple[np.ndarray, dict, float, float]:
+    """(shape, states, score before, score after): ``beta``'s first ``n_shape``
+    components and the poses ``states`` (frame → state) searched together by CMA-ES for
+    ``evaluations`` mesh scores; the start is kept unless beaten."""
+    import cma
+
+    frames = list(states)
+    likelihood = MeshLikelihood(model, session.cameras, POLISH_LEVEL, FLOOR_SIGMA)
+    size = len(states[frames[0]])
+    lower, upper = model.skeleton_for(beta).layout.lower, model.skeleton_for(beta).layout.upper
+
+    def unpack(x: np.ndarray) -> tuple[np.ndarray, dict]:
+        shape = beta.copy()
+        shape[:n_shape] = x[:n_shape]
+        poses = x[n_shape:].reshape(len(frames), size)
+        return shape, {t: np.clip(poses[i], lower, upper) for i, t in enumerate(frames)}
+
+    def score(x: np.ndarray) -> float:
+        shape, poses = unpack(np.asarray(x))
+        return sum(float(likelihood.log_likelihood(shape, poses[t][None], observations[t])[0])
+                   for t in frames) - 0.5 * float(shape[:n_shape] @ shape[:n_shape])
+
+    start = np.concatenate([beta[:n_shape]] + [states[t] for t in frames])
+    steps = np.concatenate([np.full(n_shape, SHAPE_STEP)]
+                           + [pose_steps(size)] * len(frames))
+    before = score(start)
+    strategy = cma.CMAEvolutionStrategy(start, 1.0, {
+        "CMA_stds": steps, "maxfevals": evaluations, "popsize": POPULATION,
+        "seed": seed + 1, "verbose": -9})
+    while not strategy.stop():
+        candidates = strategy.ask()
+        strategy.tell(candidates, [-score(c) for c in candidates])
+    best = strategy.result.xbest
+    after = -float(strategy.result.fbest) if best is not None else -np.inf
+    if after <= before:
+        return beta, dict(states), before, before
+    shape, poses = unpack(np.asarray(best))
+    return shape, poses, before, after
+
+
+def pose_steps(size: int) -> np.ndarray:
+    """CMA-ES's step of each DOF of a pose (root translation, root rotation, angles)."""
+    out = np.full(size, POSE_STEPS[2])
+    out[:3], out[3:6] = POSE_STEPS[0], POSE_STEPS[1]
+    return out
