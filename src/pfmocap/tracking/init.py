@@ -70,7 +70,8 @@ SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its
 #: mesh (tracking.polish; ~8 ms each), 0: none. Over the 14 five-second benchmark sessions
 #: 2,000 brought heights from 17.5 / 12.8 mm off to 9.3 / 8.3 (clean / realistic), first
 #: poses 28.0 / 35.4 → 27.0 / 31.8 mm; tracked after 1,500, clean 27.4 → 26.2 mm but
-#: realistic 31.0 → 32.5, with initialisations up to 65 s (design notes)
+#: realistic 31.0 → 32.5 (131_01 51.8 → 59.9; 64.4 at 1,200), with initialisations up to
+#: 65 s, so off by default (design notes)
 POLISH = 0
 #: with a polish, a last round on the kept start's shape scored on its exact rings (a ring
 #: fit a candidate, ~5 s)
