@@ -407,9 +407,6 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
     def searcher(like, observation, n: int, layers: int) -> LocalSearch:
         return _searcher(like, observation, rng, n, layers)
 
-    def fit_limbs(search, state, coarse: bool) -> np.ndarray:
-        return _fit_limbs(search, state, coarse)
-
     def fit_pose(like, observation, state) -> np.ndarray:
         return refine_pose(like, observation, state, rng, n_particles, n_layers)
 
@@ -435,7 +432,7 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
         results = []
         for candidate in candidates:
             candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
-            candidate = fit_limbs(search, candidate, coarse=True)
+            candidate = _fit_limbs(search, candidate, coarse=True)
             value = float(standing_score(like, candidate[None], observation)[0])
             results.append((value, candidate))
         results.sort(key=lambda item: -item[0])
@@ -556,9 +553,7 @@ def refine_shape_exactly(session, model, subject: InitialisationResult, observat
         for i, candidate in enumerate(candidates):
             shape = subject.shape.copy()
             shape[:k] = candidate
-            like = tracking_likelihood(model, shape, session.cameras, level)
-            out[i] = sum(float(standing_score(like, state[None], observations[t])[0])
-                         for t, state in states.items()) - 0.5 * float(candidate @ candidate)
+            out[i] = subject_score(session, model, shape, states, observations, k, level)
         return out
 
     start = subject.shape[:k] + rng.normal(0.0, EXACT_SHAPE_SPREAD, (EXACT_SHAPE_PARTICLES, k))
@@ -579,12 +574,12 @@ def refine_shape_exactly(session, model, subject: InitialisationResult, observat
 
 
 def subject_score(session, model, beta: np.ndarray, states: dict, observations: dict,
-                  n_shape: int) -> float:
+                  n_shape: int, level: int = SELECT_LEVEL) -> float:
     """The score that picks among the starts: the log-likelihood of each frame's pose
     (``states``, by frame) with the exact rings of ``beta`` (not the linearised) at
-    SELECT_LEVEL, standing on the floor when ON_FLOOR, summed, plus the shape prior
+    ``level``, standing on the floor when ON_FLOOR, summed, plus the shape prior
     N(0, I) of its first ``n_shape`` components."""
-    likelihood = tracking_likelihood(model, beta, session.cameras, SELECT_LEVEL)
+    likelihood = tracking_likelihood(model, beta, session.cameras, level)
     total = sum(float(standing_score(likelihood, state[None], observations[t])[0])
                 for t, state in states.items())
     return total - 0.5 * float(beta[:n_shape] @ beta[:n_shape])

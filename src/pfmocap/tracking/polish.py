@@ -36,7 +36,8 @@ def polish_subject(session, model, beta: np.ndarray, states: dict, observations:
     frames = list(states)
     likelihood = MeshLikelihood(model, session.cameras, POLISH_LEVEL, FLOOR_SIGMA)
     size = len(states[frames[0]])
-    lower, upper = model.skeleton_for(beta).layout.lower, model.skeleton_for(beta).layout.upper
+    layout = model.skeleton_for(beta).layout
+    lower, upper = layout.lower, layout.upper
 
     def unpack(x: np.ndarray) -> tuple[np.ndarray, dict]:
         shape = beta.copy()
