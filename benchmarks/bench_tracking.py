@@ -57,6 +57,8 @@ def main() -> None:
                         default=[TrackerSettings().n_particles])
     parser.add_argument("--layers", type=int, nargs="+", default=[TrackerSettings().n_layers])
     parser.add_argument("--explore", type=float, default=TrackerSettings().explore)
+    parser.add_argument("--refine", type=int, default=TrackerSettings().refine_evaluations,
+                        help="evaluations of each frame's last refinement (0: none)")
     parser.add_argument("--clips", nargs="*", default=None)
     parser.add_argument("--level", type=int, default=TRACKING_LEVEL,
                         help="pyramid level of the tracking likelihood")
@@ -104,7 +106,8 @@ def main() -> None:
                 tracker = Tracker(model, subject.shape, likelihood,
                                   TrackerSettings(strategy=strategy, n_particles=n_particles,
                                                   n_layers=n_layers, seed=k,
-                                                  explore=args.explore))
+                                                  explore=args.explore,
+                                                  refine_evaluations=args.refine))
                 started = time.perf_counter()
                 result = tracker.track(session, subject.initial_state, progress=False)
                 per_frame = (time.perf_counter() - started) / session.n_frames

@@ -293,6 +293,10 @@ def _add_track(commands) -> None:
     track.add_argument("--level", type=int, default=TRACKING_LEVEL,
                        help=f"pyramid level of the likelihood ({TRACKING_LEVEL}; 3 is "
                             "faster, biased by ~20 mm)")
+    track.add_argument("--refine", type=int, default=defaults.refine_evaluations,
+                       help=f"likelihood evaluations of each frame's last refinement at "
+                            f"pyramid level {defaults.refine_level} "
+                            f"({defaults.refine_evaluations}; 0: none, faster)")
     track.add_argument("--frames", default=None, help="frames A:B to track (default all)")
     track.add_argument("--smooth", action="store_true",
                        help="smooth the motion offline at the end (the filtered one is kept)")
@@ -322,6 +326,10 @@ def _run_track(args) -> int:
     from pfmocap.tracking.init import read_subject
     from pfmocap.tracking.tracker import TrackState
 
+    if args.level < 0:
+        raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {args.level}")
+    if args.refine < 0:
+        raise InputError(f"--refine is a number of evaluations (0: none), got {args.refine}")
     session = load_session(args.session)
     frames = _session_frames(args.frames, session.n_frames)
     if args.subject:
@@ -332,9 +340,8 @@ def _run_track(args) -> int:
         subject = _initialise(args, session, model)
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
-                               self_intersection=args.self_intersection, floor=args.floor)
-    if args.level < 0:
-        raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {args.level}")
+                               self_intersection=args.self_intersection, floor=args.floor,
+                               refine_evaluations=args.refine)
     likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
     tracker = Tracker(model, subject.shape, likelihood, settings)
     start = subject.frame_states.get(frames[0], subject.initial_state)

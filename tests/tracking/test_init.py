@@ -156,7 +156,7 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      "--out", str(subject)]) == 0
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(result),
-                     "--quiet", "--floor"]) == 0
+                     "--quiet", "--floor", "--refine", "200"]) == 0
     capsys.readouterr()
     assert cli.main(["eval", str(result), str(session.path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -165,9 +165,10 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
     smoothed = tmp_path / "smoothed"
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(smoothed),
-                     "--quiet", "--floor", "--smooth"]) == 0
+                     "--quiet", "--floor", "--smooth", "--refine", "200"]) == 0
     raw, smooth = read_result(result), read_result(smoothed)
     assert raw.settings["tracker"]["floor"] is True
+    assert raw.settings["tracker"]["refine_evaluations"] == 200
     # the same run (same seed), then smoothed: the filtered means kept beside
     np.testing.assert_allclose(smooth.arrays["filtered_states"], raw.arrays["states"])
     assert not np.allclose(smooth.arrays["states"], raw.arrays["states"])
@@ -176,6 +177,10 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      str(result), "--quiet"]) == 1  # the result exists: refused
     assert "already exists" in capsys.readouterr().err
     assert not (tmp_path / "result.partial").exists()
+    assert cli.main(["track", str(session.path), "--subject", str(subject), "--refine", "-1",
+                     "--out", str(tmp_path / "refused"), "--quiet"]) == 1
+    assert "--refine is a number of evaluations" in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
 
 
 def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, capsys):

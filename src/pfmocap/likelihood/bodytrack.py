@@ -426,5 +426,5 @@ class BodytrackLikelihood:
         if threads > 1 and len(states) >= PARALLEL_FROM:
             _bodytrack_parallel(*arguments, threads)
         else:
-            _bodytrack_kernel(*arguments)
+            _bodytrack_kernel(*arguments, 0, len(states))  # omitted ones dispatch slowly
         return out

@@ -25,7 +25,7 @@ silhouette's bounding box, then counting area, coverage and contour 64 pixels at
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numba
@@ -39,7 +39,9 @@ from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_p
 from pfmocap.vision.observation import Observation
 from pfmocap.vision.raster import fill_quad_bits, rasterise_quads_numpy
 
-PARALLEL_FROM = 256  # particles: fewer are scored on one thread (threads cost more to wake)
+#: particles from which the scores are shared between threads: two threads score even
+#: two poses in 0.11 ms against one's 0.15 (01_01, level 1)
+PARALLEL_FROM = 2
 
 
 @dataclass(frozen=True)
@@ -403,6 +405,11 @@ class SilhouetteEdgeLikelihood:
         self._links = np.ascontiguousarray(links[~shared])  # quadrilaterals between
         self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
+    def at_level(self, level: int) -> SilhouetteEdgeLikelihood:
+        """The same likelihood (model, shape, ring chain, weights) at pyramid ``level``."""
+        return SilhouetteEdgeLikelihood(self.model, self.beta, self.cameras,
+                                        replace(self.settings, level=level), chain=self.chain)
+
     def maps(self, observation: Observation) -> LevelMaps:
         if observation.n_cameras != len(self.cameras):
             raise InputError(f"the observation has {observation.n_cameras} cameras, the "
@@ -424,5 +431,6 @@ class SilhouetteEdgeLikelihood:
         if threads > 1 and len(transforms) >= PARALLEL_FROM:
             _silhouette_edge_parallel(*arguments, threads)
         else:
-            _silhouette_edge_kernel(*arguments)
+            # first and last given: numba's dispatch of omitted arguments costs 0.25 ms a call
+            _silhouette_edge_kernel(*arguments, 0, len(transforms))
         return out

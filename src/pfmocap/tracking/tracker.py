@@ -29,6 +29,9 @@ default) one arm a frame is also searched among hull-consistent arms sticking ou
 the body and moved, in every particle, where that beats the current arm (counted as
 a recovery). With ``self_intersection``, poses that put a limb through the torso or
 one leg through the other are penalised (:mod:`pfmocap.tracking.collisions`).
+Each frame's search ends with a local refinement of the weighted mean on the
+likelihood at the finer ``refine_level`` (:mod:`pfmocap.tracking.refine`), and the
+whole cloud moves with it.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ from pfmocap.tracking.collisions import SelfIntersection
 from pfmocap.tracking.exploration import LimbExploration
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
+from pfmocap.tracking.refine import refine_pose
 from pfmocap.vision.observation import observe
 
 STRATEGIES = ("sir", "annealed", "hierarchical")
@@ -99,6 +103,12 @@ class TrackerSettings:
     #: move every particle's root by how far the masks' centroid moved since the last
     #: frame, before the motion model (tracking.centroids)
     follow_centroid: bool = True
+    #: likelihood evaluations of each frame's last refinement (0: none), at pyramid level
+    #: ``refine_level`` where the likelihood has levels, in steps of ``refine_step`` × the
+    #: motion model's σ (2-s clean: walk 020 23.3 → 14.9 mm, 01_01 27.6 → 19.1; design notes)
+    refine_evaluations: int = 3000
+    refine_level: int = 1
+    refine_step: float = 1.0
     seed: int = 0
 
 
@@ -178,6 +188,9 @@ class Tracker:
             raise InputError("the tracker needs at least 2 particles and 1 layer")
         if settings.coupling_layers < 0:
             raise InputError(f"coupling_layers must be 0 or more, got {settings.coupling_layers}")
+        if settings.refine_evaluations < 0 or settings.refine_step <= 0:
+            raise InputError(f"refine_evaluations must be 0 or more and refine_step positive, "
+                             f"got {settings.refine_evaluations} and {settings.refine_step}")
         self.model, self.beta, self.likelihood = model, model.check_shape(beta), likelihood
         self.settings = settings
         self.skeleton = model.skeleton_for(self.beta)
@@ -194,6 +207,10 @@ class Tracker:
                              f"{settings.explore}")
         self.exploration = LimbExploration(self.skeleton)
         self._cameras = getattr(likelihood, "cameras", None)  # for the masks' visual hull
+        #: the refinement's likelihood: this one at refine_level, where it has levels
+        at_level = getattr(likelihood, "at_level", None)
+        self.fine_likelihood = at_level(settings.refine_level) if at_level is not None \
+            else likelihood
         free = [block for joint, block in zip(self.skeleton.joints, self.skeleton.layout.slices,
                                               strict=True) if joint.kind == "free"]
         self._translation = slice(free[0].start, free[0].start + 3) if free else None
@@ -208,8 +225,9 @@ class Tracker:
         except InputError:  # masks in fewer than two cameras: the motion model alone
             return None
 
-    def _score(self, poses: np.ndarray, observation) -> np.ndarray:
-        ll = self.likelihood.log_likelihood(poses, observation)
+    def _score(self, poses: np.ndarray, observation, likelihood=None) -> np.ndarray:
+        ll = (self.likelihood if likelihood is None else likelihood).log_likelihood(
+            poses, observation)
         if self.collisions is not None:
             ll = ll + self.collisions.penalty(poses)
         return ll if self.floor is None else ll + self.floor.log_prior(poses)
@@ -269,7 +287,8 @@ class Tracker:
         if s.strategy == "sir":
             ll = log_likelihood(particles)
             weights = Weights.from_log(ll - ll.max(), where=f" at frame {observation.t}").W
-            return particles, weights, particles[int(np.argmax(ll))]
+            return self._refine(particles, weights, particles[int(np.argmax(ll))], motion,
+                                observation, rng)
         bounds = self._bounds(motion)
         sigma = np.zeros(motion.state_size)
         groups = [np.arange(d)] if s.strategy == "annealed" else self.groups
@@ -298,6 +317,26 @@ class Tracker:
             particles, weights = result.particles, result.weights
             if result.best_log_likelihood > best_ll:
                 best, best_ll = result.best, result.best_log_likelihood
+        return self._refine(particles, weights, best, motion, observation, rng)
+
+    def _refine(self, particles, weights, best, motion, observation, rng):
+        """The weighted mean refined on the finer likelihood; every particle moved by as
+        much, and the refined pose the best (its velocities, if any, the best's)."""
+        s = self.settings
+        if s.refine_evaluations == 0:
+            return particles, weights, best
+        d = self.skeleton.layout.size
+        layout = self.skeleton.layout
+        mean = weights @ particles[:, :d]
+        refined, _, _ = refine_pose(
+            lambda x: self._score(x, observation, self.fine_likelihood), mean,
+            s.refine_step * motion.sigma, layout.lower, layout.upper, s.refine_evaluations,
+            seed=int(rng.integers(1, 2 ** 31)))
+        particles = particles.copy()
+        particles[:, :d] = np.clip(particles[:, :d] + (refined - mean), layout.lower,
+                                   layout.upper)
+        best = best.copy()
+        best[:d] = refined
         return particles, weights, best
 
     def start(self, initial_state: np.ndarray, fps: float) -> TrackState:
