@@ -77,6 +77,8 @@ def test_the_tracker_refines_a_disturbed_pose_towards_the_truth(frame):
     truth = session.truth
     tracker = Tracker(model, truth["shape"], likelihood, TrackerSettings(seed=4))
     assert tracker.fine_likelihood.settings.level == 1
+    finer = Tracker(model, truth["shape"], likelihood.at_level(0))  # never coarser
+    assert finer.fine_likelihood.settings.level == 0
     motion = RandomWalk(tracker.skeleton, session.fps, 0.5)
     rng = np.random.default_rng(5)
     true_joints = tracker.skeleton.joint_positions(truth["states"][:1])

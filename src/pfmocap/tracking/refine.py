@@ -10,6 +10,7 @@ motion model's σ. The start is kept unless beaten.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -38,7 +39,9 @@ def refine_pose(score: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
         unit = np.asarray(strategy.ask())
         poses = np.clip(start + unit * steps, lower, upper)
         scores = score(poses)
-        strategy.tell(list(unit), list(-scores))
+        with warnings.catch_warnings():  # its check of the diagonal's update, now and then
+            warnings.filterwarnings("ignore", message="elements of z2")
+            strategy.tell(list(unit), list(-scores))
         k = int(np.argmax(scores))
         if scores[k] > best_score:
             best, best_score = poses[k], float(scores[k])

@@ -104,8 +104,9 @@ class TrackerSettings:
     #: frame, before the motion model (tracking.centroids)
     follow_centroid: bool = True
     #: likelihood evaluations of each frame's last refinement (0: none), at pyramid level
-    #: ``refine_level`` where the likelihood has levels, in steps of ``refine_step`` × the
-    #: motion model's σ (2-s clean: walk 020 23.3 → 14.9 mm, 01_01 27.6 → 19.1; design notes)
+    #: ``refine_level`` where the likelihood has levels (or the search's own, if finer),
+    #: in steps of ``refine_step`` × the motion model's σ (2-s clean: walk 020 23.3 → 14.9
+    #: mm, 01_01 27.6 → 19.1; design notes)
     refine_evaluations: int = 3000
     refine_level: int = 1
     refine_step: float = 1.0
@@ -207,10 +208,11 @@ class Tracker:
                              f"{settings.explore}")
         self.exploration = LimbExploration(self.skeleton)
         self._cameras = getattr(likelihood, "cameras", None)  # for the masks' visual hull
-        #: the refinement's likelihood: this one at refine_level, where it has levels
+        #: the refinement's likelihood: this one at refine_level where it has levels (never
+        #: coarser than the search's)
         at_level = getattr(likelihood, "at_level", None)
-        self.fine_likelihood = at_level(settings.refine_level) if at_level is not None \
-            else likelihood
+        self.fine_likelihood = likelihood if at_level is None else at_level(
+            min(settings.refine_level, likelihood.settings.level))
         free = [block for joint, block in zip(self.skeleton.joints, self.skeleton.layout.slices,
                                               strict=True) if joint.kind == "free"]
         self._translation = slice(free[0].start, free[0].start + 3) if free else None
