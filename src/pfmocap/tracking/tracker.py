@@ -327,8 +327,8 @@ class Tracker:
         s = self.settings
         if s.refine_evaluations == 0:
             return particles, weights, best
-        d = self.skeleton.layout.size
         layout = self.skeleton.layout
+        d = layout.size
         mean = weights @ particles[:, :d]
         refined, _, _ = refine_pose(
             lambda x: self._score(x, observation, self.fine_likelihood), mean,
