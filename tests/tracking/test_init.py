@@ -116,11 +116,11 @@ def test_initialisation_finds_the_subject(session, tmp_path):
     true_height = model.measurements(truth["shape"])["height"]
     mean_height = model.measurements(model.default_shape())["height"]  # 126 mm off
     error = abs(result.measurements["height"] - true_height)
-    assert error < 0.5 * abs(mean_height - true_height), error  # measured 41 mm
+    assert error < 0.5 * abs(mean_height - true_height), error  # measured 31 mm (41 unpolished)
     skeleton = model.skeleton_for(result.shape)
     joints = skeleton.joint_positions(result.initial_state[None])
     errors = motion_errors(joints, truth["positions"][:1], model.skeleton.joint_names)
-    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 59 mm
+    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 63 mm (59 unpolished)
     assert errors["per_joint_mm"]["pelvis"] < 80
     path = write_subject(result, tmp_path / "subject.json")
     again = read_subject(path)

@@ -20,9 +20,10 @@ Hierarchical, as the thesis describes:
    annealed under its prior N(0, I) with the pose fixed, alternating with pose
    refinement, over the chosen frames (the pose of the later ones starts from
    the first's);
-5. optionally (``polish``), the kept subject's shape and poses searched together on
-   the whole mesh at full resolution (:mod:`pfmocap.tracking.polish`), where the
-   rings' approximation no longer blurs the truth.
+5. for the pca model (``polish`` evaluations, 0 for none), the kept subject's shape and
+   poses searched together on the whole mesh at full resolution
+   (:mod:`pfmocap.tracking.polish`), where the rings' approximation no longer blurs the
+   truth.
 
 The whole search runs ``starts`` times from independent random streams (one search's
 outcome depends on its stream), and the subject whose poses score best — the
@@ -67,12 +68,11 @@ HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 SHAPE_PARTICLES, SHAPE_LAYERS = 40, 6  # the annealing of the shape components, each round
 SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its diffusion
 #: evaluations of the last polish of the kept subject, shape and pose together on the whole
-#: mesh (tracking.polish; ~8 ms each), 0: none. Over the 14 five-second benchmark sessions
-#: 2,000 brought heights from 17.5 / 12.8 mm off to 9.3 / 8.3 (clean / realistic), first
-#: poses 28.0 / 35.4 → 27.0 / 31.8 mm; tracked after 1,500, clean 27.4 → 26.2 mm but
-#: realistic 31.0 → 32.5 (131_01 51.8 → 59.9; 64.4 at 1,200), with initialisations up to
-#: 65 s, so off by default (design notes)
-POLISH = 0
+#: mesh (tracking.polish; ~8 ms each), 0: none. Over the 14 five-second benchmark sessions,
+#: with the tracker's refinement, 1,200 brought heights from 17 / 13 mm off to 10 / 11
+#: (clean / realistic) and tracking from 20.1 / 25.5 mm to 19.0 / 24.3 (worst clip 43.5 →
+#: 37.1), the initialisations taking 38–54 s (design notes)
+POLISH = 1200
 #: with a polish, a last round on the kept start's shape scored on its exact rings (a ring
 #: fit a candidate, ~5 s)
 EXACT_SHAPE_PARTICLES, EXACT_SHAPE_LAYERS = 20, 5
