@@ -123,3 +123,6 @@ def test_intrinsics_from_a_video(board_folders, exact_rig, board, tmp_path):
     assert result.intrinsic_detections["cam1"] >= 6
     assert abs(camera.K[0, 0] / exact_rig[0].K[0, 0] - 1) <= 0.01
     assert np.abs(camera.K[:2, 2] - exact_rig[0].K[:2, 2]).max() <= 3.0
+    fit = result.intrinsics["cam1"]
+    assert np.all(fit.sigma > 0) and np.all(fit.sigma[2:] < 3.0)
+    assert f"± {fit.sigma[2]:.1f}" in result.summary()

@@ -4,7 +4,7 @@ the views that reproject far worse than the others."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -21,12 +21,17 @@ DISTORTION_MODELS = {
     "rational": cv2.CALIB_RATIONAL_MODEL,                            # and k4, k5, k6
 }
 MIN_VIEWS = 3
+#: fewer views than this leave the principal point loosely held (OpenCV's and calib.io's
+#: advice: 10 or more, the board tilted and near the image's corners)
+ADVISED_VIEWS = 10
 
 
 @dataclass
 class IntrinsicCalibration:
     """One camera's intrinsics: ``K``, ``distortion``, the reprojection ``rms`` (px) over the
-    kept views, each view's RMS by frame, and the frames rejected as outliers."""
+    kept views, each view's RMS by frame, the frames rejected as outliers, and OpenCV's
+    standard deviations of fx, fy, cx, cy (px; from the fit's Jacobian, so a lower bound
+    where few views leave the parameters correlated)."""
 
     name: str
     size: tuple[int, int]
@@ -36,6 +41,7 @@ class IntrinsicCalibration:
     view_errors: dict[int, float]
     rejected: dict[int, float]
     n_detected: int
+    sigma: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
 
     @property
     def n_used(self) -> int:
@@ -80,8 +86,8 @@ def calibrate_intrinsics(detections: Mapping[int, Detection], board: Board,
         object_points = [points[usable[k].ids].astype(np.float32) for k in keys]
         image_points = [usable[k].corners.astype(np.float32) for k in keys]
         K0 = None if K_guess is None else np.array(K_guess, dtype=float)
-        rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(object_points, image_points, size, K0,
-                                                         None, flags=flags)
+        rms, K, dist, rvecs, tvecs, sigma, _, _ = cv2.calibrateCameraExtended(
+            object_points, image_points, size, K0, None, flags=flags)
         errors = _view_errors(object_points, image_points, K, dist, rvecs, tvecs)
         limit = (max(outlier_factor * float(np.median(errors)), 1.0)
                  if max_view_error is None else max_view_error)
@@ -94,4 +100,4 @@ def calibrate_intrinsics(detections: Mapping[int, Detection], board: Board,
     dist = dist[:8] if distortion == "rational" else dist[:5]
     return IntrinsicCalibration(name, tuple(int(v) for v in size), K, dist, float(rms),
                                 dict(zip(keys, errors.tolist(), strict=True)), rejected,
-                                len(detections))
+                                len(detections), np.asarray(sigma, dtype=float).reshape(-1)[:4])

@@ -12,7 +12,7 @@ import numpy as np
 
 from pfmocap.calibrate.boards import Board, Detection
 from pfmocap.calibrate.extrinsics import ExtrinsicCalibration, calibrate_extrinsics
-from pfmocap.calibrate.intrinsics import IntrinsicCalibration, calibrate_intrinsics
+from pfmocap.calibrate.intrinsics import ADVISED_VIEWS, IntrinsicCalibration, calibrate_intrinsics
 from pfmocap.calibrate.sources import Source, detect_board
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
@@ -38,8 +38,10 @@ class CalibrationResult:
         return {n: c.rms for n, c in self.intrinsics.items() if c is not None}
 
     def summary(self) -> str:
-        """A few lines per camera: boards found, focal length, principal point, RMS."""
+        """A few lines per camera: boards found, focal length, principal point (± OpenCV's
+        standard deviation), RMS; a caution where fewer views than advised were used."""
         lines = []
+        few = []
         for camera in self.rig:
             fit = self.intrinsics.get(camera.name)
             found = self.intrinsic_detections.get(camera.name)
@@ -47,13 +49,24 @@ class CalibrationResult:
             if fit is not None:
                 text += (f"intrinsics from {fit.n_used} of {found} boards found "
                          f"({len(fit.rejected)} rejected), RMS {fit.rms:.3f} px; ")
-            text += (f"f = {camera.K[0, 0]:.1f}, {camera.K[1, 1]:.1f} px, "
-                     f"c = {camera.K[0, 2]:.1f}, {camera.K[1, 2]:.1f} px")
+            text += f"f = {camera.K[0, 0]:.1f}, {camera.K[1, 1]:.1f} px, "
+            if fit is not None and np.all(np.isfinite(fit.sigma)):
+                text += (f"c = {camera.K[0, 2]:.1f} ± {fit.sigma[2]:.1f}, "
+                         f"{camera.K[1, 2]:.1f} ± {fit.sigma[3]:.1f} px")
+            else:
+                text += f"c = {camera.K[0, 2]:.1f}, {camera.K[1, 2]:.1f} px"
+            if fit is not None and fit.n_used < ADVISED_VIEWS:
+                few.append(camera.name)
             if self.extrinsics is not None:
                 text += (f"; pose from {self.extrinsics.n_views[camera.name]} views, "
                          f"RMS {self.extrinsics.rms[camera.name]:.3f} px; centre "
                          f"{np.array2string(camera.centre, precision=3)} m")
             lines.append(text)
+        if few:
+            lines.append(
+                f"caution: {', '.join(few)} used fewer than {ADVISED_VIEWS} board views; the "
+                f"principal point may be off by more than its ± says (add views with the "
+                f"board tilted, near the image's corners)")
         return "\n".join(lines)
 
     def write(self, path: str | os.PathLike) -> Path:
