@@ -8,7 +8,7 @@ from pfmocap import cli
 def test_a_short_demo_leaves_every_output(tmp_path, capsys):
     out = tmp_path / "demo"
     assert cli.main(["demo", "--out", str(out), "--seconds", "0.15", "--particles", "40",
-                     "--layers", "2"]) == 0
+                     "--layers", "2", "--starts", "1", "--polish", "0"]) == 0
     for name in ("session/session.toml", "session/truth.npz", "result/tracking.npz",
                  "result/subject.json", "exports/motion.bvh", "exports/motion.c3d",
                  "exports/motion.trc", "exports/motion.json", "exports/motion.glb",

@@ -252,6 +252,10 @@ def _add_demo(commands) -> None:
     demo.add_argument("--seconds", type=float, default=2.5, help="of the clip (2.5)")
     demo.add_argument("--particles", type=int, default=300)
     demo.add_argument("--layers", type=int, default=5)
+    demo.add_argument("--starts", type=int, default=None,
+                      help="the initialisation's independent searches (default: init's)")
+    demo.add_argument("--polish", type=int, default=None, metavar="N",
+                      help="the initialisation's last polish, evaluations (default: init's)")
     demo.add_argument("--overwrite", action="store_true")
     demo.set_defaults(handler=_run_demo)
 
@@ -260,7 +264,7 @@ def _run_demo(args) -> int:
     from pfmocap.demo import run_demo
 
     run_demo(args.out, seconds=args.seconds, particles=args.particles, layers=args.layers,
-             overwrite=args.overwrite)
+             overwrite=args.overwrite, starts=args.starts, polish=args.polish)
     return 0
 
 
@@ -456,11 +460,12 @@ def _session_frames(text: str, n_frames: int) -> range:
     return range(n_frames)[parse_frames(text)]
 
 
-def _initialise(args, session, model):
+def _initialise(args, session, model, first: int = 0):
+    """The subject, for ``init`` on its --frames, for ``track`` on the first tracked frame."""
     from pfmocap.tracking.init import initialise
 
-    frames = _session_frames(args.frames if args.command == "init" else "0:1",
-                             session.n_frames)
+    frames = (_session_frames(args.frames, session.n_frames) if args.command == "init"
+              else range(first, first + 1))
     from pfmocap.tracking.init import POLISH, STARTS
 
     starts = getattr(args, "starts", None)  # track initialises with the defaults
@@ -491,7 +496,12 @@ def _add_track(commands) -> None:
 
     track = commands.add_parser("track", help="track the subject through a session",
                                 description="Track the subject's motion with a particle "
-                                            "filter; without --subject, initialise first.")
+                                            "filter; without --subject, initialise first "
+                                            "(on the first tracked frame). A subject "
+                                            "initialised on other frames has its pose "
+                                            "found at the first tracked frame. Run again, "
+                                            "an interrupted track carries on where it "
+                                            "stopped, its subject kept.")
     track.add_argument("session")
     track.add_argument("--subject", help="subject.json from pfmocap init")
     track.add_argument("--strategy", default="hierarchical", choices=STRATEGIES)
@@ -525,19 +535,19 @@ CHECKPOINT_EVERY = 10  # frames between the checkpoints of pfmocap track
 
 
 def _run_track(args) -> int:
+    import hashlib
     import json
+    import shutil
     import time
     from dataclasses import asdict
     from pathlib import Path
-
-    import numpy as np
 
     from pfmocap.body import load_body_model
     from pfmocap.errors import InputError
     from pfmocap.io.results import write_result
     from pfmocap.io.session import load_session
     from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
-    from pfmocap.tracking.init import read_subject
+    from pfmocap.tracking.init import find_pose, read_subject, write_subject
     from pfmocap.tracking.tracker import TrackState
 
     if args.level < 0:
@@ -546,38 +556,55 @@ def _run_track(args) -> int:
         raise InputError(f"--refine is a number of evaluations (0: none), got {args.refine}")
     session = load_session(args.session)
     frames = _session_frames(args.frames, session.n_frames)
-    if args.subject:
-        subject = read_subject(args.subject)
-        model = load_body_model(subject.model)
-    else:
-        model = load_body_model("pca")
-        subject = _initialise(args, session, model)
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
                                self_intersection=args.self_intersection, floor=args.floor,
                                refine_evaluations=args.refine)
-    likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
-    tracker = Tracker(model, subject.shape, likelihood, settings)
-    start = subject.frame_states.get(frames[0], subject.initial_state)
-    # checkpoints beside the result: an interrupted run carries on when run again
     out = Path(args.out)
-    partial = out.with_name(out.name + ".partial")
-    checkpoint, fingerprint_file = partial / "checkpoint.npz", partial / "run.json"
-    fingerprint = json.dumps({"session": str(Path(args.session).resolve()),
-                              "frames": [frames.start, frames.stop],
-                              "settings": asdict(settings), "level": args.level,
-                              "shape": np.round(subject.shape, 9).tolist(),
-                              "start": np.round(start, 9).tolist()}, sort_keys=True)
     if out.exists() and not args.overwrite:
         raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
+    # the work in progress beside the result: the subject and its start, and checkpoints,
+    # so that an interrupted run carries on when run again, initialisation included
+    partial = out.with_name(out.name + ".partial")
+    checkpoint, inputs_file = partial / "checkpoint.npz", partial / "run.json"
+    kept_subject = partial / "subject.json"
+    subject_source = (hashlib.sha256(Path(args.subject).read_bytes()).hexdigest()
+                      if args.subject and Path(args.subject).is_file() else args.subject)
+    inputs = json.dumps({"session": str(Path(args.session).resolve()),
+                         "frames": [frames.start, frames.stop],
+                         "settings": asdict(settings), "level": args.level,
+                         "subject": subject_source}, sort_keys=True)
+    carried_on = (inputs_file.is_file() and inputs_file.read_text() == inputs
+                  and kept_subject.is_file())
+    if carried_on:
+        subject = read_subject(kept_subject)
+        model = load_body_model(subject.model)
+        start = subject.frame_states[frames[0]]
+    else:
+        if args.subject:
+            subject = read_subject(args.subject)
+            model = load_body_model(subject.model)
+        else:
+            model = load_body_model("pca")
+            subject = _initialise(args, session, model, frames[0])
+        start = subject.frame_states.get(frames[0])
+        if start is None:
+            known = ", ".join(str(t) for t in sorted(subject.frame_states)) or "unknown"
+            print(f"the subject was initialised on frame {known}, not {frames[0]}: finding "
+                  f"its pose at frame {frames[0]} (shape kept)", flush=True)
+            start = find_pose(session, model, subject.shape, frames[0], seed=args.seed)
+            subject.frame_states[frames[0]] = start
+        if partial.exists():
+            shutil.rmtree(partial)
+        partial.mkdir(parents=True)
+        write_subject(subject, kept_subject)
+        inputs_file.write_text(inputs)
+    likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
+    tracker = Tracker(model, subject.shape, likelihood, settings)
     resume = None
-    if checkpoint.is_file() and fingerprint_file.is_file() \
-            and fingerprint_file.read_text() == fingerprint:
+    if carried_on and checkpoint.is_file():
         resume = TrackState.load(checkpoint)
         print(f"resuming after frame {resume.done} of {len(frames)} ({checkpoint})")
-    else:
-        partial.mkdir(parents=True, exist_ok=True)
-        fingerprint_file.write_text(fingerprint)
 
     def save(state):
         if state.done % CHECKPOINT_EVERY == 0 and state.done < len(frames):

@@ -18,8 +18,10 @@ CLIP = "131_01.bvh"
 
 
 def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles: int = 300,
-             layers: int = 5, overwrite: bool = False) -> dict:
-    """Run every step into ``out`` and return the summary (also printed)."""
+             layers: int = 5, overwrite: bool = False, starts: int | None = None,
+             polish: int | None = None) -> dict:
+    """Run every step into ``out`` and return the summary (also printed); ``starts`` and
+    ``polish`` of the initialisation default to :mod:`pfmocap.tracking.init`'s."""
     import shutil
 
     from pfmocap.body import load_body_model
@@ -30,7 +32,7 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     from pfmocap.io.session import load_session
     from pfmocap.synth.generate import synthesise
     from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
-    from pfmocap.tracking.init import initialise, write_subject
+    from pfmocap.tracking.init import POLISH, STARTS, initialise, write_subject
 
     out = Path(out)
     if out.exists():
@@ -47,7 +49,9 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
                                           noise="realistic", progress=True))
     model = load_body_model("pca")
     print("2/6 initialising the subject from the session alone …", flush=True)
-    subject = initialise(session, model, frames=[0], progress=False)
+    subject = initialise(session, model, frames=[0], progress=False,
+                         starts=STARTS if starts is None else starts,
+                         polish=POLISH if polish is None else polish)
     print("3/6 tracking …", flush=True)
     likelihood = tracking_likelihood(model, subject.shape, session.cameras)
     settings = TrackerSettings(strategy="hierarchical", n_particles=particles, n_layers=layers)

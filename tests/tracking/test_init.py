@@ -15,6 +15,7 @@ from pfmocap.io.results import read_result
 from pfmocap.io.session import load_session
 from pfmocap.tracking.init import (
     facing_alike,
+    find_pose,
     heading_dof,
     hull_top,
     initialise,
@@ -153,7 +154,7 @@ def test_the_best_scoring_start_is_kept(session, monkeypatch):
 def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
     subject, result = tmp_path / "subject.json", tmp_path / "result"
     assert cli.main(["init", str(session.path), "--particles", "60", "--layers", "3",
-                     "--out", str(subject)]) == 0
+                     "--starts", "1", "--polish", "0", "--out", str(subject)]) == 0
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(result),
                      "--quiet", "--floor", "--refine", "200"]) == 0
@@ -184,13 +185,24 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
 
 
 def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, capsys):
+    """Without --subject: the interrupted run's subject is kept beside its checkpoints, so
+    running it again initialises nothing and ends where an uninterrupted run does."""
+    from pfmocap.tracking import init as init_module
     from pfmocap.tracking import tracker as tracker_module
 
-    subject, result = tmp_path / "subject.json", tmp_path / "result"
-    assert cli.main(["init", str(session.path), "--particles", "40", "--layers", "2",
-                     "--polish", "0", "--out", str(subject)]) == 0
-    arguments = ["track", str(session.path), "--subject", str(subject), "--frames", "0:6",
-                 "--particles", "40", "--layers", "2", "--out", str(result), "--quiet"]
+    monkeypatch.setattr(init_module, "STARTS", 1)
+    monkeypatch.setattr(init_module, "POLISH", 0)
+    initialised = {"n": 0}
+    original_initialise = init_module.initialise
+
+    def counted_initialise(*args, **kwargs):
+        initialised["n"] += 1
+        return original_initialise(*args, **kwargs)
+
+    monkeypatch.setattr(init_module, "initialise", counted_initialise)
+    result, whole = tmp_path / "result", tmp_path / "whole"
+    arguments = ["track", str(session.path), "--frames", "0:6", "--particles", "40",
+                 "--layers", "2", "--quiet"]
     monkeypatch.setattr(cli, "CHECKPOINT_EVERY", 2)
     original = tracker_module.Tracker._search
     calls = {"n": 0}
@@ -203,13 +215,52 @@ def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, ca
 
     monkeypatch.setattr(tracker_module.Tracker, "_search", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        cli.main(arguments)
+        cli.main(arguments + ["--out", str(result)])
     assert (tmp_path / "result.partial" / "checkpoint.npz").is_file() and not result.exists()
+    assert (tmp_path / "result.partial" / "subject.json").is_file()
     monkeypatch.setattr(tracker_module.Tracker, "_search", original)
     capsys.readouterr()
-    assert cli.main(arguments) == 0
+    assert cli.main(arguments + ["--out", str(result)]) == 0
     assert "resuming after frame 4 of 6" in capsys.readouterr().out
+    assert initialised["n"] == 1  # the resumed run reused the subject
     assert result.is_dir() and not (tmp_path / "result.partial").exists()
+    assert cli.main(arguments + ["--out", str(whole)]) == 0
+    np.testing.assert_array_equal(read_result(result).arrays["states"],
+                                  read_result(whole).arrays["states"])
+    # other settings are another run: its partial work is not mistaken for this one's
+    with pytest.raises(KeyboardInterrupt):
+        monkeypatch.setattr(tracker_module.Tracker, "_search", interrupted)
+        calls["n"] = 0
+        cli.main(arguments + ["--out", str(tmp_path / "other")])
+    monkeypatch.setattr(tracker_module.Tracker, "_search", original)
+    capsys.readouterr()
+    assert cli.main(arguments[:-1] + ["--seed", "1", "--quiet", "--out",
+                                      str(tmp_path / "other")]) == 0
+    assert "resuming" not in capsys.readouterr().out
+
+
+def test_a_track_from_another_frame_finds_the_pose_there(session, tmp_path, capsys):
+    """A subject initialised on frame 0 does not silently start a track at frame 4 from
+    frame 0's pose: the pose is found at frame 4 with the subject's shape."""
+    model = load_body_model("pca")
+    truth = session.truth
+    shape = truth["shape"][:model.n_shape]
+    state = find_pose(session, model, shape, 4, n_particles=120, n_layers=5)
+    joints = model.skeleton_for(shape).joint_positions(state[None])
+    error = motion_errors(joints, truth["positions"][4:5], model.skeleton.joint_names)
+    assert error["mpjpe_mm"] < 60, error["mpjpe_mm"]
+    subject = tmp_path / "subject.json"
+    assert cli.main(["init", str(session.path), "--particles", "40", "--layers", "2",
+                     "--starts", "1", "--polish", "0", "--out", str(subject)]) == 0
+    assert list(read_subject(subject).frame_states) == [0]
+    capsys.readouterr()
+    assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames",
+                     "4:6", "--particles", "40", "--layers", "2", "--refine", "0",
+                     "--quiet", "--out", str(tmp_path / "result")]) == 0
+    assert "initialised on frame 0, not 4: finding its pose at frame 4" \
+        in capsys.readouterr().out
+    kept = read_result(tmp_path / "result").settings["subject"]["frame_states"]
+    assert set(kept) == {"0", "4"}
 
 
 def test_the_starts_are_compared_at_full_resolution(session):

@@ -396,58 +396,17 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
 
     first = frames[0]
     likelihood = likelihood_for(beta)
-    skeleton = likelihood.skeleton
-    state = neutral_state(skeleton)
-    heading = heading_dof(skeleton)
-    rest_joints = skeleton.joint_positions(state[None])[0]
-    state[0:2] += centre[:2] - rest_joints[0, :2]
-    state[2] += ANKLE_HEIGHT - rest_joints[:, 2].min()  # standing: the lowest joint ~ ankle
+    state = standing_at(likelihood.skeleton, centre)
     report("located the subject by its masks")
-
-    def searcher(like, observation, n: int, layers: int) -> LocalSearch:
-        return _searcher(like, observation, rng, n, layers)
 
     def fit_pose(like, observation, state) -> np.ndarray:
         return refine_pose(like, observation, state, rng, n_particles, n_layers)
 
-    def search_pose(like, observation, state) -> list[tuple[float, np.ndarray]]:
-        """Candidate first poses (log-likelihood, state), the best first."""
-        search = searcher(like, observation, n_particles, n_layers)
-        torso = skeleton.dof_indices(TORSO)
-        # 2. heading: a grid all round, the position and torso searched briefly at each
-        brief = searcher(like, observation, max(n_particles // 2, 50), max(n_layers - 3, 3))
-        spread = _spread(torso, 0.1, 0.05, 0.2)
-        spread[torso == heading] = 0.3
-        scored = []
-        for turn in np.linspace(-np.pi, np.pi, HEADINGS, endpoint=False):
-            start = state.copy()
-            start[heading] = turn
-            found = brief.run(start, torso, spread)
-            scored.append((float(standing_score(like, found[None], observation)[0]), found))
-        scored.sort(key=lambda item: -item[0])
-        # the best few headings, and the best one's opposite (silhouettes hardly tell
-        # front from back), each carried through the limbs' search
-        candidates = [found for _, found in scored[:HEADING_CANDIDATES]]
-        candidates.append(turned_round(skeleton, candidates[0], heading))
-        results = []
-        for candidate in candidates:
-            candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
-            candidate = _fit_limbs(search, candidate, coarse=True)
-            value = float(standing_score(like, candidate[None], observation)[0])
-            results.append((value, candidate))
-        results.sort(key=lambda item: -item[0])
-        return results
-
-    found = search_pose(likelihood, observations[first], state)
-    # the best, and the best facing the other way, refined at the finer level: front and
-    # back that the coarse level hardly tells apart
-    rivals = [found[0][1]] + [s for _, s in found[1:]
-                              if not facing_alike(skeleton, s, found[0][1])][:1]
-    likelihood = likelihood_for(beta, refine_level)
-    refined = [fit_pose(likelihood, observations[first], s) for s in rivals]
-    scores = standing_score(likelihood, np.stack(refined), observations[first])
-    states = {first: refined[int(np.argmax(scores))]}
-    report(f"found the first pose ({len(rivals)} facings compared)")
+    fine = likelihood_for(beta, refine_level)
+    first_state, n_rivals = _first_pose(likelihood, fine, observations[first], state, rng,
+                                        n_particles, n_layers)
+    likelihood, states = fine, {first: first_state}
+    report(f"found the first pose ({n_rivals} facings compared)")
     seen = mask_heights(session, observations[first], centre) \
         if height is not None and hull is None else {}
 
@@ -474,7 +433,6 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
             stature = model.measurements(beta)["height"]
             beta = shape_for_height(model, stature * (1.0 + excess / posed_top))
             likelihood = likelihood_for(beta, refine_level)
-            skeleton = likelihood.skeleton
             states[first] = fit_pose(likelihood, observations[first], states[first])
             report(f"height {model.measurements(beta)['height']:.3f} m for the posture found "
                    f"(the masks' tops were {1000 * excess:+.0f} mm from the model's)")
@@ -510,6 +468,80 @@ def _initialise_once(session, model, frames: list[int], observations: dict, ring
                           rings.n_components if estimate_shape else 0)
     return (InitialisationResult(model.name, beta, model.measurements(beta), states[first],
                                  states), total)
+
+
+def standing_at(skeleton, centre: np.ndarray) -> np.ndarray:
+    """The neutral pose standing on the floor, its pelvis above ``centre``."""
+    state = neutral_state(skeleton)
+    rest_joints = skeleton.joint_positions(state[None])[0]
+    state[0:2] += centre[:2] - rest_joints[0, :2]
+    state[2] += ANKLE_HEIGHT - rest_joints[:, 2].min()  # standing: the lowest joint ~ ankle
+    return state
+
+
+def _candidate_poses(likelihood, observation, state: np.ndarray, rng, n_particles: int,
+                     n_layers: int) -> list[tuple[float, np.ndarray]]:
+    """Candidate poses (score, state) from ``state`` standing where the subject is, the
+    best first: headings all round with the torso, the best few and the best's opposite
+    each carried through the limbs' search (silhouettes hardly tell front from back)."""
+    skeleton = likelihood.skeleton
+    heading = heading_dof(skeleton)
+    search = _searcher(likelihood, observation, rng, n_particles, n_layers)
+    torso = skeleton.dof_indices(TORSO)
+    brief = _searcher(likelihood, observation, rng, max(n_particles // 2, 50),
+                      max(n_layers - 3, 3))
+    spread = _spread(torso, 0.1, 0.05, 0.2)
+    spread[torso == heading] = 0.3
+    scored = []
+    for turn in np.linspace(-np.pi, np.pi, HEADINGS, endpoint=False):
+        start = state.copy()
+        start[heading] = turn
+        found = brief.run(start, torso, spread)
+        scored.append((float(standing_score(likelihood, found[None], observation)[0]), found))
+    scored.sort(key=lambda item: -item[0])
+    candidates = [found for _, found in scored[:HEADING_CANDIDATES]]
+    candidates.append(turned_round(skeleton, candidates[0], heading))
+    results = []
+    for candidate in candidates:
+        candidate = search.run(candidate, torso, _spread(torso, 0.03, 0.05, 0.1))
+        candidate = _fit_limbs(search, candidate, coarse=True)
+        value = float(standing_score(likelihood, candidate[None], observation)[0])
+        results.append((value, candidate))
+    results.sort(key=lambda item: -item[0])
+    return results
+
+
+def _first_pose(coarse, fine, observation, state: np.ndarray, rng, n_particles: int,
+                n_layers: int) -> tuple[np.ndarray, int]:
+    """A frame's pose from ``state`` (standing where the subject is): candidates searched on
+    the ``coarse`` likelihood, the best and the best facing the other way refined on the
+    ``fine`` one (front and back the coarse level hardly tells apart), the better kept;
+    and how many facings were compared."""
+    skeleton = coarse.skeleton
+    found = _candidate_poses(coarse, observation, state, rng, n_particles, n_layers)
+    rivals = [found[0][1]] + [s for _, s in found[1:]
+                              if not facing_alike(skeleton, s, found[0][1])][:1]
+    refined = [refine_pose(fine, observation, s, rng, n_particles, n_layers) for s in rivals]
+    scores = standing_score(fine, np.stack(refined), observation)
+    return refined[int(np.argmax(scores))], len(rivals)
+
+
+def find_pose(session, model, shape: np.ndarray, frame: int, n_particles: int = 300,
+              n_layers: int = 8, seed: int = 0, search_level: int = SEARCH_LEVEL,
+              refine_level: int = REFINE_LEVEL) -> np.ndarray:
+    """The subject's pose at ``frame`` for a known ``shape``: the initialiser's search of a
+    first pose (where the masks put the subject, headings all round, the limbs), without
+    measuring or fitting the shape. For starting a track at a frame the subject was not
+    initialised on."""
+    observation = observe(session, frame)
+    if not any(mask is not None and mask.any() for mask in observation.masks):
+        raise InputError(f"frame {frame} of {session.path}: every mask is empty, so there is "
+                         f"no subject to find")
+    rng = np.random.default_rng(seed)
+    coarse = tracking_likelihood(model, shape, session.cameras, search_level)
+    fine = tracking_likelihood(model, shape, session.cameras, refine_level)
+    state = standing_at(coarse.skeleton, triangulate_mask_centres(session, observation))
+    return _first_pose(coarse, fine, observation, state, rng, n_particles, n_layers)[0]
 
 
 def _searcher(likelihood, observation, rng, n_particles: int, n_layers: int) -> LocalSearch:
