@@ -7,6 +7,8 @@ from __future__ import annotations
 import base64
 import html
 import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,31 @@ from pfmocap.io.files import atomic_output
 
 def _data_uri(path: Path) -> str:
     return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+@dataclass
+class Section:
+    """A part of the page: a heading, a table (its header and rows), pictures and notes."""
+
+    title: str
+    header: list[str] = field(default_factory=list)
+    rows: list[list] = field(default_factory=list)
+    pictures: list[Path] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def to_html(self) -> str:
+        head = "".join(f"<th>{html.escape(str(h))}</th>" for h in self.header)
+        body = "\n".join("<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in row)
+                         + "</tr>" for row in self.rows)
+        table = f"<table><tr>{head}</tr>\n{body}</table>" if self.rows else ""
+        notes = "".join(f"<p>{html.escape(n)}</p>" for n in self.notes)
+        return f"<h2>{html.escape(self.title)}</h2>{table}{notes}{_figures(self.pictures)}"
+
+
+def _figures(pictures: Sequence[Path]) -> str:
+    return "\n".join(f'<figure><img src="{_data_uri(p)}" alt="{html.escape(p.name)}">'
+                     f"<figcaption>{html.escape(p.name)}</figcaption></figure>"
+                     for p in pictures)
 
 
 def motion_figure(joints: np.ndarray, parents: np.ndarray, fps: float, truth=None):
@@ -70,13 +97,12 @@ def motion_figure(joints: np.ndarray, parents: np.ndarray, fps: float, truth=Non
 
 
 def write_report(path: str | os.PathLike, title: str, summary: dict, pictures: list[Path],
-                 figure) -> Path:
-    """Write the page: a summary table, the pictures (embedded), the 3D figure."""
+                 figure, sections: Sequence[Section] = ()) -> Path:
+    """Write the page: a summary table, ``sections``, the 3D figure, the pictures (all
+    embedded)."""
     rows = "\n".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(str(v))}</td></tr>"
                      for k, v in summary.items())
-    images = "\n".join(f'<figure><img src="{_data_uri(p)}" alt="{html.escape(p.name)}">'
-                       f"<figcaption>{html.escape(p.name)}</figcaption></figure>"
-                       for p in pictures)
+    parts = "\n".join(section.to_html() for section in sections)
     view = figure.to_html(full_html=False, include_plotlyjs=True, div_id="motion",
                           auto_play=False)
     page = f"""<!DOCTYPE html>
@@ -88,11 +114,36 @@ th {{ background: #eee; }} img {{ max-width: 100%; }} figure {{ margin: 1em 0; }
 </style></head><body>
 <h1>{html.escape(title)}</h1>
 <h2>Summary</h2><table>{rows}</table>
+{parts}
 <h2>Motion</h2>{view}
-<h2>Pictures</h2>{images}
+<h2>Pictures</h2>{_figures(pictures)}
 </body></html>
 """
     path = Path(path)
     with atomic_output(path) as temporary:
         temporary.write_text(page, encoding="utf-8")
     return path
+
+
+def iou_section(figures: dict, plot: Path | None = None) -> Section:
+    """The mask agreement part of the page from :func:`pfmocap.checks.iou_figures`: a row a
+    camera (the left-out one marked as the cross-view figure), the overall row, the plot."""
+    left_out = figures["left_out_camera"]
+
+    def cells(summary: dict) -> list:
+        if summary["frames"] == 0:
+            return ["–", "–", "–", "0", "0"]
+        return [f"{summary['mean']:.3f}", f"{summary['median']:.3f}", f"{summary['min']:.3f}",
+                str(summary["frames_below"]), str(summary["frames"])]
+
+    rows = [[camera, "left out: cross-view" if camera == left_out else "tracked",
+             *cells(summary)] for camera, summary in figures["per_camera"].items()]
+    rows.append(["all tracked" if left_out else "all", "", *cells(figures["overall"])])
+    rows += [[camera, "tracked without it: cross-view", *cells(summary)]
+             for camera, summary in (figures["cross_view"] or {}).items() if camera != left_out]
+    return Section("Mask agreement (no truth needed)",
+                   ["camera", "role", "mean IoU", "median", "min",
+                    f"frames < {figures['threshold']:g}", "frames measured"], rows,
+                   [plot] if plot is not None else [],
+                   ["The tracked body's silhouette in each camera against the session's "
+                    "mask, intersection over union per frame."] + figures["notes"])

@@ -1,0 +1,262 @@
+"""Checks of a result against the session's own pictures, with no ground truth.
+
+* Mask agreement: the tracked body (the result's shape and states, the whole mesh) drawn
+  into every camera by the project's rasteriser (:func:`pfmocap.vision.raster.rasterise`)
+  and compared with the session's foreground mask: intersection over union per camera
+  and frame, summarised per camera (mean, median, min, frames under :data:`IOU_LOW`).
+  A frame whose mask is empty or missing has no IoU (NaN) and is named in the notes.
+* Cross-view (leave one camera out): a result tracked without a camera
+  (``pfmocap track --leave-out CAM``, recorded as ``left_out_camera`` in its settings)
+  is checked in that camera, which the tracker never saw; :func:`cross_view_track`
+  tracks a result's frames again without a given camera, with the result's own
+  settings and subject.
+* Keypoint reprojection: :func:`keypoint_reprojection` is the hook for the 2D
+  keypoints of ``SESSION/keypoints.npz``; it returns None when the session has none.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.vision.raster import intersection_over_union, rasterise
+
+#: an IoU under this in a frame is counted as a poor fit of that camera's mask
+IOU_LOW = 0.5
+#: the 2D keypoints of a session, when it has them
+KEYPOINTS_FILE = "keypoints.npz"
+
+
+@dataclass
+class MaskAgreement:
+    """IoU (T, C) of the tracked silhouette with the session's masks, NaN where a mask is
+    missing or empty, for session frames ``frames`` and cameras ``cameras``."""
+
+    frames: np.ndarray
+    cameras: list[str]
+    iou: np.ndarray
+    empty: dict[str, list[int]] = field(default_factory=dict)
+    missing: dict[str, list[int]] = field(default_factory=dict)
+
+    def column(self, camera: str) -> np.ndarray:
+        """The IoU per frame of one camera (NaN where it has no mask to compare with)."""
+        if camera not in self.cameras:
+            raise InputError(f"no IoU for camera {camera!r}; checked {self.cameras}")
+        return self.iou[:, self.cameras.index(camera)]
+
+    def camera_summary(self, camera: str) -> dict:
+        """Mean, median and min IoU of one camera over its frames with a mask, how many
+        frames that is, and how many of them are under :data:`IOU_LOW`."""
+        return _summary(self.column(camera))
+
+    def overall(self, cameras: list[str] | None = None) -> dict:
+        """:meth:`camera_summary` over every frame of ``cameras`` (default all) together."""
+        chosen = self.cameras if cameras is None else cameras
+        return _summary(np.concatenate([self.column(c) for c in chosen]))
+
+    def notes(self) -> list[str]:
+        """Where no IoU could be measured, camera by camera, in words."""
+        out = []
+        for camera in self.cameras:
+            for what, frames in (("empty", self.empty.get(camera, [])),
+                                 ("missing", self.missing.get(camera, []))):
+                if frames:
+                    shown = ", ".join(str(t) for t in frames[:8]) + (" …" if len(frames) > 8
+                                                                     else "")
+                    out.append(f"{camera}: mask {what} in {len(frames)} of {len(self.frames)} "
+                               f"frames ({shown}): no IoU there")
+        return out
+
+
+def _summary(values: np.ndarray) -> dict:
+    measured = values[np.isfinite(values)]
+    if measured.size == 0:
+        return {"frames": 0, "mean": None, "median": None, "min": None, "frames_below": 0}
+    return {"frames": int(measured.size), "mean": float(measured.mean()),
+            "median": float(np.median(measured)), "min": float(measured.min()),
+            "frames_below": int((measured < IOU_LOW).sum())}
+
+
+def mask_agreement(session, model, shape: np.ndarray, states: np.ndarray, frames,
+                   cameras: list[str] | None = None) -> MaskAgreement:
+    """IoU of body ``model`` with ``shape`` at ``states`` (T, D) — session frames
+    ``frames`` (T,) — against the session's masks in ``cameras`` (names; default all)."""
+    if not session.has_masks:
+        raise InputError(f"{session.path}: the session has no masks/ to check the result "
+                         f"against (make them with `pfmocap masks {session.path}`)")
+    frames = np.asarray(frames, dtype=int)
+    states = np.atleast_2d(np.asarray(states, dtype=float))
+    if len(states) != len(frames):
+        raise InputError(f"{len(states)} states for {len(frames)} frames")
+    names = list(session.cameras.names if cameras is None else cameras)
+    rig = [session.cameras[name] for name in names]  # an unknown name raises, naming it
+    iou = np.full((len(frames), len(names)), np.nan)
+    empty: dict[str, list[int]] = {name: [] for name in names}
+    missing: dict[str, list[int]] = {name: [] for name in names}
+    for k, t in enumerate(frames):
+        vertices = model.vertices(shape, states[k:k + 1])[0]
+        for c, camera in enumerate(rig):
+            mask = session.mask(int(t), camera.name)
+            if mask is None:
+                missing[camera.name].append(int(t))
+                continue
+            width, height = camera.size
+            if mask.shape != (height, width):
+                raise InputError(f"{session.path}: the mask of camera {camera.name!r} at frame "
+                                 f"{t} is {mask.shape[1]}×{mask.shape[0]} px, the camera "
+                                 f"{width}×{height}")
+            if not mask.any():
+                empty[camera.name].append(int(t))
+                continue
+            silhouette = rasterise(camera.project(vertices), model.faces, camera.size)
+            iou[k, c] = intersection_over_union(silhouette, mask)
+    return MaskAgreement(frames, names, iou, empty, missing)
+
+
+def result_agreement(saved, session, cameras: list[str] | None = None) -> MaskAgreement:
+    """:func:`mask_agreement` of a saved result (:func:`pfmocap.io.results.read_result`)."""
+    from pfmocap.body import load_body_model
+
+    model = load_body_model(str(saved.arrays["model"]))
+    frames = saved.arrays["frames"]
+    if len(frames) and int(frames.max()) >= session.n_frames:
+        raise InputError(f"{saved.path} has frames up to {int(frames.max())}, beyond the "
+                         f"{session.n_frames} of {session.path}")
+    return mask_agreement(session, model, saved.arrays["shape"], saved.arrays["states"],
+                          frames, cameras)
+
+
+def left_out_camera(saved) -> str | None:
+    """The camera a result was tracked without (``pfmocap track --leave-out``), or None."""
+    camera = saved.settings.get("left_out_camera")
+    return None if camera is None else str(camera)
+
+
+def session_without(session, camera: str):
+    """The session with ``camera`` left out: the tracker sees only the others."""
+    if camera not in session.cameras.names:
+        raise InputError(f"{session.path}: no camera named {camera!r} to leave out; the "
+                         f"session has {session.cameras.names}")
+    if len(session.cameras) < 2:
+        raise InputError(f"{session.path}: one camera only, none left to track with "
+                         f"without {camera!r}")
+    from pfmocap.geometry.camera import CameraRig
+
+    kept = [c for c in session.cameras if c.name != camera]
+    others = dataclasses.replace(
+        session, cameras=CameraRig(kept),
+        frames_by_camera={k: v for k, v in session.frames_by_camera.items() if k != camera},
+        masks_by_camera={k: v for k, v in session.masks_by_camera.items() if k != camera},
+        backgrounds={k: v for k, v in session.backgrounds.items() if k != camera})
+    if hasattr(others, "forget_keypoints"):  # read again for the cameras kept
+        others.forget_keypoints()
+    return others
+
+
+def cross_view_track(saved, session, camera: str, progress: bool = False) -> np.ndarray:
+    """The states (T, D) of the result's frames tracked again without ``camera``: the
+    result's tracker settings, likelihood level and subject (shape and start pose, as
+    found with every camera), smoothed if the result was. Costs one track."""
+    from pfmocap.body import load_body_model
+    from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
+
+    settings = saved.settings
+    subject = settings.get("subject")
+    if not subject or "tracker" not in settings:
+        raise InputError(f"{saved.path}/settings.json records no subject or tracker settings "
+                         f"to track again with")
+    frames = [int(t) for t in saved.arrays["frames"]]
+    start = subject.get("frame_states", {}).get(str(frames[0]))
+    start = np.asarray(subject["initial_state"] if start is None else start, dtype=float)
+    known = {f.name for f in dataclasses.fields(TrackerSettings)}
+    tracker_settings = TrackerSettings(**{k: v for k, v in settings["tracker"].items()
+                                          if k in known})
+    model = load_body_model(str(saved.arrays["model"]))
+    shape = saved.arrays["shape"]
+    others = session_without(session, camera)
+    level = settings.get("likelihood", {}).get("level")
+    likelihood = (tracking_likelihood(model, shape, others.cameras) if level is None
+                  else tracking_likelihood(model, shape, others.cameras, int(level)))
+    tracker = Tracker(model, shape, likelihood, tracker_settings)
+    result = tracker.track(others, start, range(frames[0], frames[-1] + 1), progress=progress)
+    if "filtered_states" in saved.arrays:
+        from pfmocap.tracking.smoothing import smooth_result
+
+        result = smooth_result(result, tracker.skeleton, session.fps)
+    by_frame = dict(zip(result.frames.tolist(), result.states, strict=True))
+    return np.array([by_frame[t] for t in frames])
+
+
+def cross_view(saved, session, progress: bool = True) -> dict[str, dict]:
+    """For each camera of the session, the IoU summary in it of the result's frames
+    tracked again without it (:func:`cross_view_track`): as many tracks as cameras."""
+    from pfmocap.body import load_body_model
+
+    model = load_body_model(str(saved.arrays["model"]))
+    frames = saved.arrays["frames"]
+    summaries = {}
+    for k, camera in enumerate(session.cameras.names):
+        if progress:
+            print(f"cross-view {k + 1} of {len(session.cameras)}: tracking {len(frames)} "
+                  f"frames without {camera}", file=sys.stderr, flush=True)
+        states = cross_view_track(saved, session, camera, progress=progress)
+        seen = mask_agreement(session, model, saved.arrays["shape"], states, frames, [camera])
+        summaries[camera] = seen.camera_summary(camera)
+    return summaries
+
+
+def keypoint_reprojection(saved, session) -> dict | None:
+    """The hook for the keypoint reprojection error: None when the session has no 2D
+    keypoints (``SESSION/keypoints.npz``). Where it has them, the error is not measured
+    yet: NotImplementedError, naming the file."""
+    path = session.path / KEYPOINTS_FILE
+    if not path.is_file():
+        return None
+    raise NotImplementedError(f"{path}: the keypoint reprojection error is not measured yet")
+
+
+def iou_figures(agreement: MaskAgreement, left_out: str | None = None,
+                cross_view: dict[str, dict] | None = None) -> dict:
+    """The mask IoU figures of ``pfmocap eval``: each camera's summary, the overall one of
+    the cameras tracked with, the cross-view summaries (the left-out camera's, or those
+    of :func:`cross_view_track` runs) and the notes."""
+    tracked = [c for c in agreement.cameras if c != left_out]
+    if left_out is not None:
+        cross_view = {left_out: agreement.camera_summary(left_out), **(cross_view or {})}
+    return {"threshold": IOU_LOW, "frames": int(len(agreement.frames)),
+            "per_camera": {c: agreement.camera_summary(c) for c in agreement.cameras},
+            "overall": agreement.overall(tracked), "left_out_camera": left_out,
+            "cross_view": cross_view or None, "notes": agreement.notes()}
+
+
+def _row(label: str, summary: dict, width: int) -> str:
+    if summary["frames"] == 0:
+        return f"  {label:{width}s}      no frame with a mask to compare with"
+    return (f"  {label:{width}s} {summary['mean']:6.3f} {summary['median']:7.3f} "
+            f"{summary['min']:6.3f}  {summary['frames_below']:3d} of {summary['frames']}")
+
+
+def iou_table(figures: dict) -> list[str]:
+    """:func:`iou_figures` as lines of text: a row a camera, the overall row, the
+    cross-view rows, the notes."""
+    left_out = figures["left_out_camera"]
+    cross_view = figures["cross_view"] or {}
+    names = list(figures["per_camera"]) + ["all tracked" if left_out else "all"]
+    width = max(len(n) for n in names + ["camera"])
+    lines = [f"mask IoU, the tracked body's silhouette against each camera's mask "
+             f"({figures['frames']} frames):",
+             f"  {'camera':{width}s}   mean  median    min  frames < {figures['threshold']:g}"]
+    lines += [_row(name, summary, width) for name, summary in figures["per_camera"].items()
+              if name != left_out]
+    lines.append(_row(names[-1], figures["overall"], width))
+    if cross_view:
+        how = (f"tracked without {left_out}, seen in it" if left_out else
+               "each camera left out of a track of the others, seen in it")
+        lines.append(f"cross-view ({how}):")
+        lines += [_row(name, summary, width) for name, summary in cross_view.items()]
+    lines += [f"  note: {note}" for note in figures["notes"]]
+    return lines
