@@ -178,9 +178,11 @@ def cross_view_track(saved, session, camera: str, progress: bool = False) -> np.
     model = load_body_model(str(saved.arrays["model"]))
     shape = saved.arrays["shape"]
     others = session_without(session, camera)
-    level = settings.get("likelihood", {}).get("level")
-    likelihood = (tracking_likelihood(model, shape, others.cameras) if level is None
-                  else tracking_likelihood(model, shape, others.cameras, int(level)))
+    recorded = settings.get("likelihood", {})
+    options = {} if recorded.get("level") is None else {"level": int(recorded["level"])}
+    if "keypoints" in recorded:  # whether the result's likelihood used the 2D keypoints
+        options["keypoints"] = bool(recorded["keypoints"])
+    likelihood = tracking_likelihood(model, shape, others.cameras, **options)
     tracker = Tracker(model, shape, likelihood, tracker_settings)
     result = tracker.track(others, start, range(frames[0], frames[-1] + 1), progress=progress)
     if "filtered_states" in saved.arrays:
