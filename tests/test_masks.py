@@ -105,3 +105,24 @@ def test_the_demo_footage(shared_data, tmp_path, capsys):
         assert intersection_over_union(mask, expected) > 0.85, (name, number)
         far = cv2.distanceTransform((~expected).astype(np.uint8), cv2.DIST_L2, 5) > 40
         assert np.count_nonzero(mask & far) < 200, (name, number)  # no bystander, no ghost
+    # the segmenter's landmarks come with its masks: the joints' keypoints lie on the
+    # subject (inside the reference mask, widened by 15 px)
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS
+
+    keypoints = session.keypoints
+    assert keypoints is not None and keypoints.points.shape == (19, 4, 33, 3)
+    inside, seen = 0, 0
+    for (name, number), expected in reference.items():
+        if number >= session.n_frames:
+            continue
+        widened = cv2.dilate(expected.astype(np.uint8), np.ones((31, 31), np.uint8)) > 0
+        points = keypoints.at(number)[session.cameras.names.index(name)]
+        for landmark in JOINT_LANDMARKS.values():
+            x, y, visibility = points[landmark]
+            if visibility >= 0.5:
+                seen += 1
+                row = min(max(int(round(y)), 0), widened.shape[0] - 1)
+                column = min(max(int(round(x)), 0), widened.shape[1] - 1)
+                inside += bool(widened[row, column])
+    assert seen >= 0.8 * 12 * sum(n < session.n_frames for _, n in reference)
+    assert inside >= 0.97 * seen, (inside, seen)

@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_calibration(commands)
     _add_calibrate(commands)
     _add_masks(commands)
+    _add_keypoints(commands)
     _add_init(commands)
     _add_track(commands)
     _add_eval(commands)
@@ -214,6 +215,49 @@ def _run_masks(args) -> int:
     return 0
 
 
+def _add_keypoints(commands) -> None:
+    keypoints = commands.add_parser(
+        "keypoints", help="2D body keypoints of a session's frames",
+        description="Write SESSION/keypoints.npz: 33 body landmarks a camera and frame by "
+                    "MediaPipe's BlazePose, offline (masks by the segmenter write them too). "
+                    "init and track use them where a session has them (--no-keypoints: "
+                    "silhouettes and edges alone).")
+    keypoints.add_argument("session")
+    keypoints.add_argument("--frames", default=None, help="frames A:B only (default all)")
+    keypoints.add_argument("--overwrite", action="store_true",
+                           help="replace an existing keypoints.npz")
+    keypoints.add_argument("--quiet", action="store_true", help="no progress bar")
+    keypoints.set_defaults(handler=_run_keypoints)
+
+
+def _run_keypoints(args) -> int:
+    import time
+
+    import numpy as np
+
+    from pfmocap.errors import InputError
+    from pfmocap.io.session import load_session
+    from pfmocap.vision.keypoints import FILE_NAME, JOINT_LANDMARKS, detect_keypoints
+
+    session = load_session(args.session)
+    path = session.path / FILE_NAME
+    if path.exists() and not args.overwrite:
+        raise InputError(f"{path} already exists (pass --overwrite to detect them again)")
+    frames = None if args.frames is None else _session_frames(args.frames, session.n_frames)
+    started = time.perf_counter()
+    found = detect_keypoints(session, frames, progress=not args.quiet)
+    seconds = time.perf_counter() - started
+    found.write(path)
+    seen = found.points[..., list(JOINT_LANDMARKS.values()), 2] >= 0.5  # (F, C, K)
+    print(f"wrote {path}: {len(found.frames)} frames × {len(found.cameras)} cameras in "
+          f"{seconds:.1f} s")
+    for c, name in enumerate(found.cameras):
+        nobody = int(np.isnan(found.points[:, c, 0, 0]).sum())
+        print(f"  {name}: {seen[:, c].mean():.0%} of the joints' keypoints visible"
+              + (f", nobody found in {nobody} frames" if nobody else ""))
+    return 0
+
+
 def _add_calibration(commands) -> None:
     calibration = commands.add_parser("calibration", help="calibration files: convert",
                                       description="Work with calibration files.")
@@ -283,10 +327,12 @@ def _run_report(args) -> int:
     import tempfile
     from pathlib import Path
 
+    from pfmocap import checks
     from pfmocap.evaluate import motion_errors
     from pfmocap.io.results import read_result
     from pfmocap.io.session import load_session
-    from pfmocap.report.html import motion_figure, write_report
+    from pfmocap.report.html import Section, iou_section, motion_figure, write_report
+    from pfmocap.report.plots import ess_varies, plot_mask_iou
 
     saved = read_result(args.result)
     session = load_session(args.session)
@@ -299,21 +345,47 @@ def _run_report(args) -> int:
                                      f"{tracker.get('n_layers', '?')}",
                "seconds a frame": f"{settings.get('seconds_per_frame', float('nan')):.2f}",
                "recoveries": len(saved.arrays.get("recoveries", []))}
+    ess = saved.arrays["ess"]
+    if len(ess) and not ess_varies(ess):
+        summary["ESS"] = (f"{ess[0]:.0f} in every frame, as the annealing sets it (survival "
+                          f"rate × particles): not plotted")
     truth_joints = _truth_joints(saved, session.truth)
     if truth_joints is not None:
         errors = motion_errors(saved.joints, truth_joints, saved.joint_names)
         summary.update({"MPJPE (mm)": f"{errors['mpjpe_mm']:.1f}",
                         "PA-MPJPE (mm)": f"{errors['pa_mpjpe_mm']:.1f}",
                         "frames over 100 mm": errors["frames_over_100mm"]})
+    left_out = checks.left_out_camera(saved)
+    if left_out is not None:
+        summary["left out of the tracking"] = left_out
+        if left_out not in session.cameras.names:
+            left_out = None  # another session's camera: nothing to check it in here
     with tempfile.TemporaryDirectory() as folder:
         pictures = _render_pictures(saved, session, Path(folder), 2, False)
+        if session.has_masks:
+            agreement = checks.result_agreement(saved, session)
+            figures = checks.iou_figures(agreement, left_out)
+            plot = plot_mask_iou(Path(folder) / "mask_iou.png", frames, agreement.iou,
+                                 agreement.cameras, figures["threshold"], left_out)
+            sections = [iou_section(figures, plot)]
+            for name, part in (("mask IoU, mean", figures["overall"]),
+                               (f"cross-view IoU in {left_out}, mean",
+                                (figures["cross_view"] or {}).get(left_out))):
+                if part is not None and part["mean"] is not None:
+                    summary[name] = f"{part['mean']:.3f}"
+        else:
+            sections = [Section("Mask agreement", notes=[
+                f"{session.path} has no masks/ to check the result against "
+                f"(`pfmocap masks` makes them)."])]
         from pfmocap.body import load_body_model
 
         parents = load_body_model(str(saved.arrays["model"])).skeleton.parents
         figure = motion_figure(saved.joints, parents, session.fps, truth_joints)
         out = Path(args.out) if args.out else Path(args.result) / "report.html"
-        path = write_report(out, f"pfmocap result: {Path(args.result).name}", summary,
-                            [p for p in pictures if p.suffix == ".png"], figure)
+        title = (f"pfmocap: session {session.path.resolve().name}, "
+                 f"result {Path(args.result).resolve().name}")
+        path = write_report(out, title, summary,
+                            [p for p in pictures if p.suffix == ".png"], figure, sections)
     print(f"wrote {path}")
     return 0
 
@@ -450,6 +522,9 @@ def _add_init(commands) -> None:
                       help="at the end, search shape and pose together on the whole mesh "
                            "for N evaluations, ~8 ms each (pca model; 0: none; default: "
                            "pfmocap.tracking.init.POLISH)")
+    init.add_argument("--no-keypoints", dest="keypoints", action="store_false",
+                      help="silhouettes and edges alone, even where the session has 2D "
+                           "keypoints")
     init.add_argument("--out", required=True, help="the subject.json to write")
     init.set_defaults(handler=_run_init)
 
@@ -474,7 +549,7 @@ def _initialise(args, session, model, first: int = 0):
                       n_layers=getattr(args, "init_layers", None) or args.layers,
                       seed=args.seed, progress=True,
                       starts=STARTS if starts is None else starts,
-                      polish=POLISH if polish is None else polish)
+                      polish=POLISH if polish is None else polish, keypoints=args.keypoints)
 
 
 def _run_init(args) -> int:
@@ -524,6 +599,13 @@ def _add_track(commands) -> None:
     track.add_argument("--frames", default=None, help="frames A:B to track (default all)")
     track.add_argument("--smooth", action="store_true",
                        help="smooth the motion offline at the end (the filtered one is kept)")
+    track.add_argument("--leave-out", default=None, metavar="CAM",
+                       help="track without camera CAM (and initialise without it, when "
+                            "there is no --subject), for `pfmocap eval`'s cross-view check "
+                            "in CAM")
+    track.add_argument("--no-keypoints", dest="keypoints", action="store_false",
+                       help="silhouettes and edges alone, even where the session has 2D "
+                            "keypoints")
     track.add_argument("--seed", type=int, default=0)
     track.add_argument("--out", required=True, help="the result folder to write")
     track.add_argument("--overwrite", action="store_true")
@@ -555,11 +637,15 @@ def _run_track(args) -> int:
     if args.refine < 0:
         raise InputError(f"--refine is a number of evaluations (0: none), got {args.refine}")
     session = load_session(args.session)
+    if args.leave_out is not None:
+        from pfmocap.checks import session_without
+
+        session = session_without(session, args.leave_out)
     frames = _session_frames(args.frames, session.n_frames)
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
                                self_intersection=args.self_intersection, floor=args.floor,
-                               refine_evaluations=args.refine)
+                               refine_evaluations=args.refine, keypoints=args.keypoints)
     out = Path(args.out)
     if out.exists() and not args.overwrite:
         raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
@@ -573,7 +659,8 @@ def _run_track(args) -> int:
     inputs = json.dumps({"session": str(Path(args.session).resolve()),
                          "frames": [frames.start, frames.stop],
                          "settings": asdict(settings), "level": args.level,
-                         "subject": subject_source}, sort_keys=True)
+                         "subject": subject_source, "leave_out": args.leave_out},
+                        sort_keys=True)
     carried_on = (inputs_file.is_file() and inputs_file.read_text() == inputs
                   and kept_subject.is_file())
     if carried_on:
@@ -592,7 +679,8 @@ def _run_track(args) -> int:
             known = ", ".join(str(t) for t in sorted(subject.frame_states)) or "unknown"
             print(f"the subject was initialised on frame {known}, not {frames[0]}: finding "
                   f"its pose at frame {frames[0]} (shape kept)", flush=True)
-            start = find_pose(session, model, subject.shape, frames[0], seed=args.seed)
+            start = find_pose(session, model, subject.shape, frames[0], seed=args.seed,
+                              keypoints=args.keypoints)
             subject.frame_states[frames[0]] = start
         if partial.exists():
             shutil.rmtree(partial)
@@ -621,8 +709,13 @@ def _run_track(args) -> int:
     path = write_result(args.out, result, subject.shape, model.skeleton.joint_names,
                         model.name, {"tracker": result.settings,
                                      "likelihood": {"kind": likelihood.kind,
-                                                    "level": args.level},
+                                                    "level": args.level,
+                                                    "keypoints": bool(
+                                                        args.keypoints
+                                                        and session.keypoints is not None)},
                                      "session": str(Path(args.session).resolve()),
+                                     "cameras": session.cameras.names,
+                                     "left_out_camera": args.leave_out,
                                      "subject": subject.to_json(),
                                      "seconds": seconds, "fps": session.fps,
                                      "seconds_per_frame": seconds / len(frames)},
@@ -633,18 +726,27 @@ def _run_track(args) -> int:
 
 
 def _add_eval(commands) -> None:
-    evaluate = commands.add_parser("eval", help="compare a result with the session's truth",
-                                   description="MPJPE, PA-MPJPE, frames over 100 mm and "
-                                               "per-joint errors against truth.npz.")
+    evaluate = commands.add_parser(
+        "eval", help="check a result against the session's masks (and its truth, if any)",
+        description="Without truth: the tracked body's silhouette against each camera's "
+                    "mask (IoU per camera and frame: mean, median, min, frames under 0.5); "
+                    "for a result tracked with --leave-out CAM, the IoU in CAM, which the "
+                    "tracker never saw, as the cross-view figure. With truth.npz also "
+                    "MPJPE, PA-MPJPE, frames over 100 mm and per-joint errors.")
     evaluate.add_argument("result")
     evaluate.add_argument("session")
     evaluate.add_argument("--json", action="store_true", help="print one JSON object")
+    evaluate.add_argument("--cross-view", action="store_true",
+                          help="also track the result's frames once per camera, without "
+                               "it, and measure the IoU in it: as many tracks as cameras, "
+                               "each as long as the result's own (see its settings.json)")
     evaluate.set_defaults(handler=_run_eval)
 
 
 def _run_eval(args) -> int:
     import json
 
+    from pfmocap import checks
     from pfmocap.errors import InputError
     from pfmocap.evaluate import motion_errors
     from pfmocap.io.results import read_result
@@ -653,23 +755,54 @@ def _run_eval(args) -> int:
     result = read_result(args.result)
     session = load_session(args.session)
     truth = session.truth
-    if truth is None:
-        raise InputError(f"{args.session}: the session has no truth.npz to compare with")
+    if truth is None and not session.has_masks:
+        raise InputError(f"{args.session}: the session has neither truth.npz nor masks/ to "
+                         f"check the result against (make masks with `pfmocap masks "
+                         f"{args.session}`)")
     frames = result.arrays["frames"]
-    if frames.max() >= len(truth["positions"]):
-        raise InputError(f"{args.result} has frames beyond the truth of {args.session}")
-    names = [str(n) for n in truth["joint_names"]]
-    if names != result.joint_names:
-        raise InputError("the result and the truth name their joints differently")
-    errors = motion_errors(result.joints, truth["positions"][frames], names)
-    if args.json:
-        print(json.dumps({k: v for k, v in errors.items() if k != "per_frame_mm"}))
+    report: dict = {"frames": int(len(frames))}
+    lines: list[str] = []
+    if truth is not None:
+        if frames.max() >= len(truth["positions"]):
+            raise InputError(f"{args.result} has frames beyond the truth of {args.session}")
+        names = [str(n) for n in truth["joint_names"]]
+        if names != result.joint_names:
+            raise InputError("the result and the truth name their joints differently")
+        errors = motion_errors(result.joints, truth["positions"][frames], names)
+        report.update({k: v for k, v in errors.items() if k != "per_frame_mm"})
+        lines.append(f"{errors['frames']} frames: MPJPE {errors['mpjpe_mm']:.1f} mm, "
+                     f"PA-MPJPE {errors['pa_mpjpe_mm']:.1f} mm, "
+                     f"{errors['frames_over_100mm']} frames over 100 mm")
+        lines += [f"  {joint:12s} {value:6.1f} mm"
+                  for joint, value in errors["per_joint_mm"].items()]
+    left_out = checks.left_out_camera(result)
+    if args.cross_view and left_out is not None:
+        raise InputError(f"{args.result} was tracked without {left_out}: its IoU there is "
+                         f"already the cross-view figure (--cross-view is for results "
+                         f"tracked with every camera)")
+    if left_out is not None and left_out not in session.cameras.names:
+        raise InputError(f"{args.result} was tracked without camera {left_out!r}, which "
+                         f"{args.session} does not have ({session.cameras.names})")
+    if session.has_masks:
+        agreement = checks.result_agreement(result, session)
+        cross_view = (checks.cross_view(result, session, progress=not args.json)
+                      if args.cross_view else None)
+        report["mask_iou"] = checks.iou_figures(agreement, left_out, cross_view)
+        lines += checks.iou_table(report["mask_iou"])
     else:
-        print(f"{errors['frames']} frames: MPJPE {errors['mpjpe_mm']:.1f} mm, PA-MPJPE "
-              f"{errors['pa_mpjpe_mm']:.1f} mm, {errors['frames_over_100mm']} frames over "
-              f"100 mm")
-        for joint, value in errors["per_joint_mm"].items():
-            print(f"  {joint:12s} {value:6.1f} mm")
+        report["mask_iou"] = None
+        lines.append(f"mask IoU: {args.session} has no masks/ (`pfmocap masks` makes them)")
+    try:
+        report["keypoints"] = checks.keypoint_reprojection(result, session)
+        if report["keypoints"] is None:
+            lines.append(f"keypoint reprojection: {args.session} has no 2D keypoints")
+    except NotImplementedError as reason:
+        report["keypoints"] = None
+        lines.append(f"keypoint reprojection: {reason}")
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print("\n".join(lines))
     return 0
 
 

@@ -43,6 +43,8 @@ from pfmocap.vision.foreground import (
     subtract_background,
 )
 from pfmocap.vision.hull import hull_silhouettes, occupied, reduce_mask, voxel_grid
+from pfmocap.vision.keypoints import FILE_NAME as KEYPOINTS_FILE
+from pfmocap.vision.keypoints import SessionKeypoints, as_keypoints, empty_points
 
 MASK_METHODS = ("segmenter", "combined", "background")
 #: frames sampled from each camera to estimate its plate
@@ -189,7 +191,8 @@ def _plates(session, method: str, progress) -> list:
 def make_masks(session, method: str = "segmenter", overwrite: bool = False,
                progress: bool = True, frames: range | None = None) -> MaskReport:
     """Write ``masks/<camera>/NNNNNN.png`` (0/255) for the session's frames (all, or
-    ``frames``) by ``method`` (see the module's docstring); returns what was done."""
+    ``frames``) by ``method`` (see the module's docstring), and with the segmenter its 2D
+    keypoints, ``keypoints.npz`` (:mod:`pfmocap.vision.keypoints`); returns what was done."""
     from tqdm import tqdm
 
     if method not in MASK_METHODS:
@@ -220,9 +223,15 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
         setattr(report, key, {n: 0 for n in names})
     threads = max(1, min(len(names), os.cpu_count() or 1))
 
+    keypoints = empty_points(len(frames), len(names)) if segmenters else None
+    row_of = {t: row for row, t in enumerate(frames)}
+
     def first_look(c: int, t: int):
         picture = session.frame(t, c)
-        mask = _mask_of(method, picture, plates[c], segmenters[c] if segmenters else None)
+        mask, landmarks = _mask_of(method, picture, plates[c],
+                                   segmenters[c] if segmenters else None)
+        if keypoints is not None:
+            keypoints[row_of[t], c] = as_keypoints(landmarks)
         return picture, mask, reduce_mask(mask, grid.shapes[c])
 
     def agree(c: int, t: int, picture, mask, reduced, hull) -> tuple[np.ndarray, int, int]:
@@ -231,8 +240,10 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
         if segmenters and hull.any() and overlap < HULL_LOST:
             # the segmenter follows someone else: look again inside the hull
             segmenters[c].reset()
-            probability, _ = segmenters[c].segment(picture, roi=_box_of(hull, mask.shape))
+            probability, landmarks = segmenters[c].segment(picture,
+                                                           roi=_box_of(hull, mask.shape))
             mask = _fused(method, probability, picture, plates[c])
+            keypoints[row_of[t], c] = as_keypoints(landmarks)
             resegmented = 1
         dropped = 0
         if hull.any():
@@ -265,6 +276,10 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
     if folder.exists():
         shutil.rmtree(folder)
     partial.rename(folder)
+    if keypoints is not None:  # the segmenter's landmarks, free with its masks
+        SessionKeypoints(keypoints, np.array(list(frames)), names).write(
+            Path(session.path) / KEYPOINTS_FILE)
+        session.forget_keypoints()
     report.seconds = time.perf_counter() - start
     report.area = {n: totals[n] / max(len(frames), 1) for n in names}
     report.plate_known = {n: p[2] for n, p in zip(names, plates, strict=True)
@@ -282,9 +297,11 @@ def _clean(mask: np.ndarray) -> np.ndarray:
     return clean_mask(mask, CLEANING)
 
 
-def _mask_of(method: str, picture: np.ndarray, plate, segmenter) -> np.ndarray:
-    """One camera's mask of one frame, cleaned, before the cameras are made to agree."""
+def _mask_of(method: str, picture: np.ndarray, plate, segmenter
+             ) -> tuple[np.ndarray, np.ndarray | None]:
+    """One camera's mask of one frame, cleaned, before the cameras are made to agree, and
+    the segmenter's landmarks (None: no segmenter, or nobody found)."""
     if method == "background":
-        return _clean(subtract_background(picture, plate[0], RAW))
-    probability, _ = segmenter.segment(picture)
-    return _fused(method, probability, picture, plate)
+        return _clean(subtract_background(picture, plate[0], RAW)), None
+    probability, landmarks = segmenter.segment(picture)
+    return _fused(method, probability, picture, plate), landmarks

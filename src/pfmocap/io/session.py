@@ -9,6 +9,7 @@ session/
   background/<camera>.png        optional empty-scene plates
   truth.npz                      optional: joint_names, positions (T, J, 3),
                                  states (T, D), shape, model
+  keypoints.npz                  optional 2D body keypoints (pfmocap.vision.keypoints)
 ```
 
 Frame t of the session (0 … n_frames − 1) is image number first_frame + t. A
@@ -123,6 +124,24 @@ class Session:
     backgrounds: dict[str, Path] = field(default_factory=dict)
     subject: dict = field(default_factory=dict)
     truth_path: Path | None = None
+    _keypoints: object = field(default=None, repr=False)
+
+    @property
+    def keypoints(self):
+        """The session's 2D keypoints (:class:`pfmocap.vision.keypoints.SessionKeypoints`,
+        read once), or None where it has no ``keypoints.npz``."""
+        if self._keypoints is None:
+            from pfmocap.vision.keypoints import FILE_NAME, read_keypoints
+
+            path = self.path / FILE_NAME
+            if not path.is_file():
+                return None
+            self._keypoints = read_keypoints(path, self.cameras.names)
+        return self._keypoints
+
+    def forget_keypoints(self) -> None:
+        """Read ``keypoints.npz`` again when next asked (after writing it)."""
+        self._keypoints = None
 
     def _camera_name(self, camera: int | str) -> str:
         return self.cameras[camera].name

@@ -312,14 +312,15 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
                n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
                progress: bool = True, search_level: int = SEARCH_LEVEL,
                refine_level: int = REFINE_LEVEL, starts: int = STARTS,
-               polish: int = POLISH) -> InitialisationResult:
+               polish: int = POLISH, keypoints: bool = True) -> InitialisationResult:
     """Shape and first pose of the subject of ``session`` (see the module's docstring):
     searched ``starts`` times from independent random streams (seeds ``seed``,
     ``seed`` + START_SEED_STEP, …), keeping the subject whose poses score best (the
     likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). With ``polish``
     > 0 (pca model), the kept shape gets one more round on its exact rings, then shape
     and poses are searched together on the whole mesh for ``polish`` evaluations
-    (:mod:`pfmocap.tracking.polish`, ~8 ms each)."""
+    (:mod:`pfmocap.tracking.polish`, ~8 ms each). The session's 2D keypoints, where it has
+    them, enter every pose search's likelihood unless ``keypoints`` is off."""
     started = time.perf_counter()
     frames = [0] if frames is None else list(frames)
     if not frames:
@@ -336,7 +337,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
 
         rings = LinearRings(model, min(n_shape, model.n_shape))
         report("linearised the silhouettes in the first shape components")
-    observations = {t: observe(session, t) for t in frames}
+    observations = {t: observe(session, t, keypoints=keypoints) for t in frames}
     # 1. where: the mask centroids' triangulation; how tall: the masks' tops (every start)
     first = frames[0]
     centre = triangulate_mask_centres(session, observations[first])
@@ -528,12 +529,12 @@ def _first_pose(coarse, fine, observation, state: np.ndarray, rng, n_particles: 
 
 def find_pose(session, model, shape: np.ndarray, frame: int, n_particles: int = 300,
               n_layers: int = 8, seed: int = 0, search_level: int = SEARCH_LEVEL,
-              refine_level: int = REFINE_LEVEL) -> np.ndarray:
+              refine_level: int = REFINE_LEVEL, keypoints: bool = True) -> np.ndarray:
     """The subject's pose at ``frame`` for a known ``shape``: the initialiser's search of a
     first pose (where the masks put the subject, headings all round, the limbs), without
     measuring or fitting the shape. For starting a track at a frame the subject was not
     initialised on."""
-    observation = observe(session, frame)
+    observation = observe(session, frame, keypoints=keypoints)
     if not any(mask is not None and mask.any() for mask in observation.masks):
         raise InputError(f"frame {frame} of {session.path}: every mask is empty, so there is "
                          f"no subject to find")

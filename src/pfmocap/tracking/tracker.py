@@ -46,6 +46,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.io.files import write_npz
+from pfmocap.likelihood.keypoints import WithKeypoints
 from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
@@ -75,10 +76,13 @@ TRACKING_LEVEL = 2
 
 
 def tracking_likelihood(model, shape: np.ndarray, cameras, level: int = TRACKING_LEVEL,
-                        chain=None) -> SilhouetteEdgeLikelihood:
-    """The silhouette+edge likelihood the tracker and the initialiser's refinements use."""
-    return SilhouetteEdgeLikelihood(model, shape, cameras, SilhouetteEdgeSettings(level=level),
-                                    chain=chain)
+                        chain=None, keypoints: bool = True):
+    """The silhouette+edge likelihood the tracker and the initialiser's refinements use,
+    plus the 2D keypoints' term where an observation has keypoints (``keypoints``; off:
+    silhouettes and edges alone; :mod:`pfmocap.likelihood.keypoints`)."""
+    image = SilhouetteEdgeLikelihood(model, shape, cameras, SilhouetteEdgeSettings(level=level),
+                                     chain=chain)
+    return WithKeypoints(image) if keypoints else image
 
 
 @dataclass(frozen=True)
@@ -110,6 +114,8 @@ class TrackerSettings:
     refine_evaluations: int = 3000
     refine_level: int = 1
     refine_step: float = 1.0
+    #: the session's 2D keypoints in the likelihood, where it has them (likelihood.keypoints)
+    keypoints: bool = True
     seed: int = 0
 
 
@@ -381,7 +387,7 @@ class Tracker:
             iterator = tqdm(iterator, desc=f"tracking ({s.strategy})", unit="frame",
                             initial=state.done, total=len(frames))
         for t in iterator:
-            observation = observe(session, t)
+            observation = observe(session, t, keypoints=s.keypoints)
             particles = state.particles
             mask_centre = self._centre(session, observation)
             shift = None if mask_centre is None or state.centre is None \

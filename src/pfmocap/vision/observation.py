@@ -25,12 +25,15 @@ MASK_SOURCES = ("auto", "session", "background")
 @dataclass
 class Observation:
     """Frame ``t``: ``images`` (grey uint8, one a camera), ``masks`` (bool, or None where a
-    camera has none), and a cache of derived maps (:meth:`derived`)."""
+    camera has none), the 2D body ``keypoints`` (C, 33, 3: x, y, visibility; None where the
+    session has none; :mod:`pfmocap.vision.keypoints`), and a cache of derived maps
+    (:meth:`derived`)."""
 
     t: int
     images: list[np.ndarray]
     masks: list[np.ndarray | None]
     _cache: dict = field(default_factory=dict, repr=False)
+    keypoints: np.ndarray | None = None
 
     @property
     def n_cameras(self) -> int:
@@ -44,8 +47,9 @@ class Observation:
         return self._cache[key]
 
 
-def observe(session, t: int, masks: str = "auto") -> Observation:
-    """The observation of frame ``t`` of a session (see the module's docstring)."""
+def observe(session, t: int, masks: str = "auto", keypoints: bool = True) -> Observation:
+    """The observation of frame ``t`` of a session (see the module's docstring), with the
+    session's 2D keypoints where it has them and ``keypoints`` is on."""
     if masks not in MASK_SOURCES:
         raise InputError(f"masks must be one of {', '.join(MASK_SOURCES)}, got {masks!r}")
     images, found = [], []
@@ -61,4 +65,6 @@ def observe(session, t: int, masks: str = "auto") -> Observation:
     if all(m is None for m in found):
         raise InputError(f"{session.path}: frame {t} has no foreground mask in any camera "
                          f"(no masks/ and no background/ plates)")
-    return Observation(t, images, found)
+    found_keypoints = session.keypoints if keypoints else None
+    return Observation(t, images, found, keypoints=None if found_keypoints is None
+                       else found_keypoints.at(t))

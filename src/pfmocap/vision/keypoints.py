@@ -1,0 +1,147 @@
+"""2D body keypoints of a session's frames: detected, stored in ``keypoints.npz``, read.
+
+The detector is the person segmenter's landmark model (:mod:`pfmocap.vision.segmenter`,
+MediaPipe's BlazePose, 33 landmarks with a visibility each), so masks made by the
+segmenter bring their keypoints for free. A session's ``keypoints.npz`` holds
+
+* ``points`` (F, C, 33, 3) float32: x, y (full-resolution pixels) and visibility (0–1) of
+  each landmark, NaN and 0 where a camera found nobody;
+* ``frames`` (F,): the session frame numbers (from 0) they belong to;
+* ``cameras`` (C,): the camera names, in the session's order;
+* ``detector``: what found them.
+
+:data:`JOINT_LANDMARKS` says which landmark stands for which joint of the standard
+skeleton (MediaPipe's left is the subject's left, as the skeleton's ``l_``).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pfmocap.errors import InputError
+from pfmocap.io.files import atomic_output
+
+N_LANDMARKS = 33
+FILE_NAME = "keypoints.npz"
+DETECTOR = "mediapipe-blazepose-full-0.10.14"
+#: BlazePose landmark → standard-skeleton joint. The head, hands' and feet's extra
+#: landmarks have no joint of the skeleton at the same place and are not used.
+JOINT_LANDMARKS = {
+    "l_shoulder": 11, "r_shoulder": 12, "l_elbow": 13, "r_elbow": 14, "l_wrist": 15,
+    "r_wrist": 16, "l_hip": 23, "r_hip": 24, "l_knee": 25, "r_knee": 26, "l_ankle": 27,
+    "r_ankle": 28,
+}
+
+
+@dataclass
+class SessionKeypoints:
+    """A session's 2D keypoints (see the module's docstring)."""
+
+    points: np.ndarray
+    frames: np.ndarray
+    cameras: list[str]
+    detector: str = DETECTOR
+
+    def __post_init__(self) -> None:
+        self.points = np.asarray(self.points, dtype=np.float32)
+        self.frames = np.asarray(self.frames, dtype=np.int64)
+        if self.points.ndim != 4 or self.points.shape[1:] != (len(self.cameras),
+                                                               N_LANDMARKS, 3):
+            raise InputError(f"keypoints must be (frames, {len(self.cameras)} cameras, "
+                             f"{N_LANDMARKS}, 3), got {self.points.shape}")
+        if len(self.frames) != len(self.points):
+            raise InputError(f"{len(self.frames)} frame numbers for {len(self.points)} frames "
+                             "of keypoints")
+        self._row = {int(t): k for k, t in enumerate(self.frames)}
+
+    def at(self, t: int) -> np.ndarray | None:
+        """Frame ``t``'s landmarks (C, 33, 3), or None where it has none."""
+        row = self._row.get(int(t))
+        return None if row is None else self.points[row]
+
+    def write(self, path: str | os.PathLike) -> Path:
+        """Write ``keypoints.npz`` atomically."""
+        path = Path(path)
+        with atomic_output(path) as temporary:
+            with open(temporary, "wb") as handle:
+                np.savez_compressed(handle, points=self.points, frames=self.frames,
+                                    cameras=np.array(self.cameras), detector=self.detector)
+        return path
+
+
+def read_keypoints(path: str | os.PathLike, cameras: list[str] | None = None
+                   ) -> SessionKeypoints:
+    """A ``keypoints.npz``; ``cameras``: the session's camera names, which it must have (the
+    keypoints are returned in their order)."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such keypoints file") from None
+    except (OSError, ValueError) as error:
+        raise InputError(f"{path}: not a keypoints file ({error})") from None
+    missing = [k for k in ("points", "frames", "cameras") if k not in arrays]
+    if missing:
+        raise InputError(f"{path}: missing {', '.join(missing)}")
+    names, points = [str(n) for n in arrays["cameras"]], arrays["points"]
+    if cameras is not None:
+        missing = [n for n in cameras if n not in names]
+        if missing:
+            raise InputError(f"{path}: has no keypoints of cameras {missing} (it has {names}; "
+                             "run `pfmocap keypoints SESSION --overwrite`)")
+        if points.ndim == 4 and points.shape[1] == len(names):  # the session's, its order
+            points = points[:, [names.index(n) for n in cameras]]
+            names = list(cameras)
+    try:
+        return SessionKeypoints(points, arrays["frames"], names,
+                                str(arrays.get("detector", DETECTOR)))
+    except InputError as error:
+        raise InputError(f"{path}: {error}") from None
+
+
+def empty_points(n_frames: int, n_cameras: int) -> np.ndarray:
+    """Keypoints of frames where nobody was found yet: NaN positions, 0 visibility."""
+    points = np.full((n_frames, n_cameras, N_LANDMARKS, 3), np.nan, dtype=np.float32)
+    points[..., 2] = 0.0
+    return points
+
+
+def as_keypoints(landmarks: np.ndarray | None) -> np.ndarray:
+    """The segmenter's landmarks (33, 4: x, y, z, visibility) as stored (33, 3)."""
+    if landmarks is None:
+        return empty_points(1, 1)[0, 0]
+    out = np.empty((N_LANDMARKS, 3), dtype=np.float32)
+    out[:, :2] = landmarks[:N_LANDMARKS, :2]
+    out[:, 2] = landmarks[:N_LANDMARKS, 3]
+    return out
+
+
+def detect_keypoints(session, frames: range | None = None, progress: bool = True
+                     ) -> SessionKeypoints:
+    """Every camera's keypoints of the session's frames (all, or ``frames``), by the
+    segmenter's landmark model, tracked from frame to frame in each camera; cameras side
+    by side in threads."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tqdm import tqdm
+
+    from pfmocap.vision.segmenter import PersonSegmenter
+
+    frames = range(session.n_frames) if frames is None else frames
+    names = session.cameras.names
+    segmenters = [PersonSegmenter() for _ in names]
+    points = empty_points(len(frames), len(names))
+
+    def look(c: int, t: int) -> np.ndarray:
+        return as_keypoints(segmenters[c].segment(session.frame(t, c))[1])
+
+    with ThreadPoolExecutor(max(1, min(len(names), os.cpu_count() or 1))) as pool:
+        for row, t in enumerate(tqdm(frames, desc="keypoints", unit="frame",
+                                     disable=not progress)):
+            points[row] = np.stack(list(pool.map(look, range(len(names)), [t] * len(names))))
+    return SessionKeypoints(points, np.array(list(frames)), names)

@@ -1,0 +1,104 @@
+"""The keypoints' reprojection term, against values worked out by hand."""
+
+import numpy as np
+import pytest
+
+from pfmocap.body.skeletons import standard
+from pfmocap.geometry.camera import Camera, CameraRig
+from pfmocap.likelihood.keypoints import KeypointSettings, KeypointTerm, WithKeypoints
+from pfmocap.vision.keypoints import JOINT_LANDMARKS, N_LANDMARKS, empty_points
+from pfmocap.vision.observation import Observation
+
+
+def facing_camera(distance: float = 4.0) -> Camera:
+    """A distortion-free camera on the −y axis looking at the origin, z up."""
+    R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # x right, y down
+    centre = np.array([0.0, -distance, 1.0])
+    K = np.array([[800.0, 0.0, 320.0], [0.0, 800.0, 240.0], [0.0, 0.0, 1.0]])
+    return Camera("front", (640, 480), K, np.zeros(5), R, -R @ centre)
+
+
+@pytest.fixture
+def setup():
+    skeleton = standard()
+    state = np.zeros(skeleton.layout.size)
+    state[2] = 1.0
+    camera = facing_camera()
+    joints = skeleton.joint_positions(state[None])[0]
+    keypoints = empty_points(1, 1)[0]  # (1 camera, 33, 3)
+    names = skeleton.joint_names
+    for joint, landmark in JOINT_LANDMARKS.items():
+        keypoints[0, landmark, :2] = camera.project(joints[names.index(joint)])
+        keypoints[0, landmark, 2] = 1.0
+    return skeleton, state, camera, joints, keypoints
+
+
+def test_exact_keypoints_cost_nothing_and_an_offset_costs_the_cauchy_loss(setup):
+    skeleton, state, camera, joints, keypoints = setup
+    term = KeypointTerm(skeleton, CameraRig([camera]), KeypointSettings(weight=2.0))
+    assert term.log_likelihood(state[None], keypoints)[0] == pytest.approx(0.0, abs=1e-9)
+    moved = keypoints.copy()
+    moved[0, JOINT_LANDMARKS["l_wrist"], 0] += 20.0  # 20 px at the wrist's depth z
+    moved[0, JOINT_LANDMARKS["l_wrist"], 2] = 0.8
+    z = camera.to_camera(joints[skeleton.joint_names.index("l_wrist")])[2]
+    expected = -2.0 * 0.8 * np.log1p((20.0 * z / 800.0 / 0.05) ** 2)
+    assert term.log_likelihood(state[None], moved)[0] == pytest.approx(expected, rel=1e-6)
+    hip = keypoints.copy()
+    hip[0, JOINT_LANDMARKS["r_hip"], 1] -= 10.0  # the hips' wider σ
+    z = camera.to_camera(joints[skeleton.joint_names.index("r_hip")])[2]
+    assert term.log_likelihood(state[None], hip)[0] == pytest.approx(
+        -2.0 * np.log1p((10.0 * z / 800.0 / 0.08) ** 2), rel=1e-6)
+
+
+def test_unseen_keypoints_and_frames_without_any_add_nothing(setup):
+    skeleton, state, camera, _, keypoints = setup
+    term = KeypointTerm(skeleton, CameraRig([camera]))
+    far = keypoints.copy()
+    far[0, :, 0] += 300.0
+    far[0, :, 2] = 0.4  # below min_visibility
+    assert term.log_likelihood(state[None], far)[0] == 0.0
+    assert term.log_likelihood(np.stack([state, state]), None).tolist() == [0.0, 0.0]
+    behind = state.copy()
+    behind[1] = -6.0  # the body behind the camera: a bounded cost, not NaN
+    value = term.log_likelihood(behind[None], keypoints)[0]
+    assert np.isfinite(value) and value < 0
+    assert keypoints.shape == (1, N_LANDMARKS, 3)
+
+
+def test_a_wrong_arm_scores_worse_than_the_right_one(setup):
+    skeleton, state, camera, _, keypoints = setup
+    term = KeypointTerm(skeleton, CameraRig([camera]))
+    raised = state.copy()
+    shoulder = skeleton.dof_indices(["l_shoulder"])
+    raised[shoulder] += 1.2
+    scores = term.log_likelihood(np.stack([state, raised]), keypoints)
+    assert scores[0] > scores[1] + 1.0
+
+
+class ConstantImage:
+    kind = "constant"
+
+    def __init__(self, skeleton, cameras, level=2):
+        self.skeleton, self.cameras, self.level = skeleton, cameras, level
+
+    def at_level(self, level):
+        return ConstantImage(self.skeleton, self.cameras, level)
+
+    def log_likelihood(self, states, observation):
+        return np.full(len(states), -5.0)
+
+
+def test_with_keypoints_adds_the_term_and_keeps_its_level(setup):
+    skeleton, state, camera, _, keypoints = setup
+    image = ConstantImage(skeleton, CameraRig([camera]))
+    likelihood = WithKeypoints(image)
+    moved = keypoints.copy()
+    moved[0, :, 0] += 15.0
+    observation = Observation(0, [np.zeros((480, 640), np.uint8)], [None], keypoints=moved)
+    expected = -5.0 + likelihood.term.log_likelihood(state[None], moved)[0]
+    assert likelihood.log_likelihood(state[None], observation)[0] == pytest.approx(expected)
+    bare = Observation(0, [np.zeros((480, 640), np.uint8)], [None])
+    assert likelihood.log_likelihood(state[None], bare)[0] == -5.0
+    finer = likelihood.at_level(1)
+    assert isinstance(finer, WithKeypoints) and finer.level == 1 and finer.skeleton is skeleton
+    assert likelihood.kind == "constant+keypoints"
