@@ -228,13 +228,31 @@ def test_leaving_out_a_camera_keeps_the_others(session):
         checks.session_without(session, "cam7")
 
 
-def test_the_keypoints_hook_is_none_without_keypoints(session, model, tmp_path, capsys):
+def test_the_keypoint_reprojection_against_keypoints_worked_out(session, model, tmp_path,
+                                                                 capsys):
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+
     copy = load_session(_copy_without_truth(session, tmp_path / "session"))
     saved = read_result(_result(session, model, tmp_path / "result"))
     assert checks.keypoint_reprojection(saved, copy) is None
-    (copy.path / checks.KEYPOINTS_FILE).write_bytes(b"")
-    with pytest.raises(NotImplementedError, match="keypoints.npz"):
-        checks.keypoint_reprojection(saved, copy)
+    frames = saved.arrays["frames"]
+    points = empty_points(len(frames), len(copy.cameras))
+    names = list(saved.joint_names)
+    for k in range(len(frames)):
+        for c, camera in enumerate(copy.cameras):
+            pixels = camera.project(saved.joints[k])
+            for joint, landmark in JOINT_LANDMARKS.items():
+                points[k, c, landmark, :2] = pixels[names.index(joint)]
+                points[k, c, landmark, 2] = 1.0
+    points[:, 0, JOINT_LANDMARKS["l_wrist"], 0] += 6.0  # cam1's left wrist 6 px off
+    points[:, 1, JOINT_LANDMARKS["r_knee"], 2] = 0.2  # not seen
+    SessionKeypoints(points, frames, copy.cameras.names).write(copy.path / "keypoints.npz")
+    copy.forget_keypoints()
+    figures = checks.keypoint_reprojection(saved, copy)
+    assert figures["per_joint"]["l_wrist"]["p90_px"] == pytest.approx(6.0, abs=1e-3)
+    assert figures["per_joint"]["l_elbow"]["median_px"] == pytest.approx(0.0, abs=1e-3)
+    assert figures["per_camera"]["cam2"]["compared"] == 11 * len(frames)
+    assert figures["overall"]["compared"] == (4 * 12 - 1) * len(frames)
     capsys.readouterr()
     assert cli.main(["eval", str(saved.path), str(copy.path)]) == 0
-    assert "reprojection error is not measured yet" in capsys.readouterr().out
+    assert "keypoint reprojection (px" in capsys.readouterr().out

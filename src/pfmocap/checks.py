@@ -10,8 +10,9 @@
   is checked in that camera, which the tracker never saw; :func:`cross_view_track`
   tracks a result's frames again without a given camera, with the result's own
   settings and subject.
-* Keypoint reprojection: :func:`keypoint_reprojection` is the hook for the 2D
-  keypoints of ``SESSION/keypoints.npz``; it returns None when the session has none.
+* Keypoint reprojection: the tracked joints projected into each camera against the 2D
+  keypoints of ``SESSION/keypoints.npz`` (:func:`keypoint_reprojection`; None when the
+  session has none).
 """
 
 from __future__ import annotations
@@ -212,13 +213,59 @@ def cross_view(saved, session, progress: bool = True) -> dict[str, dict]:
 
 
 def keypoint_reprojection(saved, session) -> dict | None:
-    """The hook for the keypoint reprojection error: None when the session has no 2D
-    keypoints (``SESSION/keypoints.npz``). Where it has them, the error is not measured
-    yet: NotImplementedError, naming the file."""
-    path = session.path / KEYPOINTS_FILE
-    if not path.is_file():
+    """The tracked joints projected into every camera against the session's 2D keypoints
+    (``SESSION/keypoints.npz``; those of visibility ≥ 0.5, of the joints they stand for):
+    per camera and per joint, the median and 90th-percentile distance in pixels and how
+    many were compared; None when the session has no keypoints. The detector errs too
+    (25–60 mm at the joint on rendered frames), so this is agreement, not accuracy."""
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS
+
+    keypoints = session.keypoints
+    if keypoints is None:
         return None
-    raise NotImplementedError(f"{path}: the keypoint reprojection error is not measured yet")
+    names = list(saved.joint_names)
+    used = [(joint, names.index(joint), landmark) for joint, landmark in JOINT_LANDMARKS.items()
+            if joint in names]
+    per_camera: dict[str, list[float]] = {c: [] for c in session.cameras.names}
+    per_joint: dict[str, list[float]] = {joint: [] for joint, _, _ in used}
+    for k, t in enumerate(saved.arrays["frames"]):
+        seen = keypoints.at(int(t))
+        if seen is None:
+            continue
+        joints = saved.joints[k]
+        for c, camera in enumerate(session.cameras):
+            pixels = camera.project(joints)
+            for joint, j, landmark in used:
+                x, y, visibility = seen[c, landmark]
+                if visibility >= 0.5 and np.all(np.isfinite(pixels[j])):
+                    error = float(np.hypot(pixels[j, 0] - x, pixels[j, 1] - y))
+                    per_camera[camera.name].append(error)
+                    per_joint[joint].append(error)
+
+    def summary(errors: list[float]) -> dict:
+        if not errors:
+            return {"compared": 0, "median_px": None, "p90_px": None}
+        return {"compared": len(errors), "median_px": float(np.median(errors)),
+                "p90_px": float(np.percentile(errors, 90))}
+
+    every = [e for errors in per_camera.values() for e in errors]
+    return {"file": str(session.path / KEYPOINTS_FILE), "overall": summary(every),
+            "per_camera": {c: summary(e) for c, e in per_camera.items()},
+            "per_joint": {j: summary(e) for j, e in per_joint.items()}}
+
+
+def keypoint_table(figures: dict) -> list[str]:
+    """Lines of :func:`keypoint_reprojection`'s figures for ``pfmocap eval``."""
+    lines = ["keypoint reprojection (px; tracked joints against the detector's keypoints):",
+             "  camera        median     p90  compared"]
+    rows = [*figures["per_camera"].items(), ("all", figures["overall"])]
+    for name, row in rows:
+        if not row["compared"]:
+            lines.append(f"  {name:12s}  no keypoint seen")
+        else:
+            lines.append(f"  {name:12s} {row['median_px']:7.1f} {row['p90_px']:7.1f} "
+                         f"{row['compared']:9d}")
+    return lines
 
 
 def iou_figures(agreement: MaskAgreement, left_out: str | None = None,

@@ -792,13 +792,12 @@ def _run_eval(args) -> int:
     else:
         report["mask_iou"] = None
         lines.append(f"mask IoU: {args.session} has no masks/ (`pfmocap masks` makes them)")
-    try:
-        report["keypoints"] = checks.keypoint_reprojection(result, session)
-        if report["keypoints"] is None:
-            lines.append(f"keypoint reprojection: {args.session} has no 2D keypoints")
-    except NotImplementedError as reason:
-        report["keypoints"] = None
-        lines.append(f"keypoint reprojection: {reason}")
+    report["keypoints"] = checks.keypoint_reprojection(result, session)
+    if report["keypoints"] is None:
+        lines.append(f"keypoint reprojection: {args.session} has no 2D keypoints "
+                     "(`pfmocap keypoints` detects them)")
+    else:
+        lines += checks.keypoint_table(report["keypoints"])
     if args.json:
         print(json.dumps(report))
     else:
