@@ -7,11 +7,17 @@ strategy. Prints one row per (clip, noise, strategy) and a summary per (noise,
 strategy): mean MPJPE, its spread over the clips, frames over 100 mm, seconds per frame,
 and the initialisation's height error, first-pose MPJPE and time. Several values of
 ``--particles`` and ``--layers`` give the curve of error against particles × layers
-(every combination, from the same initialisation).
+(every combination, from the same initialisation). ``--set wide`` takes the fourteen
+takes of ../shared/data/mocap/wide instead (raised and waving arms, turns, backwards and
+sideways walks…), ``--set all`` both. ``--cues silhouettes keypoints`` runs each session
+twice: silhouettes and edges alone, and with the 2D keypoints MediaPipe's landmark model
+finds in the rendered frames (``pfmocap keypoints``), initialisation included.
 
     make bench-tracking            # or: python benchmarks/bench_tracking.py --seconds 5 --fps 60
     python benchmarks/bench_tracking.py --seconds 1 --noise realistic --particles 100 300 600 \
         --layers 3 5 8                                   # the curve
+    python benchmarks/bench_tracking.py --set wide --noise realistic \
+        --cues silhouettes keypoints                     # each cue's worth
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import TRACKING_LEVEL, Tracker, TrackerSettings, tracking_likelihood
 from pfmocap.tracking.init import initialise
 from pfmocap.tracking.smoothing import smooth_states
+from pfmocap.vision.keypoints import FILE_NAME as KEYPOINTS
+from pfmocap.vision.keypoints import detect_keypoints
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 
@@ -47,6 +55,63 @@ def save_run(path: Path, result, truth: dict, subject) -> None:
     partial.replace(path)
 
 
+def run_cue(args, model, session, truth, k: int, clip: Path, noise: str, cue: str,
+            configs: list) -> list:
+    """Initialise and track one session with one cue, every configuration; the rows."""
+    rows = []
+    with_keypoints = cue == "keypoints"
+    subject = initialise(session, model, frames=[0], progress=False, seed=k,
+                         keypoints=with_keypoints)
+    height_error = 1000 * abs(subject.measurements["height"]
+                              - model.measurements(truth["shape"])["height"])
+    first = model.skeleton_for(subject.shape).joint_positions(
+        subject.initial_state[None])
+    first_error = motion_errors(first, truth["positions"][:1],
+                                model.skeleton.joint_names)["mpjpe_mm"]
+    likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
+    for config in configs:
+        strategy, n_particles, n_layers = config
+        tracker = Tracker(model, subject.shape, likelihood,
+                          TrackerSettings(strategy=strategy, n_particles=n_particles,
+                                          n_layers=n_layers, seed=k,
+                                          explore=args.explore,
+                                          refine_evaluations=args.refine,
+                                          keypoints=with_keypoints))
+        started = time.perf_counter()
+        result = tracker.track(session, subject.initial_state, progress=False)
+        per_frame = (time.perf_counter() - started) / session.n_frames
+        errors = motion_errors(result.joints, truth["positions"],
+                               model.skeleton.joint_names)
+        smoothed = motion_errors(
+            tracker.skeleton.joint_positions(
+                smooth_states(tracker.skeleton, result.states, session.fps)),
+            truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
+        if args.save is not None:
+            save_run(args.save / f"{clip.stem}-{noise}-{cue}-{strategy}-{n_particles}x"
+                     f"{n_layers}.npz", result, truth, subject)
+        lost = longest_loss(result.joints, truth["positions"])
+        rows.append((noise, (cue, *config), errors["mpjpe_mm"], errors["frames_over_100mm"],
+                     per_frame, height_error, first_error, smoothed, lost))
+        print(f"| {clip.stem} | {noise} | {cue} | {strategy} | {n_particles} × {n_layers} "
+              f"| {errors['frames']} "
+              f"| {errors['mpjpe_mm']:.1f} | {smoothed:.1f} | {errors['pa_mpjpe_mm']:.1f} "
+              f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
+              f"| {first_error:.0f} | {subject.seconds:.1f} | {lost} |", flush=True)
+    return rows
+
+
+def longest_loss(joints: np.ndarray, truth: np.ndarray, limit: float = 0.15) -> int:
+    """The longest run of consecutive frames in which one joint is over ``limit`` (m) off."""
+    over = np.linalg.norm(joints - truth, axis=-1) > limit  # (T, J)
+    longest = 0
+    for column in over.T:
+        run = 0
+        for value in column:
+            run = run + 1 if value else 0
+            longest = max(longest, run)
+    return longest
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
@@ -59,7 +124,14 @@ def main() -> None:
     parser.add_argument("--explore", type=float, default=TrackerSettings().explore)
     parser.add_argument("--refine", type=int, default=TrackerSettings().refine_evaluations,
                         help="evaluations of each frame's last refinement (0: none)")
-    parser.add_argument("--clips", nargs="*", default=None)
+    parser.add_argument("--clips", nargs="*", default=None,
+                        help="clip files by name, in the chosen --set's folders")
+    parser.add_argument("--set", default="benchmark", choices=["benchmark", "wide", "all"],
+                        help="the benchmark's clips (../shared/data/mocap), the wide ones "
+                             "(mocap/wide) or both")
+    parser.add_argument("--cues", nargs="+", default=["silhouettes"],
+                        choices=["silhouettes", "keypoints"],
+                        help="silhouettes (and edges) alone, and/or with 2D keypoints")
     parser.add_argument("--level", type=int, default=TRACKING_LEVEL,
                         help="pyramid level of the tracking likelihood")
     parser.add_argument("--save", type=Path, default=None,
@@ -69,16 +141,19 @@ def main() -> None:
                         help="track the sessions already under --save (same --seconds and "
                              "--fps) instead of rendering them again")
     args = parser.parse_args()
-    clips = sorted(MOCAP.glob("*.bvh")) if not args.clips else [MOCAP / c for c in args.clips]
+    folders = {"benchmark": [MOCAP], "wide": [MOCAP / "wide"],
+               "all": [MOCAP, MOCAP / "wide"]}[args.set]
+    clips = [c for f in folders for c in sorted(f.glob("*.bvh"))
+             if not args.clips or c.name in args.clips]
     model = load_body_model("pca")
     folder = args.save / "sessions" if args.save is not None else Path(tempfile.mkdtemp())
     rows = []
     configs = [(strategy, n, layers) for strategy in args.strategies for n in args.particles
                for layers in args.layers]
-    print("| clip | noise | strategy | particles × layers | frames | MPJPE (mm) "
+    print("| clip | noise | cues | strategy | particles × layers | frames | MPJPE (mm) "
           "| smoothed (mm) | PA-MPJPE (mm) | >100 mm | s/frame | init height error (mm) "
-          "| init first pose (mm) | init (s) |")
-    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| init first pose (mm) | init (s) | longest joint loss > 150 mm (frames) |")
+    print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for k, clip in enumerate(clips):
         from pfmocap.io.bvh import read_bvh
 
@@ -93,58 +168,30 @@ def main() -> None:
                                                   fps=args.fps, noise=noise, shape_seed=k,
                                                   seed=k, progress=False))
             truth = session.truth
-            subject = initialise(session, model, frames=[0], progress=False, seed=k)
-            height_error = 1000 * abs(subject.measurements["height"]
-                                      - model.measurements(truth["shape"])["height"])
-            first = model.skeleton_for(subject.shape).joint_positions(
-                subject.initial_state[None])
-            first_error = motion_errors(first, truth["positions"][:1],
-                                        model.skeleton.joint_names)["mpjpe_mm"]
-            likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
-            for config in configs:
-                strategy, n_particles, n_layers = config
-                tracker = Tracker(model, subject.shape, likelihood,
-                                  TrackerSettings(strategy=strategy, n_particles=n_particles,
-                                                  n_layers=n_layers, seed=k,
-                                                  explore=args.explore,
-                                                  refine_evaluations=args.refine))
-                started = time.perf_counter()
-                result = tracker.track(session, subject.initial_state, progress=False)
-                per_frame = (time.perf_counter() - started) / session.n_frames
-                errors = motion_errors(result.joints, truth["positions"],
-                                       model.skeleton.joint_names)
-                smoothed = motion_errors(
-                    tracker.skeleton.joint_positions(
-                        smooth_states(tracker.skeleton, result.states, session.fps)),
-                    truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
-                if args.save is not None:
-                    save_run(args.save / f"{clip.stem}-{noise}-{strategy}-{n_particles}x"
-                             f"{n_layers}.npz", result, truth, subject)
-                rows.append((noise, config, errors["mpjpe_mm"], errors["frames_over_100mm"],
-                             per_frame, height_error, first_error, smoothed))
-                print(f"| {clip.stem} | {noise} | {strategy} | {n_particles} × {n_layers} "
-                      f"| {errors['frames']} "
-                      f"| {errors['mpjpe_mm']:.1f} | {smoothed:.1f} | {errors['pa_mpjpe_mm']:.1f} "
-                      f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
-                      f"| {first_error:.0f} | {subject.seconds:.1f} |", flush=True)
+            for cue in args.cues:
+                with_keypoints = cue == "keypoints"
+                if with_keypoints and session.keypoints is None:
+                    detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
+                    session.forget_keypoints()
+                rows += run_cue(args, model, session, truth, k, clip, noise, cue, configs)
             if args.save is None:
                 shutil.rmtree(out)
-    print("\n| noise | strategy | particles × layers | clips | mean MPJPE (mm) | sd over clips "
-          "| worst clip | frames >100 mm | s/frame | init height error (mm) "
-          "| init first pose (mm) | smoothed offline (mm) |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("\n| noise | cues | strategy | particles × layers | clips | mean MPJPE (mm) "
+          "| sd over clips | worst clip | frames >100 mm | s/frame | init height error (mm) "
+          "| init first pose (mm) | smoothed offline (mm) | longest joint loss (frames) |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for noise in args.noise:
-        for config in configs:
+        for config in [(cue, *c) for cue in args.cues for c in configs]:
             chosen = np.array([r[2:] for r in rows if r[0] == noise and r[1] == config])
             if len(chosen) == 0:
                 continue
-            strategy, n_particles, n_layers = config
-            print(f"| {noise} | {strategy} | {n_particles} × {n_layers} | {len(chosen)} "
+            cue, strategy, n_particles, n_layers = config
+            print(f"| {noise} | {cue} | {strategy} | {n_particles} × {n_layers} | {len(chosen)} "
                   f"| {chosen[:, 0].mean():.1f} "
                   f"| {chosen[:, 0].std():.1f} | {chosen[:, 0].max():.1f} "
                   f"| {int(chosen[:, 1].sum())} | {np.median(chosen[:, 2]):.2f} "
                   f"| {chosen[:, 3].mean():.0f} | {chosen[:, 4].mean():.0f} "
-                  f"| {chosen[:, 5].mean():.1f} |")
+                  f"| {chosen[:, 5].mean():.1f} | {int(chosen[:, 6].max())} |")
 
 
 if __name__ == "__main__":
