@@ -102,3 +102,28 @@ def test_with_keypoints_adds_the_term_and_keeps_its_level(setup):
     finer = likelihood.at_level(1)
     assert isinstance(finer, WithKeypoints) and finer.level == 1 and finer.skeleton is skeleton
     assert likelihood.kind == "constant+keypoints"
+
+
+def test_the_kernel_equals_the_plain_version_on_a_distorted_rig():
+    from pfmocap.geometry.rigs import named_rig
+
+    skeleton = standard()
+    rig = named_rig("humaneva4")
+    cameras = CameraRig([Camera(c.name, c.size, c.K, np.array([-0.2, 0.05, 0.001, -0.002, 0.01]),
+                                c.R, c.t) for c in rig])
+    rng = np.random.default_rng(3)
+    states = np.zeros((40, skeleton.layout.size))
+    states[:, 2] = 1.0
+    states[:, 3:] = rng.normal(0.0, 0.3, (40, skeleton.layout.size - 3))
+    states[:, :2] = rng.normal(0.0, 0.5, (40, 2))
+    truth = skeleton.joint_positions(states[:1])[0]
+    keypoints = empty_points(1, len(cameras))[0]
+    names = skeleton.joint_names
+    for c, camera in enumerate(cameras):
+        for joint, landmark in JOINT_LANDMARKS.items():
+            keypoints[c, landmark, :2] = camera.project(truth[names.index(joint)]) \
+                + rng.normal(0.0, 8.0, 2)
+            keypoints[c, landmark, 2] = rng.uniform(0.3, 1.0)
+    term = KeypointTerm(skeleton, cameras)
+    np.testing.assert_allclose(term.log_likelihood(states, keypoints),
+                               term.log_likelihood_reference(states, keypoints), rtol=1e-6)

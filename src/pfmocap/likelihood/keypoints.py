@@ -20,9 +20,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.keypoints import JOINT_LANDMARKS
+
+BEHIND_LOSS = float(np.log1p(100.0))  # a joint at or behind a camera: as if 10 σ off
 
 
 @dataclass(frozen=True)
@@ -45,18 +49,33 @@ class KeypointTerm:
         self.landmarks = np.array([k for _, _, k in used], dtype=np.int64)
         self.sigma = np.array([settings.hip_sigma if j.endswith("_hip") else settings.sigma
                                for j, _, _ in used])
+        self._Ks, self._dists, self._Rs, self._ts, _ = CameraRig(cameras).arrays()
 
     def log_likelihood(self, states: np.ndarray, keypoints: np.ndarray | None,
                        joints: np.ndarray | None = None) -> np.ndarray:
         """log p (N,) of states (N, D) given one frame's ``keypoints`` (C, 33, 3), 0 where
-        there are none; ``joints`` (N, J, 3): the states' joint positions if known."""
+        there are none; ``joints`` (N, J, 3): the states' joint positions if known. A
+        compiled kernel; :meth:`log_likelihood_reference` is the same in numpy."""
         states = np.atleast_2d(states)
         out = np.zeros(len(states))
         if keypoints is None:
             return out
         if joints is None:
             joints = self.skeleton.joint_positions(states)
-        points = joints[:, self.joints]  # (N, K, 3)
+        detected = np.ascontiguousarray(keypoints[:, self.landmarks], dtype=np.float64)
+        points = np.ascontiguousarray(joints[:, self.joints], dtype=np.float64)
+        _keypoint_kernel(points, detected, self._Ks, self._dists, self._Rs, self._ts,
+                         self.sigma, self.settings.weight, self.settings.min_visibility, out)
+        return out
+
+    def log_likelihood_reference(self, states: np.ndarray, keypoints: np.ndarray | None
+                                 ) -> np.ndarray:
+        """:meth:`log_likelihood` in plain numpy, camera by camera (for tests)."""
+        states = np.atleast_2d(states)
+        out = np.zeros(len(states))
+        if keypoints is None:
+            return out
+        points = self.skeleton.joint_positions(states)[:, self.joints]  # (N, K, 3)
         s = self.settings
         for camera, seen in zip(self.cameras, keypoints, strict=True):
             detected = seen[self.landmarks]
@@ -68,9 +87,38 @@ class KeypointTerm:
             depth = np.maximum(local[..., 2], 1e-3)
             error = np.linalg.norm(pixels - detected[use, :2], axis=-1) * depth / camera.K[0, 0]
             loss = np.log1p((error / self.sigma[use]) ** 2)
-            loss = np.where(np.isfinite(loss), loss, np.log1p(100.0))  # behind the camera
+            loss = np.where(np.isfinite(loss), loss, BEHIND_LOSS)  # behind the camera
             out -= s.weight * loss @ detected[use, 2].astype(float)
         return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _keypoint_kernel(points, detected, Ks, dists, Rs, ts, sigma, weight, min_visibility, out):
+    """out[n] = − weight Σ_c Σ_k v log(1 + (e/σ_k)²) (see the module's docstring)."""
+    n_states, n_points = points.shape[0], points.shape[1]
+    for c in range(detected.shape[0]):
+        K, d, R, t = Ks[c], dists[c], Rs[c], ts[c]
+        for k in range(n_points):
+            visibility = detected[c, k, 2]
+            if not visibility >= min_visibility:  # NaN too
+                continue
+            u_seen, v_seen = detected[c, k, 0], detected[c, k, 1]
+            for n in range(n_states):
+                x, y, z = points[n, k, 0], points[n, k, 1], points[n, k, 2]
+                cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
+                cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
+                cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
+                if cz <= 1e-9:
+                    loss = BEHIND_LOSS
+                else:
+                    du, dv = distort_point(cx / cz, cy / cz, d[0], d[1], d[2], d[3], d[4],
+                                           d[5], d[6], d[7])
+                    u = K[0, 0] * du + K[0, 1] * dv + K[0, 2]
+                    v = K[1, 1] * dv + K[1, 2]
+                    depth = max(cz, 1e-3)
+                    error = np.sqrt((u - u_seen) ** 2 + (v - v_seen) ** 2) * depth / K[0, 0]
+                    loss = np.log1p((error / sigma[k]) ** 2)
+                out[n] -= weight * visibility * loss
 
 
 class WithKeypoints:
