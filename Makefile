@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame demo lint clean
+.PHONY: install install-bench test test-all demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame bench-real-footage demo lint clean
 
 install: $(STAMP)
 
@@ -25,6 +25,9 @@ test: install
 
 demo: install  # the whole system on shipped data, in a few minutes: see demo/report.html
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --out demo --overwrite
+
+demo-real: install  # the same on shipped real footage (Pose2Sim's demo): see demo-real/report.html
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --real --out demo-real --overwrite
 
 test-all: install
 	$(PY) -m pytest -m ''
@@ -52,6 +55,9 @@ bench-likelihood: install
 bench-real-frame: install
 	$(PY) benchmarks/bench_real_frame.py --out /tmp/real_frame_overlay.png
 	$(PY) benchmarks/bench_real_frame.py --model pca --out /tmp/real_frame_overlay_pca.png
+
+bench-real-footage: install  # speed at 1080 × 1920 on the demo footage, with and without extra levels: ~15 min
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_real_footage.py --compare
 
 bench-tracking: install  # long: about an hour at its defaults (5 s of each clip at 60 Hz)
 	$(PY) benchmarks/bench_tracking.py

@@ -291,7 +291,13 @@ def _add_demo(commands) -> None:
     demo = commands.add_parser("demo", help="the whole system on shipped data",
                                description="Render a shipped CMU clip into a session, "
                                            "initialise, track, evaluate, export, render and "
-                                           "report, in a few minutes.")
+                                           "report, in a few minutes; with --real, the same "
+                                           "on shipped real footage (Pose2Sim's demo, 4 "
+                                           "cameras, 100 frames), from import on.")
+    demo.add_argument("--real", action="store_true",
+                      help="the shipped real footage instead of a synthetic session")
+    demo.add_argument("--frames", type=int, default=None,
+                      help="with --real: only the first N frames (default all 100)")
     demo.add_argument("--out", default="demo", help="the folder for everything (demo)")
     demo.add_argument("--seconds", type=float, default=2.5, help="of the clip (2.5)")
     demo.add_argument("--particles", type=int, default=300)
@@ -307,6 +313,13 @@ def _add_demo(commands) -> None:
 def _run_demo(args) -> int:
     from pfmocap.demo import run_demo
 
+    if args.real:
+        from pfmocap.demo import run_real_demo
+
+        run_real_demo(args.out, frames=args.frames, overwrite=args.overwrite,
+                      starts=1 if args.starts is None else args.starts,
+                      polish=0 if args.polish is None else args.polish)
+        return 0
     run_demo(args.out, seconds=args.seconds, particles=args.particles, layers=args.layers,
              overwrite=args.overwrite, starts=args.starts, polish=args.polish)
     return 0

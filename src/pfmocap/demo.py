@@ -87,3 +87,94 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
                            "exports": str(out / "exports"), "report": str(out / "report.html")}}
     print(json.dumps(summary, indent=2))
     return summary
+
+
+REAL_FOOTAGE = "pose2sim_demo"
+
+
+def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = False,
+                  starts: int = 1, polish: int = 0) -> dict:
+    """The whole chain on the shipped real footage (Pose2Sim's demo, 4 cameras, 100 frames),
+    each step by its command: import (with the segmenter's masks and keypoints), init,
+    track, eval (checks without truth), export, render and report, into ``out``. On real
+    footage one start without the polish does as well as the default initialisation
+    (issue 26), hence ``starts`` 1 and ``polish`` 0. Returns the summary (also printed)."""
+    import shutil
+
+    from pfmocap.errors import InputError
+
+    out = Path(out)
+    if out.exists():
+        if not overwrite:
+            raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
+        shutil.rmtree(out)
+    started = time.perf_counter()
+    footage = resources.files("pfmocap").joinpath("data", REAL_FOOTAGE)
+    recording = out / "recording"
+    with resources.as_file(footage) as source:  # copied: the session links to its videos
+        shutil.copytree(source, recording)
+    session, result = out / "session", out / "result"
+    steps = [
+        ("importing the footage, with masks and keypoints",
+         ["import", str(recording), "--out", str(session)]
+         + ([] if frames is None else ["--frames", f"0:{frames}"])),
+        ("initialising the subject",
+         ["init", str(session), "--starts", str(starts), "--polish", str(polish), "--out",
+          str(out / "subject.json")]),
+        ("tracking", ["track", str(session), "--subject", str(out / "subject.json"),
+                      "--out", str(result), "--quiet"]),
+        ("checking without truth", ["eval", str(result), str(session), "--json"]),
+        ("exporting", None),
+        ("rendering overlays", ["render", str(result), str(session), "--out",
+                                str(out / "render"), "--stills", "3"]),
+        ("writing the report", ["report", str(result), str(session), "--out",
+                                str(out / "report.html")]),
+    ]
+    timings, checks = {}, None
+    for k, (what, arguments) in enumerate(steps, 1):
+        print(f"{k}/{len(steps)} {what} …", flush=True)
+        step_started = time.perf_counter()
+        if arguments is None:
+            for fmt in ("bvh", "c3d", "trc", "json", "glb"):
+                _command(["export", str(result), "--format", fmt, "--out",
+                          str(out / "exports" / f"motion.{fmt}")])
+        elif arguments[0] == "eval":
+            checks = _json_output(arguments)
+        else:
+            _command(arguments)
+        timings[arguments[0] if arguments else "export"] = round(
+            time.perf_counter() - step_started, 1)
+    settings = json.loads((result / "settings.json").read_text())
+    iou = checks["mask_iou"]["per_camera"] if checks and checks.get("mask_iou") else {}
+    summary = {"frames": checks["mask_iou"]["frames"] if checks and checks.get("mask_iou")
+               else None,
+               "seconds_per_frame": round(settings.get("seconds_per_frame", float("nan")), 2),
+               "mask_iou_mean": {c: round(v["mean"], 3) for c, v in iou.items()},
+               "keypoints_median_px": (round(checks["keypoints"]["overall"]["median_px"], 1)
+                                       if checks and checks.get("keypoints") else None),
+               "step_seconds": timings,
+               "total_seconds": round(time.perf_counter() - started, 1),
+               "outputs": {"session": str(session), "result": str(result),
+                           "exports": str(out / "exports"), "report": str(out / "report.html")}}
+    print(json.dumps(summary, indent=2))
+    return summary
+
+
+def _command(arguments: list[str]) -> None:
+    """Run one pfmocap command; its failure stops the demo with its message."""
+    from pfmocap import cli
+    from pfmocap.errors import PfmocapError
+
+    if cli.main(arguments) != 0:
+        raise PfmocapError(f"the demo's step `pfmocap {' '.join(arguments)}` failed")
+
+
+def _json_output(arguments: list[str]) -> dict:
+    """Run a command that prints one JSON object, and return it (printing nothing)."""
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        _command(arguments)
+    return json.loads(buffer.getvalue())
