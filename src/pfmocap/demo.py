@@ -22,10 +22,8 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
              polish: int | None = None) -> dict:
     """Run every step into ``out`` and return the summary (also printed); ``starts`` and
     ``polish`` of the initialisation default to :mod:`pfmocap.tracking.init`'s."""
-    import shutil
 
     from pfmocap.body import load_body_model
-    from pfmocap.errors import InputError
     from pfmocap.evaluate import motion_errors
     from pfmocap.io.exports import export
     from pfmocap.io.results import read_result, write_result
@@ -34,11 +32,7 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
     from pfmocap.tracking.init import POLISH, STARTS, initialise, write_subject
 
-    out = Path(out)
-    if out.exists():
-        if not overwrite:
-            raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
-        shutil.rmtree(out)
+    out = _fresh_folder(out, overwrite)
     started = time.perf_counter()
     clip = resources.files("pfmocap").joinpath("data", CLIP)
     with resources.as_file(clip) as clip_path:
@@ -101,13 +95,8 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
     (issue 26), hence ``starts`` 1 and ``polish`` 0. Returns the summary (also printed)."""
     import shutil
 
-    from pfmocap.errors import InputError
 
-    out = Path(out)
-    if out.exists():
-        if not overwrite:
-            raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
-        shutil.rmtree(out)
+    out = _fresh_folder(out, overwrite)
     started = time.perf_counter()
     footage = resources.files("pfmocap").joinpath("data", REAL_FOOTAGE)
     recording = out / "recording"
@@ -158,6 +147,20 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
                            "exports": str(out / "exports"), "report": str(out / "report.html")}}
     print(json.dumps(summary, indent=2))
     return summary
+
+
+def _fresh_folder(out: str | Path, overwrite: bool) -> Path:
+    """``out``, emptied if ``overwrite``; an existing one is refused otherwise."""
+    import shutil
+
+    from pfmocap.errors import InputError
+
+    out = Path(out)
+    if out.exists():
+        if not overwrite:
+            raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
+        shutil.rmtree(out)
+    return out
 
 
 def _command(arguments: list[str]) -> None:
