@@ -95,7 +95,6 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
     (issue 26), hence ``starts`` 1 and ``polish`` 0. Returns the summary (also printed)."""
     import shutil
 
-
     out = _fresh_folder(out, overwrite)
     started = time.perf_counter()
     footage = resources.files("pfmocap").joinpath("data", REAL_FOOTAGE)
