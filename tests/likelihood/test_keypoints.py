@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from pfmocap.body.skeletons import standard
+from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
 from pfmocap.likelihood.keypoints import KeypointSettings, KeypointTerm, WithKeypoints
 from pfmocap.vision.keypoints import JOINT_LANDMARKS, N_LANDMARKS, empty_points
@@ -63,6 +64,8 @@ def test_unseen_keypoints_and_frames_without_any_add_nothing(setup):
     value = term.log_likelihood(behind[None], keypoints)[0]
     assert np.isfinite(value) and value < 0
     assert keypoints.shape == (1, N_LANDMARKS, 3)
+    with pytest.raises(InputError, match="keypoints of 2 cameras for a likelihood of 1"):
+        term.log_likelihood(state[None], np.concatenate([keypoints, keypoints]))
 
 
 def test_a_wrong_arm_scores_worse_than_the_right_one(setup):

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.keypoints import JOINT_LANDMARKS
 
@@ -60,6 +61,9 @@ class KeypointTerm:
         out = np.zeros(len(states))
         if keypoints is None:
             return out
+        if len(keypoints) != len(self._Ks):
+            raise InputError(f"keypoints of {len(keypoints)} cameras for a likelihood of "
+                             f"{len(self._Ks)}")
         if joints is None:
             joints = self.skeleton.joint_positions(states)
         detected = np.ascontiguousarray(keypoints[:, self.landmarks], dtype=np.float64)
