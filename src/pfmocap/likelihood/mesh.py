@@ -24,6 +24,7 @@ from pfmocap.likelihood.silhouette_edge import (
     _camera_scalars,
     _level_pixel,
     camera_errors,
+    extra_levels,
     level_maps,
 )
 from pfmocap.vision.observation import Observation
@@ -43,11 +44,15 @@ def _box(mask: np.ndarray) -> tuple[int, int, int, int]:
 class MeshLikelihood:
     """log p(masks, edges | shape, pose) of the model's mesh."""
 
-    def __init__(self, model, cameras, level: int = 0, floor_sigma: float | None = None
-                 ) -> None:
-        """``floor_sigma`` (m): the spread of the lowest vertex about z = 0; None: no floor."""
+    def __init__(self, model, cameras, level: int = 0, floor_sigma: float | None = None,
+                 extra: tuple[int, ...] | None = None) -> None:
+        """``level`` at the reference scale, each camera adding its ``extra`` halvings
+        (default: the cameras' own, :func:`pfmocap.likelihood.silhouette_edge.extra_levels`);
+        ``floor_sigma`` (m): the spread of the lowest vertex about z = 0; None: no floor."""
         self.model, self.cameras = model, cameras
-        self.settings = SilhouetteEdgeSettings(level=level)
+        self.settings = SilhouetteEdgeSettings(
+            level=level, extra_levels=extra_levels(cameras) if extra is None else tuple(extra))
+        self._scales = 2.0 ** np.array(self.settings.camera_levels(len(cameras)), dtype=float)
         self.floor_sigma = floor_sigma
         self._Ks, self._dists, self._Rs, self._ts, _ = CameraRig(cameras).arrays()
         self._boxes = None
@@ -68,7 +73,7 @@ class MeshLikelihood:
                 if not maps.has_mask[c]:
                     continue
                 pixels = _project(vertices, self._Ks[c], self._dists[c], self._Rs[c],
-                                  self._ts[c], 2.0 ** settings.level)
+                                  self._ts[c], self._scales[c])
                 # only the box round the mask and the model matters (and is rasterised)
                 width, height = maps.sizes[c]
                 low = np.floor(np.nanmin(pixels, axis=0)).astype(int) - MARGIN

@@ -1,6 +1,8 @@
 """pfmocap's own likelihood: a bidirectional silhouette term and a chamfer edge term.
 
-In each camera with a mask, at pyramid level L (pictures halved L times), the
+In each camera with a mask, at pyramid level L (pictures halved L times; a level at
+the reference scale, to which each camera adds the halvings that bring its subject to
+the size the humaneva4 rig's 656 × 490 cameras see, :func:`extra_levels`), the
 model's silhouette S is rasterised from the body's ring chain (each segment as a
 few convex cross-section rings, :mod:`pfmocap.body.rings`: about 84 outline
 quadrilaterals, meeting edge to edge within a segment, and 16 more joining one
@@ -35,7 +37,7 @@ from pfmocap.body.rings import link_quads, outline_quads
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
 from pfmocap.vision.bits import pack_rows, popcount, trailing_zeros
-from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid, pyramid
+from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid
 from pfmocap.vision.observation import Observation
 from pfmocap.vision.raster import fill_quad_bits, rasterise_quads_numpy
 
@@ -44,13 +46,72 @@ from pfmocap.vision.raster import fill_quad_bits, rasterise_quads_numpy
 PARALLEL_FROM = 2
 
 
+#: the scale every tuned level assumes, pixels a metre where the cameras look: the
+#: benchmark's humaneva4 sessions of motions in place, zoomed in to fit the motion, have
+#: 179–228 (5 clips, geometric mean 200; the walks' wider rigs 39–48 px)
+REFERENCE_PIXELS_PER_METRE = 200.0
+#: where the cameras' axes meet nowhere, their depth to the subject is taken as humaneva4's
+REFERENCE_DEPTH = float(np.hypot(4.0, 1.0))
+#: the least eigenvalue of Σ (I − a aᵀ) over the optical axes a under which the axes are
+#: taken as parallel (no point they meet near): two axes 12° apart
+PARALLEL_AXES = 0.02
+
+
+def axes_meeting_point(cameras) -> np.ndarray | None:
+    """The point nearest all the cameras' optical axes (least squares: where they look),
+    or None where the axes are near parallel or it lies behind a camera."""
+    normal, right = np.zeros((3, 3)), np.zeros(3)
+    for camera in cameras:
+        across = np.eye(3) - np.outer(camera.R[2], camera.R[2])
+        normal += across
+        right += across @ camera.centre
+    if len(cameras) < 2 or np.linalg.eigvalsh(normal)[0] < PARALLEL_AXES:
+        return None
+    point = np.linalg.solve(normal, right)
+    if any((camera.R @ point + camera.t)[2] <= 0 for camera in cameras):
+        return None
+    return point
+
+
+def pixels_per_metre(cameras, point: np.ndarray | None = None) -> np.ndarray:
+    """Each camera's (C,) pixels a metre at ``point`` (default :func:`axes_meeting_point`;
+    where there is none, at the reference rig's distance): its focal length (the mean of
+    fx and fy) over the point's depth."""
+    point = axes_meeting_point(cameras) if point is None else np.asarray(point, dtype=float)
+    return np.array([0.5 * (camera.K[0, 0] + camera.K[1, 1])
+                     / (REFERENCE_DEPTH if point is None else (camera.R @ point + camera.t)[2])
+                     for camera in cameras])
+
+
+def extra_levels(cameras, point: np.ndarray | None = None) -> tuple[int, ...]:
+    """The halvings each camera adds to every pyramid level, so that a subject at ``point``
+    (see :func:`pixels_per_metre`) spans about as many level pixels as on the reference
+    rig: log2 of its pixels a metre over REFERENCE_PIXELS_PER_METRE, rounded, never
+    negative (0 on the benchmark's sessions, 1 on the Pose2Sim demo's 1080 × 1920 phones
+    3.3–3.8 m away: 445–506 px a metre)."""
+    ratio = pixels_per_metre(cameras, point) / REFERENCE_PIXELS_PER_METRE
+    return tuple(max(0, int(np.round(np.log2(r)))) for r in ratio)
+
+
 @dataclass(frozen=True)
 class SilhouetteEdgeSettings:
-    level: int = 3  # pyramid level of the comparison (656 × 490 → 82 × 62)
+    #: pyramid level of the comparison at the reference scale (656 × 490 → 82 × 62)
+    level: int = 3
     silhouette_weight: float = 1.0
     edge_weight: float = 0.5
     edge_cap_px: float = 4.0  # chamfer distances saturate here (level pixels)
     sharpness: float = 20.0  # λ
+    #: halvings each camera adds to ``level`` (:func:`extra_levels`); None: none where the
+    #: settings are used alone, the cameras' own in :class:`SilhouetteEdgeLikelihood`
+    extra_levels: tuple[int, ...] | None = None
+
+    def camera_levels(self, n_cameras: int) -> tuple[int, ...]:
+        """Each camera's own pyramid level: ``level`` plus its extra halvings."""
+        extra = (0,) * n_cameras if self.extra_levels is None else self.extra_levels
+        if len(extra) != n_cameras:
+            raise InputError(f"the likelihood has extra pyramid levels for {len(extra)} "
+                             f"cameras, the observation {n_cameras} cameras")
+        return tuple(self.level + int(e) for e in extra)
 
 
 def level_pixels(pixels: np.ndarray, level: int) -> np.ndarray:
@@ -96,19 +157,49 @@ def _padded(pictures: list[np.ndarray], fill, dtype) -> np.ndarray:
     return out
 
 
+def _picture(observation: Observation, camera: int, level: int) -> np.ndarray:
+    """The camera's grey picture at pyramid ``level`` (cv2.pyrDown of the level above; kept
+    in the observation, so that every level shares the halvings)."""
+    if level == 0:
+        return observation.images[camera]
+    return observation.derived(f"grey level {level}", camera,
+                               lambda: cv2.pyrDown(_picture(observation, camera, level - 1)))
+
+
+def _mask(observation: Observation, camera: int, level: int) -> np.ndarray:
+    """The camera's mask at pyramid ``level`` (as :func:`pfmocap.vision.edges.mask_pyramid`,
+    kept in the observation)."""
+    if level == 0:
+        return np.asarray(observation.masks[camera], dtype=bool)
+    return observation.derived(f"mask level {level}", camera,
+                               lambda: mask_pyramid(_mask(observation, camera, level - 1),
+                                                    2)[-1])
+
+
+def _edge_distance(observation: Observation, camera: int, level: int) -> np.ndarray:
+    """Distances (float32) to Canny's edges of the camera's picture at ``level``."""
+    return observation.derived(
+        f"edge distance level {level}", camera,
+        lambda: distance_to(canny_edges(_picture(observation, camera, level), blur_sigma=0.0)))
+
+
 def level_maps(observation: Observation, settings: SilhouetteEdgeSettings) -> LevelMaps:
+    """The frame's maps at each camera's level (:meth:`SilhouetteEdgeSettings.camera_levels`),
+    computed once per observation."""
+    levels = settings.camera_levels(observation.n_cameras)
+
     def compute() -> LevelMaps:
         masks, distances, has = [], [], []
-        for image, mask in zip(observation.images, observation.masks, strict=True):
-            small = pyramid(image, settings.level + 1)[-1]
-            distances.append(distance_to(canny_edges(small, blur_sigma=0.0)))
-            if mask is None:
-                masks.append(np.zeros(small.shape, np.uint8))
+        for camera, level in enumerate(levels):
+            distance = _edge_distance(observation, camera, level)
+            distances.append(distance)
+            if observation.masks[camera] is None:
+                masks.append(np.zeros(distance.shape, np.uint8))
                 has.append(False)
             else:
-                level_mask = mask_pyramid(mask, settings.level + 1)[-1]
-                if level_mask.shape != small.shape:
-                    level_mask = cv2.resize(level_mask.astype(np.uint8), small.shape[::-1],
+                level_mask = _mask(observation, camera, level)
+                if level_mask.shape != distance.shape:
+                    level_mask = cv2.resize(level_mask.astype(np.uint8), distance.shape[::-1],
                                             interpolation=cv2.INTER_NEAREST) > 0
                 masks.append(level_mask.astype(np.uint8))
                 has.append(bool(level_mask.any()))
@@ -118,7 +209,7 @@ def level_maps(observation: Observation, settings: SilhouetteEdgeSettings) -> Le
                          _padded(distances, np.float32(1e6), np.float32), np.array(has),
                          pack_rows(masks), sizes)
 
-    return observation.derived(f"silhouette+edge level {settings.level}", -1, compute)
+    return observation.derived(f"silhouette+edge levels {levels}", -1, compute)
 
 
 def camera_errors(silhouette: np.ndarray, mask: np.ndarray, edge_distance: np.ndarray,
@@ -149,12 +240,13 @@ def log_likelihood_reference(model, beta: np.ndarray, cameras: CameraRig, maps: 
     """The plain, readable silhouette+edge likelihood of one state."""
     chain = model.ring_chain(beta)
     transforms, _ = model.skeleton_for(beta).forward_kinematics(np.atleast_2d(state))
+    levels = settings.camera_levels(len(cameras))
     total = 0.0
     for c, camera in enumerate(cameras):
         if not maps.has_mask[c]:
             continue
         w, h = maps.sizes[c]
-        pixels = level_pixels(silhouette_quads(chain, transforms[0], camera), settings.level)
+        pixels = level_pixels(silhouette_quads(chain, transforms[0], camera), levels[c])
         silhouette = rasterise_quads_numpy(pixels.reshape(-1, 4, 2), (w, h))
         outside, uncovered, chamfer = camera_errors(silhouette, maps.mask(c),
                                                     maps.distance(c), settings)
@@ -317,13 +409,14 @@ def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
 
 @numba.njit(cache=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks, dists,
-                            Rs, ts, eyes, scale, mask_bits, sizes, areas, edge_distance,
+                            Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
                             has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
                             first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``; ``shared`` (S, 2)
     and ``links`` (L, 2): the ring chain's links whose frusta share their ring (one chord)
-    and the others (a quadrilateral between); ``sizes`` (C, 2): each camera's own width
-    and height (the maps are padded to the largest)."""
+    and the others (a quadrilateral between); ``scales`` (C,): 2 to the power of each
+    camera's level; ``sizes`` (C, 2): each camera's own width and height (the maps are
+    padded to the largest)."""
     n_cameras, max_height = edge_distance.shape[0], edge_distance.shape[1]
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
@@ -352,7 +445,7 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
                 continue
             width, height = sizes[c, 0], sizes[c, 1]
             _outline_pixels(S, points, n_frusta, n_points, shared, Ks[c], dists[c], Rs[c], ts[c],
-                            eyes[c], scale)
+                            eyes[c], scales[c])
             left, right, top, bottom = np.inf, -np.inf, np.inf, -np.inf
             for p in range(n_frusta):
                 left, right = min(left, S[_BOX, p]), max(right, S[_BOX + 1, p])
@@ -394,7 +487,7 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
 
 @numba.njit(cache=True, parallel=True)
 def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, shared, links, Ks,
-                              dists, Rs, ts, eyes, scale, mask_bits, sizes, areas, edge_distance,
+                              dists, Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
                               has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
                               n_chunks):
     """The kernel over ``n_chunks`` blocks of particles in parallel (one scratch each)."""
@@ -402,7 +495,7 @@ def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, shared, l
     for chunk in numba.prange(n_chunks):
         first, last = chunk * n // n_chunks, (chunk + 1) * n // n_chunks
         _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks,
-                                dists, Rs, ts, eyes, scale, mask_bits, sizes, areas, edge_distance,
+                                dists, Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
                                 has_mask, silhouette_weight, edge_weight, cap, sharpness,
                                 out, first, last)
 
@@ -415,9 +508,13 @@ class SilhouetteEdgeLikelihood:
     def __init__(self, model, beta: np.ndarray, cameras: CameraRig,
                  settings: SilhouetteEdgeSettings = SilhouetteEdgeSettings(),
                  chain=None) -> None:
-        """``chain`` overrides the model's ring chain of ``beta`` (e.g. a linearised one)."""
+        """``chain`` overrides the model's ring chain of ``beta`` (e.g. a linearised one);
+        settings without extra levels get the cameras' own (:func:`extra_levels`)."""
         self.model, self.beta, self.cameras = model, model.check_shape(beta), cameras
+        if settings.extra_levels is None:
+            settings = replace(settings, extra_levels=extra_levels(cameras))
         self.settings = settings
+        self._scales = 2.0 ** np.array(settings.camera_levels(len(cameras)), dtype=np.float64)
         self.chain = model.ring_chain(self.beta) if chain is None else chain
         self.skeleton = model.skeleton_for(self.beta)
         rings = self.chain.rings
@@ -432,7 +529,8 @@ class SilhouetteEdgeLikelihood:
         self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
     def at_level(self, level: int) -> SilhouetteEdgeLikelihood:
-        """The same likelihood (model, shape, ring chain, weights) at pyramid ``level``."""
+        """The same likelihood (model, shape, ring chain, weights, extra levels) at pyramid
+        ``level``."""
         return SilhouetteEdgeLikelihood(self.model, self.beta, self.cameras,
                                         replace(self.settings, level=level), chain=self.chain)
 
@@ -450,7 +548,7 @@ class SilhouetteEdgeLikelihood:
         s, chain = self.settings, self.chain
         arguments = (transforms, chain.joints, chain.rings, chain.centres, self._shared,
                      self._links, self._Ks, self._dists, self._Rs, self._ts, self._eyes,
-                     2.0 ** s.level, maps.mask_bits, maps.sizes, maps.areas,
+                     self._scales, maps.mask_bits, maps.sizes, maps.areas,
                      maps.edge_distance, maps.has_mask, s.silhouette_weight, s.edge_weight,
                      s.edge_cap_px, s.sharpness, out)
         threads = numba.get_num_threads()
