@@ -70,8 +70,10 @@ GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
 COUPLED = ("pelvis", "spine", "thorax", "l_hip", "r_hip")
 COUPLING_SCALE = 0.5  # × the motion model's σ, for that last annealing
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
-#: pyramid level of the tracking likelihood: at level 3 (82 × 62 px) poses 20 mm from the
-#: truth outscore it; at level 2 the truth stays the best found (design notes)
+#: pyramid level of the tracking likelihood at the reference scale (to which each camera
+#: adds its own halvings: likelihood.silhouette_edge.extra_levels): at level 3 (82 × 62 px)
+#: poses 20 mm from the truth outscore it; at level 2 the truth stays the best found
+#: (design notes)
 TRACKING_LEVEL = 2
 
 
@@ -451,4 +453,11 @@ class Tracker:
                            joints=self.skeleton.joint_positions(states),
                            log_likelihood=np.array(out["log_likelihood"]),
                            ess=np.array(out["ess"]), spread_mm=np.array(out["spread"]),
-                           recoveries=list(state.recoveries), settings=asdict(s))
+                           recoveries=list(state.recoveries), settings=self._settings())
+
+    def _settings(self) -> dict:
+        """The tracker's settings, with its likelihood's (level, extra levels, weights) where
+        it has them."""
+        image = getattr(self.likelihood, "settings", None)
+        return asdict(self.settings) if image is None else {**asdict(self.settings),
+                                                             "likelihood": asdict(image)}
