@@ -126,3 +126,27 @@ def test_intrinsics_from_a_video(board_folders, exact_rig, board, tmp_path):
     fit = result.intrinsics["cam1"]
     assert np.all(fit.sigma > 0) and np.all(fit.sigma[2:] < 3.0)
     assert f"± {fit.sigma[2]:.1f}" in result.summary()
+
+
+def test_a_charuco_rig_calibrates_in_the_frame_of_a_chosen_camera(tmp_path):
+    """ChArUco boards rendered through the rig (partial views usable: corners have ids),
+    the world put in cam2's frame (``origin_camera``) instead of on a floor board."""
+    from pfmocap.calibrate import CharucoBoard
+
+    rig = named_rig("humaneva4", radius=2.5)
+    board = CharucoBoard(7, 5, 0.15, 0.11)
+    poses = random_board_poses(board, 20, np.random.default_rng(1), spread=0.5,
+                               heights=(0.6, 1.4))
+    folders = write_board_images(rig, board, poses, tmp_path, supersample=2, noise=1.0)
+    result = calibrate_rig(folders, None, board, origin_camera="cam2", refine_intrinsics=True,
+                           progress=False)
+    print(result.summary())
+    origin = rig[1]
+    np.testing.assert_allclose(result.rig[1].R, np.eye(3), atol=1e-9)
+    np.testing.assert_allclose(result.rig[1].centre, 0.0, atol=1e-9)
+    for camera, exact in zip(result.rig, rig, strict=True):
+        expected = origin.R @ exact.centre + origin.t  # the exact centre in cam2's frame
+        error = np.linalg.norm(camera.centre - expected)
+        print(f"{camera.name}: centre {1000 * error:.1f} mm off")
+        assert error <= 0.03  # measured 10.5, 0, 11.9, 22.0 mm (7–12 views a camera)
+        assert result.rms[camera.name] <= 0.5

@@ -1,9 +1,11 @@
-"""A printed checkerboard rendered through a camera, for testing calibration.
+"""A printed checkerboard or ChArUco board rendered through a camera, for testing
+calibration.
 
 Each pixel is supersampled: every sample's ray (the camera's exact model, distortion
 included, undistorted once per camera) is cut with the board's plane and takes the colour
-of the board there, so straight edges bend as the lens bends them and the corners are
-where the camera model puts them, to a small fraction of a pixel.
+of the board there — a checkerboard's squares worked out exactly, a ChArUco board's
+looked up in OpenCV's own drawing of it — so straight edges bend as the lens bends them
+and the corners are where the camera model puts them, to a small fraction of a pixel.
 """
 
 from __future__ import annotations
@@ -13,10 +15,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from pfmocap.calibrate.boards import Checkerboard
+from pfmocap.calibrate.boards import Board, CharucoBoard
 from pfmocap.geometry.camera import Camera
 
 DARK, LIGHT, BACK = 0.08, 0.92, 0.35
+TEXTURE_PIXELS = 64  # pixels a square of a ChArUco board's drawing
 
 
 @lru_cache(maxsize=16)
@@ -40,7 +43,24 @@ def board_pose(rotation: np.ndarray, translation: Sequence[float]) -> np.ndarray
     return T
 
 
-def _board_levels(rays: np.ndarray, R: np.ndarray, origin: np.ndarray, board: Checkerboard,
+def _extent(board: Board, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """The printed sheet's corners (x, y) in the board frame, metres: its squares and a white
+    border ``margin`` squares wide."""
+    s = board.square
+    if isinstance(board, CharucoBoard):  # corners' frame: the sheet's corner at the origin
+        return (np.full(2, -margin * s),
+                np.array([board.squares_x + margin, board.squares_y + margin]) * s)
+    return (np.full(2, -(1 + margin) * s),
+            np.array([board.cols + margin, board.rows + margin]) * s)
+
+
+@lru_cache(maxsize=8)
+def _texture(board: CharucoBoard) -> np.ndarray:
+    """OpenCV's drawing of a ChArUco board, grey 0–1, TEXTURE_PIXELS a square."""
+    return board.image(TEXTURE_PIXELS).astype(np.float32) / 255
+
+
+def _board_levels(rays: np.ndarray, R: np.ndarray, origin: np.ndarray, board: Board,
                   margin: float, background: float) -> np.ndarray:
     """The grey level (0–1) each ray sees: the board (in camera frame R, origin) or not."""
     normal = R[:, 2]
@@ -54,22 +74,32 @@ def _board_levels(rays: np.ndarray, R: np.ndarray, origin: np.ndarray, board: Ch
         pz = depth - np.float32(origin[2])
         local = [px * np.float32(R[0, k]) + py * np.float32(R[1, k]) + pz * np.float32(R[2, k])
                  for k in (0, 1)]
-    s = board.square
-    local_x, local_y = local[0] / np.float32(s), local[1] / np.float32(s)
-    on_board = ((depth > 0) & (local_x >= -(1 + margin)) & (local_x <= board.cols + margin)
-                & (local_y >= -(1 + margin)) & (local_y <= board.rows + margin))
+    low, high = _extent(board, margin)
+    on_board = ((depth > 0) & (local[0] >= low[0]) & (local[0] <= high[0])
+                & (local[1] >= low[1]) & (local[1] <= high[1]))
     level = np.full(rays.shape[:2], background, dtype=np.float32)
     if not facing:
         level[on_board] = BACK
         return level
+    level[on_board] = LIGHT
+    s = board.square
+    if isinstance(board, CharucoBoard):
+        texture = _texture(board)
+        column = np.floor(local[0] / np.float32(s) * TEXTURE_PIXELS)
+        row = np.floor(local[1] / np.float32(s) * TEXTURE_PIXELS)
+        printed = (on_board & (column >= 0) & (column < texture.shape[1]) & (row >= 0)
+                   & (row < texture.shape[0]))
+        shade = texture[row[printed].astype(int), column[printed].astype(int)]
+        level[printed] = DARK + (LIGHT - DARK) * shade
+        return level
+    local_x, local_y = local[0] / np.float32(s), local[1] / np.float32(s)
     a, b = np.floor(local_y) + 1, np.floor(local_x) + 1
     dark = (a >= 0) & (a <= board.rows) & (b >= 0) & (b <= board.cols) & ((a + b) % 2 == 0)
-    level[on_board] = LIGHT
     level[on_board & dark] = DARK
     return level
 
 
-def render_board(camera: Camera, board: Checkerboard, pose: np.ndarray, supersample: int = 3,
+def render_board(camera: Camera, board: Board, pose: np.ndarray, supersample: int = 3,
                  margin: float = 1.0, background: float = 0.5, noise: float = 0.0,
                  rng: np.random.Generator | None = None) -> np.ndarray:
     """A grey uint8 image (H, W) of ``board`` at ``pose`` (board → world, 4×4) as
@@ -81,14 +111,13 @@ def render_board(camera: Camera, board: Checkerboard, pose: np.ndarray, supersam
     to_camera[:3, :3], to_camera[:3, 3] = camera.R, camera.t
     board_in_camera = to_camera @ pose
     R, origin = board_in_camera[:3, :3], board_in_camera[:3, 3]
-    s = board.square
-    low, high = -(1 + margin) * s, np.array([board.cols + margin, board.rows + margin]) * s
+    low, high = _extent(board, margin)
     x0, y0, x1, y1 = 0, 0, width, height
     edge = np.linspace(0.0, 1.0, 64)[:, None]
-    outline = np.concatenate([np.c_[low + edge * (high[0] - low), np.full_like(edge, y)]
-                              for y in (low, high[1])]
-                             + [np.c_[np.full_like(edge, x), low + edge * (high[1] - low)]
-                                for x in (low, high[0])])
+    outline = np.concatenate([np.c_[low[0] + edge * (high[0] - low[0]), np.full_like(edge, y)]
+                              for y in (low[1], high[1])]
+                             + [np.c_[np.full_like(edge, x), low[1] + edge * (high[1] - low[1])]
+                                for x in (low[0], high[0])])
     pixels = camera.project(np.c_[outline, np.zeros(len(outline))] @ pose[:3, :3].T
                             + pose[:3, 3])
     if np.all(np.isfinite(pixels)):
@@ -106,7 +135,7 @@ def render_board(camera: Camera, board: Checkerboard, pose: np.ndarray, supersam
     return np.clip(np.round(image), 0, 255).astype(np.uint8)
 
 
-def floor_pose(board: Checkerboard, corner: Sequence[float] = (0.0, 0.0),
+def floor_pose(board: Board, corner: Sequence[float] = (0.0, 0.0),
                yaw: float = 0.0, height: float = 0.0) -> np.ndarray:
     """The pose of a board lying printed side up on the floor, its first corner at
     ``corner`` (x, y), its rows ``yaw`` radians from +x, ``height`` metres above z = 0."""
@@ -116,7 +145,7 @@ def floor_pose(board: Checkerboard, corner: Sequence[float] = (0.0, 0.0),
     return board_pose(np.stack([x, np.cross(z, x), z], axis=1), (*corner, height))
 
 
-def random_board_poses(board: Checkerboard, n: int, rng: np.random.Generator,
+def random_board_poses(board: Board, n: int, rng: np.random.Generator,
                        n_floor: int = 3, centre: Sequence[float] = (0.0, 0.0),
                        spread: float = 0.6, heights: tuple[float, float] = (0.5, 1.5),
                        max_tilt_deg: float = 60.0) -> list[np.ndarray]:
@@ -124,8 +153,7 @@ def random_board_poses(board: Checkerboard, n: int, rng: np.random.Generator,
     hold it: the first on the floor with its first corner at the origin, ``n_floor − 1``
     more on the floor, the rest held up facing a random direction, tilted up to
     ``max_tilt_deg`` towards the sky and turned in their plane."""
-    middle = np.array([(board.cols - 1) * board.square / 2, (board.rows - 1) * board.square / 2,
-                       0.0])
+    middle = board.object_points.mean(axis=0)  # the middle of its corners
     poses = [floor_pose(board)]
     for _ in range(min(n_floor, n) - 1):
         yaw = rng.uniform(-np.pi, np.pi)
@@ -150,7 +178,7 @@ def random_board_poses(board: Checkerboard, n: int, rng: np.random.Generator,
     return poses
 
 
-def write_board_images(cameras: Sequence[Camera], board: Checkerboard,
+def write_board_images(cameras: Sequence[Camera], board: Board,
                        poses: Sequence[np.ndarray], out, supersample: int = 3,
                        noise: float = 1.0, seed: int = 0) -> dict[str, object]:
     """Render every pose through every camera into ``out/<camera>/NNNN.png``, synchronised
