@@ -603,8 +603,9 @@ def _add_track(commands) -> None:
     track.add_argument("--floor", action="store_true",
                        help="penalise poses with a body point below the floor, z = 0")
     track.add_argument("--level", type=int, default=TRACKING_LEVEL,
-                       help=f"pyramid level of the likelihood ({TRACKING_LEVEL}; 3 is "
-                            "faster, biased by ~20 mm)")
+                       help="pyramid level of the likelihood at the reference scale, "
+                            "to which each camera adds its own extra levels (1080×1920 "
+                            f"phones: 1) ({TRACKING_LEVEL}; 3 is faster, biased by ~20 mm)")
     track.add_argument("--refine", type=int, default=defaults.refine_evaluations,
                        help=f"likelihood evaluations of each frame's last refinement at "
                             f"pyramid level {defaults.refine_level} "

@@ -79,6 +79,8 @@ EXACT_SHAPE_PARTICLES, EXACT_SHAPE_LAYERS = 20, 5
 EXACT_SHAPE_SPREAD, EXACT_SHAPE_NOISE = 0.3, 0.15
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
+#: pyramid levels here are at the reference scale: each camera adds its own extra levels
+#: (likelihood.silhouette_edge.extra_levels; 0 on the benchmark's rigs)
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
 #: and of the refinements and the shape: one finer than the tracker's (over 14 synthetic
 #: sessions height errors 19.3 → 16.8 mm, first poses 32.2 → 28.9 mm, 7 → 13 s; on the real
