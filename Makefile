@@ -20,8 +20,12 @@ $(VENV)/.bench-installed: $(STAMP)
 
 install-bench: $(VENV)/.bench-installed
 
+# two workers, one a core, a test file each (its module fixtures built once): from a fresh
+# clone 14.0 min against 19.2 in one process (2026-12-20), numba's first compile included
+TEST_WORKERS ?= 2
+
 test: install
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 demo: install  # the whole system on shipped data, in a few minutes: see demo/report.html
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --out demo --overwrite
@@ -30,7 +34,7 @@ demo-real: install  # the same on shipped real footage (Pose2Sim's demo): see de
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --real --out demo-real --overwrite
 
 test-all: install
-	$(PY) -m pytest -m ''
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile -m ''
 
 bench: bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood
 
