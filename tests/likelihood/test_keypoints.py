@@ -130,3 +130,22 @@ def test_the_kernel_equals_the_plain_version_on_a_distorted_rig():
     term = KeypointTerm(skeleton, cameras)
     np.testing.assert_allclose(term.log_likelihood(states, keypoints),
                                term.log_likelihood_reference(states, keypoints), rtol=1e-6)
+
+
+def test_with_keypoints_on_the_silhouette_likelihood_is_the_sum(synthetic_session):
+    from pfmocap.body import load_body_model
+    from pfmocap.tracking.tracker import tracking_likelihood
+    from pfmocap.vision.observation import observe
+
+    session = synthetic_session(frames=slice(0, 12), fps=30, noise="clean")
+    model = load_body_model("pca")
+    shape = session.truth["shape"][:model.n_shape]
+    likelihood = tracking_likelihood(model, shape, session.cameras)
+    observation = observe(session, 0)
+    observation.keypoints = empty_points(1, len(session.cameras))[0]
+    observation.keypoints[:, list(JOINT_LANDMARKS.values()), :2] = 300.0
+    observation.keypoints[:, list(JOINT_LANDMARKS.values()), 2] = 0.9
+    states = session.truth["states"][:3]
+    expected = (likelihood.image.log_likelihood(states, observation)
+                + likelihood.term.log_likelihood(states, observation.keypoints))
+    np.testing.assert_allclose(likelihood.log_likelihood(states, observation), expected)

@@ -147,8 +147,13 @@ class WithKeypoints:
 
     def log_likelihood(self, states: np.ndarray, observation) -> np.ndarray:
         """The image likelihood's log p plus the keypoints' (N,)."""
-        out = self.image.log_likelihood(states, observation)
         keypoints = getattr(observation, "keypoints", None)
-        if keypoints is not None:
-            out = out + self.term.log_likelihood(states, keypoints)
-        return out
+        if keypoints is None:
+            return self.image.log_likelihood(states, observation)
+        states = np.atleast_2d(states)
+        if hasattr(self.image, "log_likelihood_of_transforms"):  # the kinematics done once
+            transforms, joints = self.skeleton.forward_kinematics(states)
+            out = self.image.log_likelihood_of_transforms(transforms, observation)
+        else:
+            out, joints = self.image.log_likelihood(states, observation), None
+        return out + self.term.log_likelihood(states, keypoints, joints)

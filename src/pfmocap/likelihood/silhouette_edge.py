@@ -542,8 +542,13 @@ class SilhouetteEdgeLikelihood:
 
     def log_likelihood(self, states: np.ndarray, observation: Observation) -> np.ndarray:
         """log p(y | x) (N,) of states (N, D)."""
-        maps = self.maps(observation)
         transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
+        return self.log_likelihood_of_transforms(transforms, observation)
+
+    def log_likelihood_of_transforms(self, transforms: np.ndarray,
+                                     observation: Observation) -> np.ndarray:
+        """log p(y | x) (N,) of the states' joint transforms (forward kinematics done)."""
+        maps = self.maps(observation)
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
         arguments = (transforms, chain.joints, chain.rings, chain.centres, self._shared,
