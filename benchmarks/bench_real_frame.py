@@ -5,9 +5,12 @@ data-driven body (shape estimated too), from no initial pose on ``sequenceB_1`` 
 prints, per camera, the IoU of its silhouette with the FG masks next to that of the
 reference implementation's pose (``reference_output/``, primitive model), and the
 mean joint distance between the two poses (the joints both skeletons have); writes an
-overlay of both on the four pictures (yellow: found, cyan: reference).
+overlay of both on the four pictures (yellow: found, cyan: reference). With
+``--keypoints``, MediaPipe's 2D keypoints of the frame are found first (in memory: the
+sequence's folder is read-only) and the initialisation uses them too.
 
     make bench-real-frame     # or: python benchmarks/bench_real_frame.py [--model pca]
+                              #         [--keypoints]
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from pfmocap.body import load_body_model
 from pfmocap.io.bodytrack import read_poses
 from pfmocap.io.session import load_session
 from pfmocap.tracking.init import initialise
+from pfmocap.vision.keypoints import detect_keypoints
 from pfmocap.vision.raster import intersection_over_union, rasterise
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bodytrack"
@@ -38,6 +42,8 @@ def main() -> None:
     parser.add_argument("--particles", type=int, default=1000)
     parser.add_argument("--layers", type=int, default=12)
     parser.add_argument("--model", choices=("bodytrack", "pca"), default="bodytrack")
+    parser.add_argument("--keypoints", action="store_true",
+                        help="find the frame's 2D keypoints and use them too")
     parser.add_argument("--out", type=Path, default=None,
                         help="overlay image (default real_frame_overlay_MODEL.png)")
     args = parser.parse_args()
@@ -48,8 +54,10 @@ def main() -> None:
     model = primitive if args.model == "bodytrack" else load_body_model("pca")
     reference = read_poses(DATA / "reference_output" / "poses_4000p_5l.txt")[0]
     started = time.perf_counter()
+    if args.keypoints:
+        session.attach_keypoints(detect_keypoints(session, progress=False))
     found = initialise(session, model, frames=[0], n_particles=args.particles,
-                       n_layers=args.layers, progress=False)
+                       n_layers=args.layers, progress=False, keypoints=args.keypoints)
     seconds = time.perf_counter() - started
     ours = silhouettes(model, found.shape, found.initial_state, session.cameras)
     theirs = silhouettes(primitive, primitive.default_shape(), reference, session.cameras)
@@ -70,7 +78,9 @@ def main() -> None:
     common = [n for n in primitive.skeleton.joint_names if n in names]
     distance = np.mean([np.linalg.norm(found_joints[names.index(n)] - reference_joints[
         primitive.skeleton.joint_names.index(n)]) for n in common])
-    print(f"\nfound in {seconds:.1f} s ({args.particles} particles × {args.layers} layers); "
+    cue = "silhouettes, edges and 2D keypoints" if args.keypoints else "silhouettes and edges"
+    print(f"\n{args.model} model on {cue}: found in {seconds:.1f} s "
+          f"({args.particles} particles × {args.layers} layers); "
           f"mean distance of {len(common)} joints to the reference pose {distance * 1000:.0f} mm"
           f"; height {found.measurements.get('height', float('nan')):.3f} m")
     tiles = []

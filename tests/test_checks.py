@@ -256,3 +256,35 @@ def test_the_keypoint_reprojection_against_keypoints_worked_out(session, model, 
     capsys.readouterr()
     assert cli.main(["eval", str(saved.path), str(copy.path)]) == 0
     assert "keypoint reprojection (px" in capsys.readouterr().out
+
+
+def test_the_joints_triangulated_from_keypoints_worked_out(session, model, tmp_path, capsys):
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+
+    copy = load_session(_copy_without_truth(session, tmp_path / "session"))
+    saved = read_result(_result(session, model, tmp_path / "result"))
+    assert checks.keypoint_triangulation(saved, copy) is None
+    frames = saved.arrays["frames"]
+    points = empty_points(len(frames), len(copy.cameras))
+    names = list(saved.joint_names)
+    for k in range(len(frames)):
+        for c, camera in enumerate(copy.cameras):
+            pixels = camera.project(saved.joints[k])
+            for joint, landmark in JOINT_LANDMARKS.items():
+                points[k, c, landmark, :2] = pixels[names.index(joint)]
+                points[k, c, landmark, 2] = 1.0
+    points[:, 0, JOINT_LANDMARKS["l_wrist"], 0] += 60.0  # a wrong detection: dropped
+    points[:, 1:3, JOINT_LANDMARKS["r_knee"], 2] = 0.2  # seen by two cameras: not compared
+    SessionKeypoints(points, frames, copy.cameras.names).write(copy.path / "keypoints.npz")
+    copy.forget_keypoints()
+    figures = checks.keypoint_triangulation(saved, copy)
+    assert "r_knee" not in figures["per_joint"]
+    assert figures["per_joint"]["l_wrist"]["compared"] == len(frames)
+    assert figures["per_joint"]["l_wrist"]["p90_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert figures["limbs"]["compared"] == 7 * len(frames)
+    moved = read_result(_result(session, model, tmp_path / "moved", shift_m=0.03))
+    assert checks.keypoint_triangulation(moved, copy)["overall"]["median_mm"] == (
+        pytest.approx(30.0, abs=1e-3))
+    capsys.readouterr()
+    assert cli.main(["eval", str(saved.path), str(copy.path)]) == 0
+    assert "triangulated from the keypoints of 3+ cameras" in capsys.readouterr().out

@@ -13,6 +13,9 @@
 * Keypoint reprojection: the tracked joints projected into each camera against the 2D
   keypoints of ``SESSION/keypoints.npz`` (:func:`keypoint_reprojection`; None when the
   session has none).
+* Keypoint triangulation: the tracked joints against the joints triangulated from the
+  keypoints of three or more cameras that agree (:func:`keypoint_triangulation`): a 3D
+  comparison with an independent estimate, in millimetres.
 """
 
 from __future__ import annotations
@@ -252,6 +255,61 @@ def keypoint_reprojection(saved, session) -> dict | None:
     return {"file": str(session.path / KEYPOINTS_FILE), "overall": summary(every),
             "per_camera": {c: summary(e) for c, e in per_camera.items()},
             "per_joint": {j: summary(e) for j, e in per_joint.items()}}
+
+
+#: the limbs' joints of the triangulation check's headline figure
+LIMB_JOINTS = ("l_elbow", "r_elbow", "l_wrist", "r_wrist", "l_knee", "r_knee", "l_ankle",
+               "r_ankle")
+
+
+def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
+    """The tracked joints against those triangulated from the session's 2D keypoints
+    (:func:`pfmocap.vision.keypoints.triangulate_joints`, ``min_views`` cameras or more):
+    per joint the median and 90th-percentile distance in mm and how many frames were
+    compared, and the median over the limbs' joints (:data:`LIMB_JOINTS`); None when
+    the session has no keypoints. The detector's landmarks are not the skeleton's joint
+    centres (hips and shoulders least), so this bounds the error, it does not measure it."""
+    from pfmocap.vision.keypoints import triangulate_joints
+
+    keypoints = session.keypoints
+    if keypoints is None:
+        return None
+    names = list(saved.joint_names)
+    per_joint: dict[str, list[float]] = {}
+    for k, t in enumerate(saved.arrays["frames"]):
+        for joint, point in triangulate_joints(keypoints, session.cameras, int(t),
+                                               min_views).items():
+            if joint in names:
+                distance = 1000 * float(np.linalg.norm(saved.joints[k, names.index(joint)]
+                                                       - point))
+                per_joint.setdefault(joint, []).append(distance)
+
+    def summary(distances: list[float]) -> dict:
+        if not distances:
+            return {"compared": 0, "median_mm": None, "p90_mm": None}
+        return {"compared": len(distances), "median_mm": float(np.median(distances)),
+                "p90_mm": float(np.percentile(distances, 90))}
+
+    limbs = [d for joint in LIMB_JOINTS for d in per_joint.get(joint, [])]
+    return {"min_views": min_views, "limbs": summary(limbs),
+            "overall": summary([d for ds in per_joint.values() for d in ds]),
+            "per_joint": {joint: summary(per_joint.get(joint, []))
+                          for joint in names if joint in per_joint}}
+
+
+def triangulation_table(figures: dict) -> list[str]:
+    """Lines of :func:`keypoint_triangulation`'s figures for ``pfmocap eval``."""
+    lines = [f"joints triangulated from the keypoints of {figures['min_views']}+ cameras "
+             "(mm; tracked joints against them):", "  joint         median     p90  frames"]
+    rows = [*figures["per_joint"].items(), ("limbs", figures["limbs"]),
+            ("all", figures["overall"])]
+    for name, row in rows:
+        if not row["compared"]:
+            lines.append(f"  {name:12s}  never triangulated")
+        else:
+            lines.append(f"  {name:12s} {row['median_mm']:7.1f} {row['p90_mm']:7.1f} "
+                         f"{row['compared']:7d}")
+    return lines
 
 
 def keypoint_table(figures: dict) -> list[str]:

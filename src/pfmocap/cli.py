@@ -745,7 +745,9 @@ def _add_eval(commands) -> None:
         description="Without truth: the tracked body's silhouette against each camera's "
                     "mask (IoU per camera and frame: mean, median, min, frames under 0.5); "
                     "for a result tracked with --leave-out CAM, the IoU in CAM, which the "
-                    "tracker never saw, as the cross-view figure. With truth.npz also "
+                    "tracker never saw, as the cross-view figure. With keypoints.npz, the "
+                    "tracked joints against the 2D keypoints (px) and against the joints "
+                    "triangulated from three or more cameras' keypoints (mm). With truth.npz also "
                     "MPJPE, PA-MPJPE, frames over 100 mm and per-joint errors.")
     evaluate.add_argument("result")
     evaluate.add_argument("session")
@@ -812,6 +814,9 @@ def _run_eval(args) -> int:
                      "(`pfmocap keypoints` detects them)")
     else:
         lines += checks.keypoint_table(report["keypoints"])
+    report["triangulated"] = checks.keypoint_triangulation(result, session)
+    if report["triangulated"] is not None:
+        lines += checks.triangulation_table(report["triangulated"])
     if args.json:
         print(json.dumps(report))
     else:

@@ -139,6 +139,11 @@ class Session:
             self._keypoints = read_keypoints(path, self.cameras.names)
         return self._keypoints
 
+    def attach_keypoints(self, keypoints) -> None:
+        """Use ``keypoints`` (:class:`pfmocap.vision.keypoints.SessionKeypoints`, e.g. found
+        in memory for a read-only folder) instead of ``keypoints.npz``."""
+        self._keypoints = keypoints
+
     def forget_keypoints(self) -> None:
         """Read ``keypoints.npz`` again when next asked (after writing it)."""
         self._keypoints = None

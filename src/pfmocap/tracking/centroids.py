@@ -12,22 +12,20 @@ from __future__ import annotations
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.geometry.triangulation import nearest_point
 
 
 def triangulate_mask_centres(session, observation) -> np.ndarray:
     """The point (3,) nearest (least squares) the rays through every mask's centroid."""
-    A, b = np.zeros((3, 3)), np.zeros(3)
-    used = 0
+    origins, directions = [], []
     for camera, mask in zip(session.cameras, observation.masks, strict=True):
         if mask is None or not mask.any():
             continue
         ys, xs = np.nonzero(mask)
         origin, direction = camera.ray(np.array([xs.mean(), ys.mean()]))
-        projector = np.eye(3) - np.outer(direction, direction)
-        A += projector
-        b += projector @ origin
-        used += 1
-    if used < 2:
+        origins.append(origin)
+        directions.append(direction)
+    if len(origins) < 2:
         raise InputError(f"{session.path}: frame {observation.t} has masks in fewer than two "
                          "cameras; the subject cannot be located")
-    return np.linalg.solve(A, b)
+    return nearest_point(np.array(origins), np.array(directions))

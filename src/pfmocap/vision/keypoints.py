@@ -73,6 +73,32 @@ class SessionKeypoints:
         return path
 
 
+#: a keypoint counts as seen from this visibility up (the keypoint term's own threshold)
+SEEN = 0.5
+
+
+def triangulate_joints(keypoints: SessionKeypoints, cameras, t: int, min_views: int = 3,
+                       max_error: float = 0.05) -> dict[str, np.ndarray]:
+    """The joints of :data:`JOINT_LANDMARKS` triangulated from frame ``t``'s keypoints in
+    ``cameras`` (the session's, in the keypoints' order): joint → its point (3,), for
+    those seen (visibility ≥ :data:`SEEN`) in ``min_views`` cameras or more that agree
+    within ``max_error`` metres (:func:`pfmocap.geometry.triangulation.triangulate`)."""
+    from pfmocap.geometry.triangulation import triangulate
+
+    seen = keypoints.at(t)
+    found: dict[str, np.ndarray] = {}
+    if seen is None:
+        return found
+    for joint, landmark in JOINT_LANDMARKS.items():
+        pixels = seen[:, landmark, :2].astype(float)
+        visible = seen[:, landmark, 2] >= SEEN
+        point, kept = triangulate(cameras, np.where(visible[:, None], pixels, np.nan),
+                                  min_views=min_views, max_error=max_error)
+        if kept.sum() >= min_views:
+            found[joint] = point
+    return found
+
+
 def read_keypoints(path: str | os.PathLike, cameras: list[str] | None = None
                    ) -> SessionKeypoints:
     """A ``keypoints.npz``; ``cameras``: the session's camera names, which it must have (the
