@@ -7,16 +7,13 @@ import pytest
 
 from pfmocap import cli
 from pfmocap.body import load_body_model
-from pfmocap.body.skeletons import standard
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
 from pfmocap.io.bodytrack import read_poses
 from pfmocap.io.results import read_result
 from pfmocap.io.session import load_session
 from pfmocap.tracking.init import (
-    facing_alike,
     find_pose,
-    heading_dof,
     hull_top,
     initialise,
     mask_heights,
@@ -25,7 +22,6 @@ from pfmocap.tracking.init import (
     read_subject,
     silhouette_height,
     triangulate_mask_centres,
-    turned_round,
     write_subject,
 )
 from pfmocap.vision.observation import Observation, observe
@@ -90,23 +86,6 @@ def test_the_masks_hull_closes_over_the_head(synthetic_session, shared_data):
     theirs = posed_hull_top(session, primitive, primitive.default_shape(), reference, centre)
     ours = hull_top(session.cameras, frame.masks, centre)
     assert 1.70 < theirs < 1.75 and 0.0 < ours - theirs < 0.08, (ours, theirs)  # 1.725, 1.77
-
-
-@pytest.mark.parametrize("parameterisation", ["expmap", "euler"])
-def test_turned_round_faces_the_other_way(parameterisation):
-    skeleton = standard(parameterisation)
-    state = skeleton.rest_state()
-    heading = heading_dof(skeleton)
-    for turn in (0.0, 0.6, 2.0):
-        a = state.copy()
-        a[heading] = turn
-        b = turned_round(skeleton, a, heading)
-        assert facing_alike(skeleton, a, a) and not facing_alike(skeleton, a, b)
-        joints = skeleton.joint_positions(np.stack([a, b]))
-        # half a turn about the vertical through the root: heights kept, plan reversed
-        np.testing.assert_allclose(joints[1, :, 2], joints[0, :, 2], atol=1e-9)
-        np.testing.assert_allclose(joints[1, :, :2] - joints[1, 0, :2],
-                                   -(joints[0, :, :2] - joints[0, 0, :2]), atol=1e-9)
 
 
 def test_initialisation_finds_the_subject(session, tmp_path):

@@ -199,3 +199,50 @@ def test_the_floor_option_costs_only_poses_below_the_floor(setup):
     poses[2, 2] -= 3.0 * floored.floor.sigma  # 2σ below
     difference = floored._score(poses, observation) - plain._score(poses, observation)
     np.testing.assert_allclose(difference, [0.0, -0.5, -2.0], atol=1e-9)
+
+
+def _with_true_keypoints(session, folder):
+    """A copy of ``session`` whose keypoints.npz holds the true joints' projections."""
+    import shutil
+
+    from pfmocap.io.session import load_session
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+
+    copy = load_session(shutil.copytree(session.path, folder))
+    positions, names = copy.truth["positions"], [str(n) for n in copy.truth["joint_names"]]
+    points = empty_points(len(positions), len(copy.cameras))
+    for c, camera in enumerate(copy.cameras):
+        pixels = camera.project(positions.reshape(-1, 3)).reshape(len(positions), -1, 2)
+        for joint, landmark in JOINT_LANDMARKS.items():
+            points[:, c, landmark, :2] = pixels[:, names.index(joint)]
+            points[:, c, landmark, 2] = 1.0
+    SessionKeypoints(points, np.arange(len(positions)), copy.cameras.names).write(
+        copy.path / "keypoints.npz")
+    return copy
+
+
+def test_a_start_turned_front_to_back_is_turned_back(setup, tmp_path):
+    from pfmocap.tracking import tracking_likelihood
+    from pfmocap.tracking.heading import facing_alike, front_to_back
+
+    session, model, _ = setup
+    session = _with_true_keypoints(session, tmp_path / "session")
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    wrong = front_to_back(skeleton, truth["states"][0])
+    likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
+    frames = range(0, 8)
+    late = {}
+    for check in (4, 0):
+        tracker = Tracker(model, truth["shape"], likelihood,
+                          TrackerSettings(n_particles=100, n_layers=2, refine_evaluations=300,
+                                          heading_check=check, seed=1))
+        result = tracker.track(session, wrong, frames=frames, progress=False)
+        late[check] = motion_errors(result.joints[-4:], truth["positions"][4:8],
+                                    model.skeleton.joint_names)["mpjpe_mm"]
+        assert facing_alike(skeleton, result.states[-1], truth["states"][7]) == (check > 0)
+        if check:
+            assert result.recoveries[0] == 0
+    assert late[4] < 60.0 and late[0] > 100.0, late  # 32 and 149 mm
+    with pytest.raises(InputError, match="heading_check"):
+        Tracker(model, truth["shape"], likelihood, TrackerSettings(heading_check=-1))

@@ -194,7 +194,7 @@ def _kabsch(source: np.ndarray, target: np.ndarray) -> np.ndarray:
     return u @ np.diag([1.0, 1.0, d]) @ vt
 
 
-class _Solver:
+class JointPositionFit:
     """Levenberg–Marquardt on joint positions with a batched finite-difference Jacobian."""
 
     def __init__(self, skeleton: Skeleton, step: float = 1e-6) -> None:
@@ -296,7 +296,7 @@ def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] |
         raise InputError(f"{clip.source or 'the clip'}: frames {frames!r} selects no frame")
     corrections = foot_pitch_corrections(fitted, clip, joint_map) if feet else {}
     targets = level_feet(targets, fitted.joint_names, corrections)
-    solver = _Solver(fitted)
+    solver = JointPositionFit(fitted)
     layout = fitted.layout
     x = fitted.rest_state()
     rest = fitted.joint_positions(x[None])[0]

@@ -42,11 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.geometry.rotations import elementary_rotation, expmap_to_matrix, matrix_to_expmap
 from pfmocap.io.files import atomic_output
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.floor import FloorContact
+from pfmocap.tracking.heading import facing_alike, heading_dof, turned_round
 from pfmocap.tracking.polish import polish_subject
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.tracking.tracker import tracking_likelihood
@@ -272,42 +272,6 @@ def neutral_state(skeleton) -> np.ndarray:
         wrist = skeleton.joint_positions(candidates)[:, names.index(f"{side}_wrist"), 2]
         state = candidates[int(np.argmin(wrist))]
     return state
-
-
-def heading_dof(skeleton) -> int:
-    """The root rotation DOF that turns the body about the vertical at rest: the one whose
-    change leaves the pelvis-to-top-joint direction most nearly upright."""
-    rest = skeleton.rest_state(1)
-    top = int(np.argmax(skeleton.joint_positions(rest)[0, :, 2]))
-    tilt = []
-    for k in range(3, 6):
-        turned = rest.copy()
-        turned[0, k] = 0.7
-        joints = skeleton.joint_positions(turned)[0]
-        up = joints[top] - joints[0]
-        tilt.append(1.0 - up[2] / np.linalg.norm(up))
-    return 3 + int(np.argmin(tilt))
-
-
-def turned_round(skeleton, state: np.ndarray, heading: int) -> np.ndarray:
-    """The state turned by half a turn about the vertical (front for back)."""
-    flipped = state.copy()
-    if skeleton.joints[0].uses_euler():
-        flipped[heading] = (state[heading] + 2 * np.pi) % (2 * np.pi) - np.pi
-    else:
-        flipped[3:6] = matrix_to_expmap(elementary_rotation(2, np.pi)
-                                        @ expmap_to_matrix(state[3:6]))
-    return flipped
-
-
-def facing_alike(skeleton, a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether two states face within 90° of each other (their hips' left-right axes,
-    seen from above)."""
-    names = skeleton.joint_names
-    left, right = names.index("l_hip"), names.index("r_hip")
-    joints = skeleton.joint_positions(np.stack([a, b]))
-    across = joints[:, left, :2] - joints[:, right, :2]
-    return float(across[0] @ across[1]) > 0.0
 
 
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,

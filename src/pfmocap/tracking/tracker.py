@@ -29,6 +29,11 @@ default) one arm a frame is also searched among hull-consistent arms sticking ou
 the body and moved, in every particle, where that beats the current arm (counted as
 a recovery). With ``self_intersection``, poses that put a limb through the torso or
 one leg through the other are penalised (:mod:`pfmocap.tracking.collisions`).
+A wrong heading is revisited: every ``heading_check`` frames the best pose turned front to
+back, limbs where the other side's were (:func:`pfmocap.tracking.heading.front_to_back`,
+the pose silhouettes confuse with it), is refined and scored, and the whole cloud moves
+to it where it scores better by ``HEADING_MARGIN`` (2D keypoints tell the two apart;
+counted as a recovery).
 Each frame's search ends with a local refinement of the weighted mean on the
 likelihood at the finer ``refine_level`` (:mod:`pfmocap.tracking.refine`), and the
 whole cloud moves with it.
@@ -55,6 +60,7 @@ from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.collisions import SelfIntersection
 from pfmocap.tracking.exploration import LimbExploration
 from pfmocap.tracking.floor import FloorContact
+from pfmocap.tracking.heading import front_to_back, heading_dof
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
 from pfmocap.tracking.refine import refine_pose
 from pfmocap.vision.observation import observe
@@ -70,6 +76,9 @@ GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
 COUPLED = ("pelvis", "spine", "thorax", "l_hip", "r_hip")
 COUPLING_SCALE = 0.5  # × the motion model's σ, for that last annealing
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
+#: the front-to-back check: the reflected pose's refinement (evaluations, in steps of this
+#: many × the motion model's σ), and how much better it must score to be taken
+HEADING_EVALUATIONS, HEADING_STEP, HEADING_MARGIN = 400, 2.0, 2.0
 #: pyramid level of the tracking likelihood at the reference scale (to which each camera
 #: adds its own halvings: likelihood.silhouette_edge.extra_levels): at level 3 (82 × 62 px)
 #: poses 20 mm from the truth outscore it; at level 2 the truth stays the best found
@@ -118,6 +127,9 @@ class TrackerSettings:
     refine_step: float = 1.0
     #: the session's 2D keypoints in the likelihood, where it has them (likelihood.keypoints)
     keypoints: bool = True
+    #: every this many frames (from the first; 0: never), the best pose turned front to
+    #: back (tracking.heading) is refined and scored, and taken where it is better
+    heading_check: int = 10
     seed: int = 0
 
 
@@ -197,6 +209,9 @@ class Tracker:
             raise InputError("the tracker needs at least 2 particles and 1 layer")
         if settings.coupling_layers < 0:
             raise InputError(f"coupling_layers must be 0 or more, got {settings.coupling_layers}")
+        if settings.heading_check < 0:
+            raise InputError(f"heading_check is a number of frames, 0 for never, got "
+                             f"{settings.heading_check}")
         if settings.refine_evaluations < 0 or settings.refine_step <= 0:
             raise InputError(f"refine_evaluations must be 0 or more and refine_step positive, "
                              f"got {settings.refine_evaluations} and {settings.refine_step}")
@@ -224,6 +239,7 @@ class Tracker:
         free = [block for joint, block in zip(self.skeleton.joints, self.skeleton.layout.slices,
                                               strict=True) if joint.kind == "free"]
         self._translation = slice(free[0].start, free[0].start + 3) if free else None
+        self._heading = heading_dof(self.skeleton) if free else None
 
     def _centre(self, session, observation) -> np.ndarray | None:
         """The masks' centroid this frame (None if not followed or not found)."""
@@ -268,6 +284,26 @@ class Tracker:
             state.recoveries.append(int(observation.t))
         best_ll = float(self.likelihood.log_likelihood(new_pose[None], observation)[0])
         return particles, best, best_ll
+
+    def _check_heading(self, particles, best, motion, observation, rng, state):
+        """The best pose turned front to back, refined; where it scores better by
+        HEADING_MARGIN, the cloud starts afresh round it (velocities zeroed) and the frame
+        counts as a recovery. (particles, best)."""
+        layout, d = self.skeleton.layout, self.skeleton.layout.size
+        pose = motion.pose(best[None])[0]
+        current = float(self._score(pose[None], observation)[0])
+        turned, _, turned_score = refine_pose(
+            lambda x: self._score(x, observation), front_to_back(self.skeleton, pose,
+                                                                  self._heading),
+            HEADING_STEP * motion.sigma[:d], layout.lower, layout.upper, HEADING_EVALUATIONS,
+            seed=int(rng.integers(1, 2 ** 31)))
+        if turned_score <= current + HEADING_MARGIN:
+            return particles, best
+        particles = motion.start(turned, len(particles), rng, spread=0.5)
+        particles[0] = motion.start(turned, 1, rng, spread=0.0)[0]
+        if not state.recoveries or state.recoveries[-1] != observation.t:
+            state.recoveries.append(int(observation.t))
+        return particles, particles[0].copy()
 
     def _motion(self, fps: float):
         kinds = {"random_walk": RandomWalk, "constant_velocity": ConstantVelocity}
@@ -427,6 +463,15 @@ class Tracker:
             if recover:
                 particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
                                                              observation, rng, state)
+            if s.heading_check and self._heading is not None \
+                    and state.done % s.heading_check == 0:
+                particles, turned = self._check_heading(particles, best, motion, observation,
+                                                        rng, state)
+                if turned is not best:
+                    best = turned
+                    weights = np.full(len(particles), 1.0 / len(particles))
+                    best_ll = float(self.likelihood.log_likelihood(
+                        motion.pose(best[None]), observation)[0])
             history.append(best_ll)
             poses = motion.pose(particles)
             mean = weights @ poses
