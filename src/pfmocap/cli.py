@@ -620,6 +620,11 @@ def _add_track(commands) -> None:
     track.add_argument("--no-keypoints", dest="keypoints", action="store_false",
                        help="silhouettes and edges alone, even where the session has 2D "
                             "keypoints")
+    track.add_argument("--heading-check", type=int, default=defaults.heading_check,
+                       metavar="N",
+                       help="every N frames, try the best pose turned front to back, limbs "
+                            f"where the other side's were ({defaults.heading_check}; 0: "
+                            "never)")
     track.add_argument("--seed", type=int, default=0)
     track.add_argument("--out", required=True, help="the result folder to write")
     track.add_argument("--overwrite", action="store_true")
@@ -650,6 +655,9 @@ def _run_track(args) -> int:
         raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {args.level}")
     if args.refine < 0:
         raise InputError(f"--refine is a number of evaluations (0: none), got {args.refine}")
+    if args.heading_check < 0:
+        raise InputError(f"--heading-check is a number of frames (0: never), got "
+                         f"{args.heading_check}")
     session = load_session(args.session)
     if args.leave_out is not None:
         from pfmocap.checks import session_without
@@ -659,7 +667,8 @@ def _run_track(args) -> int:
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
                                self_intersection=args.self_intersection, floor=args.floor,
-                               refine_evaluations=args.refine, keypoints=args.keypoints)
+                               refine_evaluations=args.refine, keypoints=args.keypoints,
+                               heading_check=args.heading_check)
     out = Path(args.out)
     if out.exists() and not args.overwrite:
         raise InputError(f"{out} already exists (choose another --out, or --overwrite)")

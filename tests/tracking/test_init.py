@@ -136,7 +136,7 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      "--starts", "1", "--polish", "0", "--out", str(subject)]) == 0
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(result),
-                     "--quiet", "--floor", "--refine", "200"]) == 0
+                     "--quiet", "--floor", "--refine", "200", "--heading-check", "2"]) == 0
     capsys.readouterr()
     assert cli.main(["eval", str(result), str(session.path), "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
@@ -145,9 +145,11 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
     smoothed = tmp_path / "smoothed"
     assert cli.main(["track", str(session.path), "--subject", str(subject), "--frames", "0:3",
                      "--particles", "60", "--layers", "2", "--out", str(smoothed),
-                     "--quiet", "--floor", "--smooth", "--refine", "200"]) == 0
+                     "--quiet", "--floor", "--smooth", "--refine", "200",
+                     "--heading-check", "2"]) == 0
     raw, smooth = read_result(result), read_result(smoothed)
     assert raw.settings["tracker"]["floor"] is True
+    assert raw.settings["tracker"]["heading_check"] == 2
     assert raw.settings["tracker"]["refine_evaluations"] == 200
     # the same run (same seed), then smoothed: the filtered means kept beside
     np.testing.assert_allclose(smooth.arrays["filtered_states"], raw.arrays["states"])
@@ -161,6 +163,9 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      "--out", str(tmp_path / "refused"), "--quiet"]) == 1
     assert "--refine is a number of evaluations" in capsys.readouterr().err
     assert not (tmp_path / "refused").exists()
+    assert cli.main(["track", str(session.path), "--subject", str(subject), "--heading-check",
+                     "-2", "--out", str(tmp_path / "refused"), "--quiet"]) == 1
+    assert "--heading-check is a number of frames" in capsys.readouterr().err
 
 
 def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, capsys):
