@@ -219,30 +219,40 @@ class JointPositionFit:
         return float(np.sum((self.skeleton.joint_positions(x[None])[0] - target) ** 2))
 
     def solve(self, x: np.ndarray, target: np.ndarray, max_iter: int,
-              tolerance: float = 1e-4, bounded: bool = True) -> tuple[np.ndarray, int]:
+              tolerance: float = 1e-4, bounded: bool = True,
+              free: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """Refine x; stop when the cost falls by less than ``tolerance`` of itself or
-        the joints are within 0.1 mm RMS of the target."""
+        the joints are within 0.1 mm RMS of the target. ``free``: the state indices that
+        may move (default all)."""
         good_enough = target.shape[0] * 1e-8  # (0.1 mm)² per joint
         damping = 1e-3
+        free = np.arange(len(x)) if free is None else np.asarray(free, dtype=int)
+        probe = self.probe if len(free) == len(x) else np.vstack(
+            [np.zeros(len(x)), self.probe[1 + free]])
+        lower, upper = self.lower[free], self.upper[free]
         positions = self.skeleton.joint_positions(x[None])[0]
         cost = float(np.sum((positions - target) ** 2))
         for iteration in range(1, max_iter + 1):
-            batch = self.skeleton.joint_positions(x + self.probe)
+            batch = self.skeleton.joint_positions(x + probe)
             residual = (batch[0] - target).reshape(-1)
-            jacobian = (batch[1:] - batch[0]).reshape(len(x), -1) / self.step  # (D, 3J)
+            jacobian = (batch[1:] - batch[0]).reshape(len(free), -1) / self.step  # (F, 3J)
             hessian = jacobian @ jacobian.T
             gradient = jacobian @ residual
             if bounded:  # DOFs held at a limit by the gradient stay there (active set)
-                held = ((x <= self.lower) & (gradient > 0)) | ((x >= self.upper) & (gradient < 0))
+                at = x[free]
+                held = ((at <= lower) & (gradient > 0)) | ((at >= upper) & (gradient < 0))
                 if held.any():
                     hessian[held, :] = 0.0
                     hessian[:, held] = 0.0
                     hessian[held, held] = 1.0
                     gradient = np.where(held, 0.0, gradient)
             while True:
-                system = hessian + damping * (np.diag(np.diag(hessian)) + 1e-9 * np.eye(len(x)))
+                system = hessian + damping * (np.diag(np.diag(hessian))
+                                              + 1e-9 * np.eye(len(free)))
                 delta = -np.linalg.solve(system, gradient)
-                candidate = self._project(x + delta, bounded)
+                moved = x.copy()
+                moved[free] += delta
+                candidate = self._project(moved, bounded)
                 new_positions = self.skeleton.joint_positions(candidate[None])[0]
                 new_cost = float(np.sum((new_positions - target) ** 2))
                 if new_cost <= cost or damping > 1e8:
@@ -256,6 +266,41 @@ class JointPositionFit:
                     or np.abs(delta).max() < 1e-9):
                 return x, iteration
         return x, max_iter
+
+
+    def solve_batch(self, xs: np.ndarray, targets: np.ndarray, iterations: int,
+                    free: np.ndarray) -> np.ndarray:
+        """Many fits at once: states ``xs`` (K, D) moved along ``free`` towards joint
+        ``targets`` (K, J, 3) by ``iterations`` Levenberg–Marquardt steps, each candidate
+        with its own damping (a step that raises its cost is refused and the damping
+        raised), within the joint limits."""
+        xs = np.array(xs, dtype=float)
+        free = np.asarray(free, dtype=int)
+        n, f = len(xs), len(free)
+        probe = self.probe[1 + free][:, :]  # (F, D)
+        damping = np.full(n, 1e-3)
+        cost = np.sum((self.skeleton.joint_positions(xs) - targets) ** 2, axis=(1, 2))
+        for _ in range(iterations):
+            batch = self.skeleton.joint_positions(
+                np.concatenate([xs[:, None], xs[:, None] + probe[None]], axis=1).reshape(
+                    n * (f + 1), -1)).reshape(n, f + 1, -1)
+            residual = batch[:, 0] - targets.reshape(n, -1)  # (K, 3J)
+            jacobian = (batch[:, 1:] - batch[:, :1]) / self.step  # (K, F, 3J)
+            hessian = jacobian @ jacobian.transpose(0, 2, 1)
+            gradient = np.einsum("kfr,kr->kf", jacobian, residual)
+            diagonal = np.einsum("kff->kf", hessian)
+            system = hessian + (damping[:, None] * (diagonal + 1e-9))[:, :, None] * np.eye(f)
+            delta = -np.linalg.solve(system, gradient[:, :, None])[:, :, 0]
+            moved = xs.copy()
+            moved[:, free] += delta
+            for block in self.expmap_blocks:
+                moved[:, block] = reparameterise_expmap(moved[:, block])
+            moved = np.clip(moved, self.lower, self.upper)
+            new_cost = np.sum((self.skeleton.joint_positions(moved) - targets) ** 2, axis=(1, 2))
+            better = new_cost <= cost
+            xs[better], cost[better] = moved[better], new_cost[better]
+            damping = np.where(better, np.maximum(damping / 10.0, 1e-9), damping * 10.0)
+        return xs
 
 
 def _ancestor_dofs(skeleton: Skeleton, joint: int) -> np.ndarray:

@@ -13,19 +13,26 @@ consistent draw keeps its limb.
 
 Those guesses seldom survive the annealing's first layers: only an arm within a few
 centimetres of the true one scores above the hidden arm. So :meth:`LimbExploration.
-recover_arm` also searches one arm a frame (alternately) on purpose: of RECOVERY_DRAWS
-uniform draws of the shoulder it keeps those whose upper arm lies inside the visual
-hull, draws ELBOWS_EACH elbows for each, and keeps the arms inside the hull whose
-wrist reaches OFF_BODY or more from the spine (pelvis to neck) — arms sticking out of
-the body, the ones a hidden arm misses —, scores them, refines the best by a short
-local search, and moves the arm there if that beats the current arm refined by the
-same search (so that a refinement is not taken for a lost arm found).
+recover_arm` also searches one arm a frame (alternately) on purpose, in the space of
+the hull rather than of the joint angles (uniform angle draws inside the hull were
+seldom within 10 cm of a raised arm): elbows on a shell round the shoulder (the upper
+arm's length, or up to CLAVICLE_REACH less: a raised arm lifts the clavicle and the
+shoulder with it), wrists on the forearm's sphere round each, both segments inside
+the hull and the wrist OFF_BODY or more from the spine (pelvis to neck) — arms
+sticking out of the body, the ones a hidden arm misses. The RECOVERY_SCORED reaching
+farthest are reached by a batched Levenberg–Marquardt on the clavicle, shoulder and
+elbow (the rest of the pose kept), scored, the best refined by a short local search,
+and the arm moves there if that beats the current arm refined by the same search (so
+that a refinement is not taken for a lost arm found). Started with a raised arm hanging
+inside the torso's silhouette (CMU 01_01, silhouettes alone), the tracker finds it in
+1–5 frames in 5 seeds of 5, where the angle draws found it in 1 of 5 within 10 frames.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from pfmocap.body.retarget import JointPositionFit
 from pfmocap.tracking.collisions import segment_distance
 from pfmocap.tracking.search import LocalSearch
 
@@ -36,8 +43,11 @@ EXPLORED_LIMBS = ((("l_shoulder", "l_elbow"), ("l_shoulder", "l_elbow", "l_wrist
                   (("r_hip", "r_knee"), ("r_hip", "r_knee", "r_ankle")))
 CANDIDATES = 24  # draws per exploring particle
 SEGMENT_FRACTIONS = (0.5, 1.0)  # the points tested along each segment
-RECOVERY_DRAWS = 2000  # shoulder draws a frame for the recovery search (and at most as
-ELBOWS_EACH = 20  # many elbow draws: this many for each shoulder whose upper arm fits)
+ELBOW_DIRECTIONS = 400  # the recovery's elbow directions drawn round the shoulder,
+MAX_ELBOWS = 60  # of which at most this many inside the hull are kept,
+WRIST_DIRECTIONS = 200  # and the wrist directions drawn round each
+CLAVICLE_REACH = 0.1  # m: how much nearer the shoulder the clavicle can bring an elbow
+IK_ITERATIONS = 8  # Levenberg–Marquardt iterations reaching each candidate arm
 RECOVERY_SCORED = 40  # of those inside the hull and off the body, at most this many scored
 OFF_BODY = 0.25  # m from the spine: a wrist this far sticks out of the body
 
@@ -59,6 +69,12 @@ def hull_consistent(points: np.ndarray, cameras, masks) -> np.ndarray:
     return ok
 
 
+def _on_sphere(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` directions (n, 3) drawn uniformly on the unit sphere."""
+    v = rng.normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
 class LimbExploration:
     """Draws one limb of chosen particles afresh (see the module's docstring)."""
 
@@ -73,8 +89,19 @@ class LimbExploration:
             dofs = dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
             if dofs.size:
                 self.limbs.append((dofs, [names.index(name) for name in chain]))
-        self.arms = [(dofs, chain) for dofs, chain in self.limbs
-                     if names[chain[0]].endswith("shoulder")]
+        self.arms = [(self._with_clavicle(dofs, names[chain[0]]), chain)
+                     for dofs, chain in self.limbs if names[chain[0]].endswith("shoulder")]
+        self._fit = JointPositionFit(skeleton)
+
+    def _with_clavicle(self, dofs: np.ndarray, shoulder: str) -> np.ndarray:
+        """An arm's DOFs and its clavicle's (which lifts the shoulder of a raised arm)."""
+        clavicle = shoulder.replace("shoulder", "clavicle")
+        if clavicle not in self.skeleton.joint_names:
+            return dofs
+        layout = self.skeleton.layout
+        extra = self.skeleton.dof_indices([clavicle])
+        extra = extra[np.isfinite(layout.lower[extra]) & np.isfinite(layout.upper[extra])]
+        return np.union1d(extra, dofs)
 
     def _chain_points(self, poses: np.ndarray, chain: list[int]) -> np.ndarray:
         """The tested points (K, 4, 3) of a limb's segments, and the joints (K, J, 3)."""
@@ -95,30 +122,7 @@ class LimbExploration:
                 or "pelvis" not in names or "neck" not in names:
             return None
         dofs, chain = self.arms[arm]
-        layout = self.skeleton.layout
-        lower, upper = layout.lower, layout.upper
-        upper_arm = np.intersect1d(dofs, self.skeleton.dof_indices([names[chain[0]]]))
-        forearm = np.setdiff1d(dofs, upper_arm)
-        # in two stages: shoulders whose upper arm lies in the hull, then elbows for them
-        draws = np.repeat(pose[None], RECOVERY_DRAWS, axis=0)
-        draws[:, upper_arm] = rng.uniform(lower[upper_arm], upper[upper_arm],
-                                          (RECOVERY_DRAWS, len(upper_arm)))
-        points, _ = self._chain_points(draws, chain[:2])
-        inside = hull_consistent(points.reshape(-1, 3), cameras, masks).reshape(
-            RECOVERY_DRAWS, -1).all(axis=1)
-        shoulders = draws[inside][:RECOVERY_DRAWS // ELBOWS_EACH]
-        if len(shoulders) == 0:
-            return None
-        draws = np.repeat(shoulders, ELBOWS_EACH, axis=0)
-        draws[:, forearm] = rng.uniform(lower[forearm], upper[forearm],
-                                        (len(draws), len(forearm)))
-        points, joints = self._chain_points(draws, chain)
-        inside = hull_consistent(points.reshape(-1, 3), cameras, masks).reshape(
-            len(draws), -1).all(axis=1)
-        pelvis, neck = names.index("pelvis"), names.index("neck")
-        wrist = joints[:, chain[-1]]
-        reach = segment_distance(wrist, wrist, joints[:, pelvis], joints[:, neck])
-        candidates = draws[inside & (reach > OFF_BODY)][:RECOVERY_SCORED]
+        candidates = self._arm_candidates(pose, dofs, chain, rng, cameras, masks)
         if len(candidates) == 0:
             return None
         scores = score(candidates)
@@ -130,6 +134,47 @@ class LimbExploration:
         _, kept_score = search.run_scored(pose, dofs, np.full(len(dofs), 0.1))
         current = max(float(score(pose[None])[0]), kept_score)
         return (found, found_score) if found_score > current else None
+
+    def _arm_candidates(self, pose, dofs, chain, rng, cameras, masks) -> np.ndarray:
+        """Poses (K, D) of the arm placed where the visual hull has room for it, sticking
+        out of the body: elbows on the sphere of the upper arm's length round the
+        shoulder (or up to CLAVICLE_REACH nearer, the clavicle raised), wrists on the
+        forearm's round each elbow, both segments inside the hull, the wrist OFF_BODY or
+        more from the spine, the RECOVERY_SCORED reaching farthest; each pair reached by
+        Levenberg–Marquardt on the arm's DOFs, the rest of the pose kept."""
+        names = self.skeleton.joint_names
+        joints = self.skeleton.joint_positions(pose[None])[0]
+        shoulder, elbow, wrist = (joints[j] for j in chain)
+        upper_arm, forearm = np.linalg.norm(elbow - shoulder), np.linalg.norm(wrist - elbow)
+        # the clavicle moves the shoulder by up to CLAVICLE_REACH: elbows in a shell
+        reach = upper_arm - rng.uniform(0.0, CLAVICLE_REACH, (ELBOW_DIRECTIONS, 1))
+        directions = _on_sphere(rng, ELBOW_DIRECTIONS)
+        elbows = shoulder + reach * directions
+        inside = hull_consistent(np.concatenate([shoulder + 0.5 * reach * directions,
+                                                 elbows]), cameras, masks)
+        elbows = elbows[inside.reshape(2, -1).all(axis=0)][:MAX_ELBOWS]
+        if len(elbows) == 0:
+            return np.empty((0, len(pose)))
+        directions = _on_sphere(rng, len(elbows) * WRIST_DIRECTIONS).reshape(
+            len(elbows), WRIST_DIRECTIONS, 3)
+        wrists = elbows[:, None] + forearm * directions
+        middles = elbows[:, None] + 0.5 * forearm * directions
+        inside = hull_consistent(np.concatenate([middles, wrists], axis=1).reshape(-1, 3),
+                                 cameras, masks).reshape(len(elbows), 2 * WRIST_DIRECTIONS)
+        inside = inside[:, :WRIST_DIRECTIONS] & inside[:, WRIST_DIRECTIONS:]
+        pelvis, neck = joints[names.index("pelvis")], joints[names.index("neck")]
+        flat = wrists.reshape(-1, 3)
+        reach = segment_distance(flat, flat, np.repeat(pelvis[None], len(flat), axis=0),
+                                 np.repeat(neck[None], len(flat), axis=0))
+        pairs = np.flatnonzero(inside.reshape(-1) & (reach > OFF_BODY))
+        pairs = pairs[np.argsort(reach[pairs])[::-1]][:RECOVERY_SCORED]
+        if len(pairs) == 0:
+            return np.empty((0, len(pose)))
+        targets = np.repeat(joints[None], len(pairs), axis=0)
+        targets[:, chain[1]] = elbows[pairs // WRIST_DIRECTIONS]
+        targets[:, chain[2]] = flat[pairs]
+        return self._fit.solve_batch(np.repeat(pose[None], len(pairs), axis=0), targets,
+                                     IK_ITERATIONS, dofs)
 
     def draw(self, particles: np.ndarray, group: np.ndarray, n_explore: int,
              rng: np.random.Generator, cameras=None, masks=None) -> np.ndarray:
