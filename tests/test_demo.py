@@ -45,3 +45,7 @@ def test_the_real_demo_runs_from_import_to_report(tmp_path, capsys):
     assert summary["frames"] == 4
     assert min(summary["mask_iou_mean"].values()) > 0.6  # measured 0.76–0.86 (6 frames)
     assert summary["keypoints_median_px"] < 40  # measured 15
+    # 100 frames: 40 mm; the landmarks are not the joint centres
+    assert summary["limbs_from_triangulated_keypoints_mm"] < 80
+    settings = json.loads((out / "result" / "settings.json").read_text())
+    assert settings["tracker"]["n_particles"] == 300

@@ -318,7 +318,8 @@ def _run_demo(args) -> int:
 
         run_real_demo(args.out, frames=args.frames, overwrite=args.overwrite,
                       starts=1 if args.starts is None else args.starts,
-                      polish=0 if args.polish is None else args.polish)
+                      polish=0 if args.polish is None else args.polish,
+                      particles=args.particles)
         return 0
     run_demo(args.out, seconds=args.seconds, particles=args.particles, layers=args.layers,
              overwrite=args.overwrite, starts=args.starts, polish=args.polish)

@@ -87,12 +87,16 @@ REAL_FOOTAGE = "pose2sim_demo"
 
 
 def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = False,
-                  starts: int = 1, polish: int = 0) -> dict:
+                  starts: int = 1, polish: int = 0, particles: int = 300) -> dict:
     """The whole chain on the shipped real footage (Pose2Sim's demo, 4 cameras, 100 frames),
     each step by its command: import (with the segmenter's masks and keypoints), init,
     track, eval (checks without truth), export, render and report, into ``out``. On real
     footage one start without the polish does as well as the default initialisation
-    (issue 26), hence ``starts`` 1 and ``polish`` 0. Returns the summary (also printed)."""
+    (issue 26), hence ``starts`` 1 and ``polish`` 0; and 300 particles, as the synthetic
+    demo, track its 100 frames as well as the default 800 by the checks without truth
+    (mask IoU 0.827 against 0.825, limbs 40.4 mm from the joints triangulated from the
+    keypoints against 39.9) in 2.3 s a frame against 3.8. Returns the summary (also
+    printed)."""
     import shutil
 
     out = _fresh_folder(out, overwrite)
@@ -110,7 +114,7 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
          ["init", str(session), "--starts", str(starts), "--polish", str(polish), "--out",
           str(out / "subject.json")]),
         ("tracking", ["track", str(session), "--subject", str(out / "subject.json"),
-                      "--out", str(result), "--quiet"]),
+                      "--particles", str(particles), "--out", str(result), "--quiet"]),
         ("checking without truth", ["eval", str(result), str(session), "--json"]),
         ("exporting", None),
         ("rendering overlays", ["render", str(result), str(session), "--out",
@@ -140,6 +144,10 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
                "mask_iou_mean": {c: round(v["mean"], 3) for c, v in iou.items()},
                "keypoints_median_px": (round(checks["keypoints"]["overall"]["median_px"], 1)
                                        if checks and checks.get("keypoints") else None),
+               "limbs_from_triangulated_keypoints_mm": (
+                   round(checks["triangulated"]["limbs"]["median_mm"], 1)
+                   if checks and checks.get("triangulated")
+                   and checks["triangulated"]["limbs"]["compared"] else None),
                "step_seconds": timings,
                "total_seconds": round(time.perf_counter() - started, 1),
                "outputs": {"session": str(session), "result": str(result),
