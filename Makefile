@@ -59,6 +59,9 @@ bench-likelihood: install
 bench-real-frame: install
 	$(PY) benchmarks/bench_real_frame.py --out /tmp/real_frame_overlay.png
 	$(PY) benchmarks/bench_real_frame.py --model pca --out /tmp/real_frame_overlay_pca.png
+	$(PY) benchmarks/bench_real_frame.py --keypoints --out /tmp/real_frame_overlay_keypoints.png
+	$(PY) benchmarks/bench_real_frame.py --keypoints --model pca \
+		--out /tmp/real_frame_overlay_pca_keypoints.png
 
 bench-real-footage: install  # speed at 1080 × 1920 on the demo footage, with and without extra levels: ~15 min
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_real_footage.py --compare
