@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame bench-real-footage demo lint clean
+.PHONY: install install-bench test test-all demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
 
 install: $(STAMP)
 
@@ -62,6 +62,9 @@ bench-real-frame: install
 	$(PY) benchmarks/bench_real_frame.py --keypoints --out /tmp/real_frame_overlay_keypoints.png
 	$(PY) benchmarks/bench_real_frame.py --keypoints --model pca \
 		--out /tmp/real_frame_overlay_pca_keypoints.png
+
+bench-demo-tracking: install  # the demo's 100 frames tracked and checked, each cue: ~25 min
+	$(PY) benchmarks/bench_demo_tracking.py
 
 bench-real-footage: install  # speed at 1080 × 1920 on the demo footage, with and without extra levels: ~15 min
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_real_footage.py --compare

@@ -1,0 +1,104 @@
+"""The real demo's 100 frames tracked, checked without truth, with and without keypoints.
+
+Imports Pose2Sim's demo footage (shipped in the package) into ``--work`` with the
+segmenter's masks and keypoints, initialises (``--starts 1 --polish 0``) and tracks all
+100 frames by the CLI for each configuration — the cues (keypoints or silhouettes and
+edges alone) and ``--particles`` — and prints one row each: the tracked body's IoU with
+the session's masks per camera, its mean IoU with the reference masks of the 12
+reference frames (benchmarks/data/pose2sim_demo_masks, the goal's measure), the tracked
+joints against the keypoints (px) and the limbs (elbows, wrists, knees, ankles) against
+the joints triangulated from three or more cameras' keypoints (mm), and the seconds a
+frame. What ``--work`` already holds (the session, subjects, results) is reused, so a
+second run only prints; delete it to measure again.
+
+    .venv/bin/python benchmarks/bench_demo_tracking.py [--work /tmp/demo-tracking]
+        [--particles 300 800] [--cues keypoints silhouettes]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from bench_masks import REFERENCE, reference_masks
+
+from pfmocap import checks, cli
+from pfmocap.body import load_body_model
+from pfmocap.io.results import read_result
+from pfmocap.io.session import load_session
+
+
+class ReferenceMasks:
+    """The session seen through the reference masks (frames that have none: no mask)."""
+
+    def __init__(self, session) -> None:
+        self.path, self.cameras, self.has_masks = session.path, session.cameras, True
+        self._masks = {(f"cam{camera:02d}", frame): mask
+                       for (camera, frame), mask in reference_masks(REFERENCE).items()}
+        self.frames = sorted({frame for _, frame in self._masks})
+
+    def mask(self, t: int, camera: str) -> np.ndarray | None:
+        return self._masks.get((camera, t))
+
+
+def _run(arguments: list[str]) -> None:
+    if cli.main(arguments) != 0:
+        raise SystemExit(f"`pfmocap {' '.join(arguments)}` failed")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--work", type=Path, default=Path("/tmp/demo-tracking"))
+    parser.add_argument("--particles", type=int, nargs="+", default=[300, 800])
+    parser.add_argument("--cues", nargs="+", default=["keypoints", "silhouettes"],
+                        choices=["keypoints", "silhouettes"])
+    args = parser.parse_args()
+    session_folder = args.work / "session"
+    if not (session_folder / "keypoints.npz").is_file():
+        footage = resources.files("pfmocap").joinpath("data", "pose2sim_demo")
+        with resources.as_file(footage) as recording:
+            _run(["import", str(recording), "--out", str(session_folder), "--overwrite"])
+    session = load_session(session_folder)
+    reference = ReferenceMasks(session)
+    model = load_body_model("pca")
+    print("| cues | particles | IoU cam01 / cam02 / cam03 / cam04 (mean) | IoU with the "
+          "reference masks, 12 frames (min camera) | joints vs keypoints (px) | limbs vs "
+          "triangulated keypoints, median (p90) mm | s a frame |")
+    print("|---|---:|---|---|---:|---|---:|")
+    for cue in args.cues:
+        cue_options = [] if cue == "keypoints" else ["--no-keypoints"]
+        subject = args.work / f"subject-{cue}.json"
+        if not subject.is_file():
+            _run(["init", str(session_folder), "--starts", "1", "--polish", "0", "--out",
+                  str(subject), *cue_options])
+        for particles in args.particles:
+            out = args.work / f"result-{cue}-{particles}"
+            if not (out / "tracking.npz").is_file():
+                _run(["track", str(session_folder), "--subject", str(subject), "--particles",
+                      str(particles), "--out", str(out), "--quiet", "--overwrite",
+                      *cue_options])
+            saved = read_result(out)
+            agreement = checks.result_agreement(saved, session)
+            per_camera = [agreement.camera_summary(c)["mean"] for c in agreement.cameras]
+            frames = list(saved.arrays["frames"])
+            rows = [frames.index(t) for t in reference.frames if t in frames]
+            against = checks.mask_agreement(reference, model, saved.arrays["shape"],
+                                            saved.arrays["states"][rows], np.array(frames)[rows])
+            reference_means = [against.camera_summary(c)["mean"] for c in against.cameras]
+            keypoints = checks.keypoint_reprojection(saved, session)["overall"]
+            limbs = checks.keypoint_triangulation(saved, session)["limbs"]
+            seconds = json.loads((out / "settings.json").read_text()).get(
+                "seconds_per_frame", float("nan"))
+            print(f"| {cue} | {particles} | "
+                  + " / ".join(f"{v:.3f}" for v in per_camera)
+                  + f" ({np.mean(per_camera):.3f}) | {np.mean(reference_means):.3f} "
+                  f"({min(reference_means):.3f}) | {keypoints['median_px']:.1f} | "
+                  f"{limbs['median_mm']:.1f} ({limbs['p90_mm']:.1f}) | {seconds:.2f} |",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
