@@ -23,8 +23,8 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from bench_masks import REFERENCE, reference_masks
 
+from bench_masks import REFERENCE, reference_masks
 from pfmocap import checks, cli
 from pfmocap.body import load_body_model
 from pfmocap.io.results import read_result
