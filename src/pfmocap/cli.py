@@ -345,7 +345,13 @@ def _run_report(args) -> int:
     from pfmocap.evaluate import motion_errors
     from pfmocap.io.results import read_result
     from pfmocap.io.session import load_session
-    from pfmocap.report.html import Section, iou_section, motion_figure, write_report
+    from pfmocap.report.html import (
+        Section,
+        iou_section,
+        keypoint_section,
+        motion_figure,
+        write_report,
+    )
     from pfmocap.report.plots import ess_varies, plot_mask_iou
 
     saved = read_result(args.result)
@@ -391,6 +397,13 @@ def _run_report(args) -> int:
             sections = [Section("Mask agreement", notes=[
                 f"{session.path} has no masks/ to check the result against "
                 f"(`pfmocap masks` makes them)."])]
+        reprojection = checks.keypoint_reprojection(saved, session)
+        if reprojection is not None:
+            triangulated = checks.keypoint_triangulation(saved, session)
+            sections.append(keypoint_section(reprojection, triangulated))
+            if triangulated and triangulated["limbs"]["compared"]:
+                summary["limbs from the triangulated keypoints, median (mm)"] = (
+                    f"{triangulated['limbs']['median_mm']:.1f}")
         from pfmocap.body import load_body_model
 
         parents = load_body_model(str(saved.arrays["model"])).skeleton.parents

@@ -58,3 +58,27 @@ def test_the_ess_is_plotted_only_where_it_varies(tmp_path):
                                 np.ones((20, 3)), 800)
         heights.append(cv2.imread(str(path)).shape[0])
     assert heights[1] > heights[0]  # one more panel
+
+
+def test_the_report_shows_the_keypoint_checks(synthetic_session, tmp_path):
+    from pfmocap.io.session import load_session
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+
+    session = synthetic_session(frames=slice(0, 24), fps=30, noise="clean", seed=6)
+    copy = load_session(shutil.copytree(session.path, tmp_path / "session"))
+    truth = copy.truth
+    names = [str(n) for n in truth["joint_names"]]
+    points = empty_points(len(truth["positions"]), len(copy.cameras))
+    for c, camera in enumerate(copy.cameras):
+        for joint, landmark in JOINT_LANDMARKS.items():
+            points[:, c, landmark, :2] = camera.project(truth["positions"][:, names.index(joint)])
+            points[:, c, landmark, 2] = 1.0
+    SessionKeypoints(points, np.arange(len(points)), copy.cameras.names).write(
+        copy.path / "keypoints.npz")
+    path = _result(session, tmp_path / "result", {})  # the truth moved 5 cm along x
+    assert cli.main(["report", str(path), str(copy.path)]) == 0
+    page = (path / "report.html").read_text()
+    table = page[page.index("Keypoints (no truth needed)"):]
+    assert re.search(r"<td>l_wrist</td><td>\d+\.\d</td><td>\d+\.\d</td><td>24</td>"
+                     r"<td>50\.0</td><td>50\.0</td><td>6</td>", table), table[:600]
+    assert "limbs from the triangulated keypoints, median (mm)" in page

@@ -147,3 +147,33 @@ def iou_section(figures: dict, plot: Path | None = None) -> Section:
                    [plot] if plot is not None else [],
                    ["The tracked body's silhouette in each camera against the session's "
                     "mask, intersection over union per frame."] + figures["notes"])
+
+
+def keypoint_section(reprojection: dict, triangulated: dict | None) -> Section:
+    """The keypoint checks of the page (:func:`pfmocap.checks.keypoint_reprojection` and
+    :func:`pfmocap.checks.keypoint_triangulation`): a row a joint, the 2D median and p90
+    in pixels, the 3D median and p90 in mm, then the limbs' and the overall rows."""
+    def cells(row: dict | None, unit: str) -> list[str]:
+        if not row or not row["compared"]:
+            return ["–", "–", "0"]
+        return [f"{row[f'median_{unit}']:.1f}", f"{row[f'p90_{unit}']:.1f}",
+                str(row["compared"])]
+
+    joints = triangulated["per_joint"] if triangulated else {}
+    names = list(dict.fromkeys([*reprojection["per_joint"], *joints]))
+    rows = [[joint, *cells(reprojection["per_joint"].get(joint), "px"),
+             *cells(joints.get(joint), "mm")] for joint in names]
+    if triangulated:
+        rows.append(["limbs (elbows, wrists, knees, ankles)", "", "", "",
+                     *cells(triangulated["limbs"], "mm")])
+    rows.append(["all", *cells(reprojection["overall"], "px"),
+                 *cells(triangulated["overall"] if triangulated else None, "mm")])
+    views = triangulated["min_views"] if triangulated else 3
+    return Section("Keypoints (no truth needed)",
+                   ["joint", "2D median (px)", "2D p90 (px)", "seen", "3D median (mm)",
+                    "3D p90 (mm)", "frames"], rows, [],
+                   ["2D: the tracked joints projected into each camera against the detector's "
+                    "keypoints. 3D: the tracked joints against the joints triangulated from "
+                    f"the keypoints of {views} or more cameras that agree. The detector's "
+                    "landmarks are not the skeleton's joint centres (hips and shoulders "
+                    "least), so these bound the error rather than measure it."])
