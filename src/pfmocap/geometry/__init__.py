@@ -1,1 +1,1 @@
-"""Geometry: batched rotations and (later) camera models."""
+"""Geometry: batched rotations, camera models and rigs, ray casting, triangulation."""
