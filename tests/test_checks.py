@@ -228,22 +228,30 @@ def test_leaving_out_a_camera_keeps_the_others(session):
         checks.session_without(session, "cam7")
 
 
+def _projected_keypoints(saved, session) -> np.ndarray:
+    """Keypoints (F, C, 33, 3) that are the result's joints projected, all seen."""
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, empty_points
+
+    frames, names = saved.arrays["frames"], list(saved.joint_names)
+    points = empty_points(len(frames), len(session.cameras))
+    for k in range(len(frames)):
+        for c, camera in enumerate(session.cameras):
+            pixels = camera.project(saved.joints[k])
+            for joint, landmark in JOINT_LANDMARKS.items():
+                points[k, c, landmark, :2] = pixels[names.index(joint)]
+                points[k, c, landmark, 2] = 1.0
+    return points
+
+
 def test_the_keypoint_reprojection_against_keypoints_worked_out(session, model, tmp_path,
                                                                  capsys):
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints
 
     copy = load_session(_copy_without_truth(session, tmp_path / "session"))
     saved = read_result(_result(session, model, tmp_path / "result"))
     assert checks.keypoint_reprojection(saved, copy) is None
     frames = saved.arrays["frames"]
-    points = empty_points(len(frames), len(copy.cameras))
-    names = list(saved.joint_names)
-    for k in range(len(frames)):
-        for c, camera in enumerate(copy.cameras):
-            pixels = camera.project(saved.joints[k])
-            for joint, landmark in JOINT_LANDMARKS.items():
-                points[k, c, landmark, :2] = pixels[names.index(joint)]
-                points[k, c, landmark, 2] = 1.0
+    points = _projected_keypoints(saved, copy)
     points[:, 0, JOINT_LANDMARKS["l_wrist"], 0] += 6.0  # cam1's left wrist 6 px off
     points[:, 1, JOINT_LANDMARKS["r_knee"], 2] = 0.2  # not seen
     SessionKeypoints(points, frames, copy.cameras.names).write(copy.path / "keypoints.npz")
@@ -259,20 +267,13 @@ def test_the_keypoint_reprojection_against_keypoints_worked_out(session, model, 
 
 
 def test_the_joints_triangulated_from_keypoints_worked_out(session, model, tmp_path, capsys):
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints
 
     copy = load_session(_copy_without_truth(session, tmp_path / "session"))
     saved = read_result(_result(session, model, tmp_path / "result"))
     assert checks.keypoint_triangulation(saved, copy) is None
     frames = saved.arrays["frames"]
-    points = empty_points(len(frames), len(copy.cameras))
-    names = list(saved.joint_names)
-    for k in range(len(frames)):
-        for c, camera in enumerate(copy.cameras):
-            pixels = camera.project(saved.joints[k])
-            for joint, landmark in JOINT_LANDMARKS.items():
-                points[k, c, landmark, :2] = pixels[names.index(joint)]
-                points[k, c, landmark, 2] = 1.0
+    points = _projected_keypoints(saved, copy)
     points[:, 0, JOINT_LANDMARKS["l_wrist"], 0] += 60.0  # a wrong detection: dropped
     points[:, 1:3, JOINT_LANDMARKS["r_knee"], 2] = 0.2  # seen by two cameras: not compared
     SessionKeypoints(points, frames, copy.cameras.names).write(copy.path / "keypoints.npz")

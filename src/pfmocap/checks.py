@@ -215,6 +215,28 @@ def cross_view(saved, session, progress: bool = True) -> dict[str, dict]:
     return summaries
 
 
+def _distance_summary(values: list[float], unit: str) -> dict:
+    """How many were compared, their median and 90th percentile (``median_UNIT``,
+    ``p90_UNIT``; None where none was)."""
+    if not values:
+        return {"compared": 0, f"median_{unit}": None, f"p90_{unit}": None}
+    return {"compared": len(values), f"median_{unit}": float(np.median(values)),
+            f"p90_{unit}": float(np.percentile(values, 90))}
+
+
+def _distance_table(heading: list[str], rows: list, unit: str, width: int,
+                    nothing: str) -> list[str]:
+    """Lines of a table of :func:`_distance_summary` rows (name, summary)."""
+    lines = list(heading)
+    for name, row in rows:
+        if not row["compared"]:
+            lines.append(f"  {name:12s}  {nothing}")
+        else:
+            lines.append(f"  {name:12s} {row[f'median_{unit}']:7.1f} {row[f'p90_{unit}']:7.1f} "
+                         f"{row['compared']:{width}d}")
+    return lines
+
+
 def keypoint_reprojection(saved, session) -> dict | None:
     """The tracked joints projected into every camera against the session's 2D keypoints
     (``SESSION/keypoints.npz``; those of visibility ≥ 0.5, of the joints they stand for):
@@ -246,10 +268,7 @@ def keypoint_reprojection(saved, session) -> dict | None:
                     per_joint[joint].append(error)
 
     def summary(errors: list[float]) -> dict:
-        if not errors:
-            return {"compared": 0, "median_px": None, "p90_px": None}
-        return {"compared": len(errors), "median_px": float(np.median(errors)),
-                "p90_px": float(np.percentile(errors, 90))}
+        return _distance_summary(errors, "px")
 
     every = [e for errors in per_camera.values() for e in errors]
     return {"file": str(session.path / KEYPOINTS_FILE), "overall": summary(every),
@@ -285,10 +304,7 @@ def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
                 per_joint.setdefault(joint, []).append(distance)
 
     def summary(distances: list[float]) -> dict:
-        if not distances:
-            return {"compared": 0, "median_mm": None, "p90_mm": None}
-        return {"compared": len(distances), "median_mm": float(np.median(distances)),
-                "p90_mm": float(np.percentile(distances, 90))}
+        return _distance_summary(distances, "mm")
 
     limbs = [d for joint in LIMB_JOINTS for d in per_joint.get(joint, [])]
     return {"min_views": min_views, "limbs": summary(limbs),
@@ -299,31 +315,19 @@ def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
 
 def triangulation_table(figures: dict) -> list[str]:
     """Lines of :func:`keypoint_triangulation`'s figures for ``pfmocap eval``."""
-    lines = [f"joints triangulated from the keypoints of {figures['min_views']}+ cameras "
-             "(mm; tracked joints against them):", "  joint         median     p90  frames"]
+    heading = [f"joints triangulated from the keypoints of {figures['min_views']}+ cameras "
+               "(mm; tracked joints against them):", "  joint         median     p90  frames"]
     rows = [*figures["per_joint"].items(), ("limbs", figures["limbs"]),
             ("all", figures["overall"])]
-    for name, row in rows:
-        if not row["compared"]:
-            lines.append(f"  {name:12s}  never triangulated")
-        else:
-            lines.append(f"  {name:12s} {row['median_mm']:7.1f} {row['p90_mm']:7.1f} "
-                         f"{row['compared']:7d}")
-    return lines
+    return _distance_table(heading, rows, "mm", 7, "never triangulated")
 
 
 def keypoint_table(figures: dict) -> list[str]:
     """Lines of :func:`keypoint_reprojection`'s figures for ``pfmocap eval``."""
-    lines = ["keypoint reprojection (px; tracked joints against the detector's keypoints):",
-             "  camera        median     p90  compared"]
+    heading = ["keypoint reprojection (px; tracked joints against the detector's keypoints):",
+               "  camera        median     p90  compared"]
     rows = [*figures["per_camera"].items(), ("all", figures["overall"])]
-    for name, row in rows:
-        if not row["compared"]:
-            lines.append(f"  {name:12s}  no keypoint seen")
-        else:
-            lines.append(f"  {name:12s} {row['median_px']:7.1f} {row['p90_px']:7.1f} "
-                         f"{row['compared']:9d}")
-    return lines
+    return _distance_table(heading, rows, "px", 9, "no keypoint seen")
 
 
 def iou_figures(agreement: MaskAgreement, left_out: str | None = None,
