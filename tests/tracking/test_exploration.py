@@ -83,3 +83,27 @@ def test_a_hidden_arm_is_found_again(raised_arm):
                                                  observation.masks)
     if left is not None:
         assert wrist_error(left[0]) < 0.05
+
+
+def test_an_arm_lost_at_the_start_is_found_within_ten_frames(synthetic_session):
+    """Silhouettes alone: the right arm raised forward (CMU 01_01, 1.3 s in), started
+    hanging by the hip inside the torso's silhouette."""
+    from pfmocap.tracking import Tracker, TrackerSettings
+
+    session = synthetic_session("01_01.bvh", frames=slice(78, 102), fps=60, noise="clean")
+    model = load_body_model("pca")
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    arm = skeleton.dof_indices(["r_clavicle", "r_shoulder", "r_elbow", "r_wrist"])
+    start = truth["states"][0].copy()
+    start[arm] = neutral_state(skeleton)[arm]
+    wrist = skeleton.joint_names.index("r_wrist")
+    assert np.linalg.norm(skeleton.joint_positions(start[None])[0, wrist]
+                          - truth["positions"][0, wrist]) > 0.25
+    likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
+    tracker = Tracker(model, truth["shape"], likelihood,
+                      TrackerSettings(n_particles=150, n_layers=3, refine_evaluations=300,
+                                      seed=2))
+    result = tracker.track(session, start, frames=range(10), progress=False)
+    errors = np.linalg.norm(result.joints[:, wrist] - truth["positions"][:10, wrist], axis=1)
+    assert result.recoveries and errors[-3:].max() < 0.08, errors

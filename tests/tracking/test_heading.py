@@ -1,5 +1,5 @@
-"""Front and back: turning round, and the reflected pose silhouettes confuse with the
-truth."""
+"""Front and back: turning round, the reflected pose silhouettes confuse with the truth,
+and the tracker turning a start that faces the wrong way back."""
 
 from pathlib import Path
 
@@ -10,6 +10,8 @@ import pfmocap
 from pfmocap.body import load_body_model
 from pfmocap.body.retarget import retarget_clip
 from pfmocap.body.skeletons import standard
+from pfmocap.errors import InputError
+from pfmocap.evaluate import motion_errors
 from pfmocap.io.bvh import read_bvh
 from pfmocap.tracking.heading import (
     coronal_reflection,
@@ -77,3 +79,52 @@ def test_front_to_back_puts_each_joint_where_the_other_side_was_reflected(walkin
         # twice: the pose itself again
         back = skeleton.joint_positions(front_to_back(skeleton, turned)[None])[0]
         assert np.linalg.norm(back - joints[0], axis=1).max() < 0.02
+
+
+def _with_true_keypoints(session, folder):
+    """A copy of ``session`` whose keypoints.npz holds the true joints' projections."""
+    import shutil
+
+    from pfmocap.io.session import load_session
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+
+    copy = load_session(shutil.copytree(session.path, folder))
+    positions, names = copy.truth["positions"], [str(n) for n in copy.truth["joint_names"]]
+    points = empty_points(len(positions), len(copy.cameras))
+    for c, camera in enumerate(copy.cameras):
+        pixels = camera.project(positions.reshape(-1, 3)).reshape(len(positions), -1, 2)
+        for joint, landmark in JOINT_LANDMARKS.items():
+            points[:, c, landmark, :2] = pixels[:, names.index(joint)]
+            points[:, c, landmark, 2] = 1.0
+    SessionKeypoints(points, np.arange(len(positions)), copy.cameras.names).write(
+        copy.path / "keypoints.npz")
+    return copy
+
+
+def test_a_start_turned_front_to_back_is_turned_back(synthetic_session, tmp_path):
+    """The tracker's heading check, with keypoints that are the truth's projections."""
+    from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
+
+    session = synthetic_session(frames=slice(0, 40), fps=30, noise="clean", seed=1,
+                                shape_seed=5)
+    model = load_body_model("pca")
+    session = _with_true_keypoints(session, tmp_path / "session")
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    wrong = front_to_back(skeleton, truth["states"][0])
+    likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
+    frames = range(0, 8)
+    late = {}
+    for check in (4, 0):
+        tracker = Tracker(model, truth["shape"], likelihood,
+                          TrackerSettings(n_particles=100, n_layers=2, refine_evaluations=300,
+                                          heading_check=check, seed=1))
+        result = tracker.track(session, wrong, frames=frames, progress=False)
+        late[check] = motion_errors(result.joints[-4:], truth["positions"][4:8],
+                                    model.skeleton.joint_names)["mpjpe_mm"]
+        assert facing_alike(skeleton, result.states[-1], truth["states"][7]) == (check > 0)
+        if check:
+            assert result.recoveries[0] == 0
+    assert late[4] < 60.0 and late[0] > 100.0, late  # 32 and 149 mm
+    with pytest.raises(InputError, match="heading_check"):
+        Tracker(model, truth["shape"], likelihood, TrackerSettings(heading_check=-1))
