@@ -80,13 +80,12 @@ class LimbExploration:
 
     def __init__(self, skeleton) -> None:
         self.skeleton = skeleton
-        names, layout = skeleton.joint_names, skeleton.layout
+        names = skeleton.joint_names
         self.limbs: list[tuple[np.ndarray, list[int]]] = []
         for joints, chain in EXPLORED_LIMBS:
             if not all(name in names for name in chain):
                 continue
-            dofs = skeleton.dof_indices(joints)
-            dofs = dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
+            dofs = self._bounded_dofs(joints)
             if dofs.size:
                 self.limbs.append((dofs, [names.index(name) for name in chain]))
         self.arms = [(self._with_clavicle(dofs, names[chain[0]]), chain)
@@ -98,10 +97,13 @@ class LimbExploration:
         clavicle = shoulder.replace("shoulder", "clavicle")
         if clavicle not in self.skeleton.joint_names:
             return dofs
+        return np.union1d(self._bounded_dofs([clavicle]), dofs)
+
+    def _bounded_dofs(self, joints) -> np.ndarray:
+        """The DOFs of ``joints`` with finite limits on both sides (those drawn uniformly)."""
         layout = self.skeleton.layout
-        extra = self.skeleton.dof_indices([clavicle])
-        extra = extra[np.isfinite(layout.lower[extra]) & np.isfinite(layout.upper[extra])]
-        return np.union1d(extra, dofs)
+        dofs = self.skeleton.dof_indices(joints)
+        return dofs[np.isfinite(layout.lower[dofs]) & np.isfinite(layout.upper[dofs])]
 
     def _chain_points(self, poses: np.ndarray, chain: list[int]) -> np.ndarray:
         """The tested points (K, 4, 3) of a limb's segments, and the joints (K, J, 3)."""

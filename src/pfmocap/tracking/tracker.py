@@ -174,6 +174,11 @@ class TrackState:
     #: the masks' centroid at the last frame (tracking.centroids), if known
     centre: np.ndarray | None = None
 
+    def count_recovery(self, t: int) -> None:
+        """Frame ``t`` needed a recovery (counted once however many it needed)."""
+        if not self.recoveries or self.recoveries[-1] != t:
+            self.recoveries.append(int(t))
+
     def save(self, path: str | os.PathLike) -> Path:
         """Write the state atomically (an .npz; the generator's state as JSON)."""
         arrays = {f"output_{k}": np.array(v) for k, v in self.outputs.items()}
@@ -280,8 +285,7 @@ class Tracker:
         if motion.state_size > d:  # constant velocity: the found arm starts still
             particles[:, changed + d] = 0.0
             best[changed + d] = 0.0
-        if not state.recoveries or state.recoveries[-1] != observation.t:
-            state.recoveries.append(int(observation.t))
+        state.count_recovery(observation.t)
         best_ll = float(self.likelihood.log_likelihood(new_pose[None], observation)[0])
         return particles, best, best_ll
 
@@ -301,8 +305,7 @@ class Tracker:
             return particles, best
         particles = motion.start(turned, len(particles), rng, spread=0.5)
         particles[0] = motion.start(turned, 1, rng, spread=0.0)[0]
-        if not state.recoveries or state.recoveries[-1] != observation.t:
-            state.recoveries.append(int(observation.t))
+        state.count_recovery(observation.t)
         return particles, particles[0].copy()
 
     def _motion(self, fps: float):
