@@ -7,7 +7,12 @@ import pytest
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
 from pfmocap.geometry.rigs import ring_rig
-from pfmocap.geometry.triangulation import nearest_point, triangulate, view_errors
+from pfmocap.geometry.triangulation import (
+    nearest_point,
+    triangulate,
+    triangulate_many,
+    view_errors,
+)
 
 
 def test_two_crossing_rays_meet_where_they_cross_and_skew_rays_at_their_midpoint():
@@ -57,3 +62,24 @@ def test_a_view_that_disagrees_is_dropped_and_too_few_views_give_nothing(rig):
     found, kept = triangulate(rig, pixels, min_views=2)  # two may do: cam3 dropped again
     assert list(kept) == [False, True, False, True]
     assert np.allclose(found, point, atol=1e-6)
+
+
+def test_many_points_at_once_equal_one_at_a_time(rig):
+    """triangulate_many is triangulate vectorised: the same points and views kept, wrong
+    views, unseen views, zero weights and points too few cameras agree on included."""
+    generator = np.random.default_rng(3)
+    points = generator.uniform((-0.5, -0.5, 0.1), (0.5, 0.5, 1.8), size=(200, 3))
+    pixels = np.stack([camera.project(points) for camera in rig], axis=1)
+    pixels += generator.normal(0, 0.5, pixels.shape)
+    wrong = generator.random(pixels.shape[:2]) < 0.15
+    pixels[wrong] += generator.uniform(-120, 120, (wrong.sum(), 2))
+    pixels[generator.random(pixels.shape[:2]) < 0.15] = np.nan
+    weights = generator.uniform(0.5, 1.5, pixels.shape[:2])
+    weights[generator.random(weights.shape) < 0.05] = 0
+    for min_views in (2, 3):
+        found, kept = triangulate_many(rig, pixels, weights, min_views=min_views)
+        for n in range(len(points)):
+            one, one_kept = triangulate(rig, pixels[n], weights[n], min_views=min_views)
+            assert np.array_equal(kept[n], one_kept)
+            assert np.allclose(found[n], one, equal_nan=True, atol=1e-9)
+        assert 0.3 < np.isfinite(found[:, 0]).mean() < 1.0  # some found, some not

@@ -68,3 +68,55 @@ def triangulate(cameras, pixels: np.ndarray, weights: np.ndarray | None = None,
             return point, kept
         kept[chosen[int(np.argmax(errors))]] = False
     return nowhere
+
+
+def triangulate_many(cameras, pixels: np.ndarray, weights: np.ndarray | None = None,
+                     min_views: int = 2, max_error: float = 0.05
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`triangulate` for many points at once: ``pixels`` (N, V, 2) in the V
+    ``cameras`` (NaN: not seen), ``weights`` (N, V). Returns the points (N, 3) (NaN where
+    fewer than ``min_views`` views agree) and the views kept (N, V) bool. Each round solves
+    every point's weighted ray equations together and drops each point's worst view while
+    its error exceeds ``max_error`` metres at the point's depth."""
+    pixels = np.asarray(pixels, dtype=float)
+    n, v = pixels.shape[:2]
+    weights = np.ones((n, v)) if weights is None else np.asarray(weights, dtype=float)
+    kept = np.all(np.isfinite(pixels), axis=2) & (weights > 0)
+    origins = np.array([camera.centre for camera in cameras])  # (V, 3)
+    directions = np.zeros((n, v, 3))
+    for c, camera in enumerate(cameras):
+        seen = kept[:, c]
+        directions[seen, c] = camera.ray(pixels[seen, c])[1]
+    focal = np.array([0.5 * (camera.K[0, 0] + camera.K[1, 1]) for camera in cameras])
+    points = np.full((n, 3), np.nan)
+    active = kept.sum(axis=1) >= max(min_views, 2)
+    while active.any():
+        w = np.where(kept, weights, 0.0)[active]
+        d = directions[active]
+        projectors = np.eye(3) - d[..., :, None] * d[..., None, :]  # (A, V, 3, 3)
+        A = np.einsum("av,avij->aij", w, projectors)
+        b = np.einsum("av,avij,vj->ai", w, projectors, origins)
+        solvable = np.linalg.cond(A) < 1e12
+        solved = np.full((len(A), 3), np.nan)
+        solved[solvable] = np.linalg.solve(A[solvable], b[solvable][..., None])[..., 0]
+        errors = np.full((len(A), v), -np.inf)
+        in_front = solvable.copy()
+        for c, camera in enumerate(cameras):
+            local = camera.to_camera(solved)
+            looking = kept[active, c]
+            in_front &= ~looking | (local[:, 2] > 0)
+            error = (np.linalg.norm(camera.project(solved) - pixels[active, c], axis=1)
+                     * local[:, 2] / focal[c])
+            errors[:, c] = np.where(looking, error, -np.inf)
+        worst = np.argmax(errors, axis=1)
+        agree = in_front & (errors.max(axis=1) <= max_error)
+        index = np.flatnonzero(active)
+        points[index[agree]] = solved[agree]
+        failed = ~in_front
+        kept[index[failed]] = False
+        going = index[~agree & ~failed]
+        kept[going, worst[~agree & ~failed]] = False
+        active[index[agree | failed]] = False
+        active &= kept.sum(axis=1) >= max(min_views, 2)
+    kept[~np.isfinite(points[:, 0])] = False
+    return points, kept
