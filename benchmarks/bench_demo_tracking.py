@@ -2,9 +2,10 @@
 
 Imports Pose2Sim's demo footage (shipped in the package) into ``--work`` with the
 segmenter's masks and keypoints, initialises (``--starts 1 --polish 0``) and tracks all
-100 frames by the CLI for each configuration — the cues (keypoints or silhouettes and
-edges alone) and ``--particles`` — and prints one row each: the tracked body's IoU with
-the session's masks per camera, its mean IoU with the reference masks of the 12
+100 frames by the CLI for each configuration — the calibration (Qualisys's as given, or
+refined from the keypoints by ``pfmocap calibration refine``), the cues (keypoints or
+silhouettes and edges alone) and ``--particles`` — and prints one row each: the tracked
+body's IoU with the session's masks per camera, its mean IoU with the reference masks of the 12
 reference frames (benchmarks/data/pose2sim_demo_masks, the goal's measure), the tracked
 joints against the keypoints (px) and the limbs (elbows, wrists, knees, ankles) against
 the joints triangulated from three or more cameras' keypoints (mm), and the seconds a
@@ -12,13 +13,14 @@ frame. What ``--work`` already holds (the session, subjects, results) is reused,
 second run only prints; delete it to measure again.
 
     .venv/bin/python benchmarks/bench_demo_tracking.py [--work /tmp/demo-tracking]
-        [--particles 300 800] [--cues keypoints silhouettes]
+        [--calibrations given refined] [--particles 300 800] [--cues keypoints silhouettes]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 from importlib import resources
 from pathlib import Path
 
@@ -52,7 +54,9 @@ def _run(arguments: list[str]) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--work", type=Path, default=Path("/tmp/demo-tracking"))
-    parser.add_argument("--particles", type=int, nargs="+", default=[300, 800])
+    parser.add_argument("--calibrations", nargs="+", default=["given", "refined"],
+                        choices=["given", "refined"])
+    parser.add_argument("--particles", type=int, nargs="+", default=[300])
     parser.add_argument("--cues", nargs="+", default=["keypoints", "silhouettes"],
                         choices=["keypoints", "silhouettes"])
     args = parser.parse_args()
@@ -61,21 +65,34 @@ def main() -> None:
         footage = resources.files("pfmocap").joinpath("data", "pose2sim_demo")
         with resources.as_file(footage) as recording:
             _run(["import", str(recording), "--out", str(session_folder), "--overwrite"])
+    print("| calibration | cues | particles | IoU cam01 / cam02 / cam03 / cam04 (mean) | IoU "
+          "with the reference masks, 12 frames (min camera) | joints vs keypoints (px) | limbs "
+          "vs triangulated keypoints, median (p90) mm | s a frame |")
+    print("|---|---|---:|---|---|---:|---|---:|")
+    for calibration in args.calibrations:
+        folder = session_folder
+        if calibration == "refined":
+            folder = args.work / "session-refined"
+            if not (folder / "calibration.unrefined.toml").is_file():
+                shutil.rmtree(folder, ignore_errors=True)
+                shutil.copytree(session_folder, folder, symlinks=True)
+                _run(["calibration", "refine", str(folder)])
+        _track_and_check(args, folder, calibration)
+
+
+def _track_and_check(args, session_folder: Path, calibration: str) -> None:
     session = load_session(session_folder)
     reference = ReferenceMasks(session)
     model = load_body_model("pca")
-    print("| cues | particles | IoU cam01 / cam02 / cam03 / cam04 (mean) | IoU with the "
-          "reference masks, 12 frames (min camera) | joints vs keypoints (px) | limbs vs "
-          "triangulated keypoints, median (p90) mm | s a frame |")
-    print("|---|---:|---|---|---:|---|---:|")
+    tag = "" if calibration == "given" else f"-{calibration}"
     for cue in args.cues:
         cue_options = [] if cue == "keypoints" else ["--no-keypoints"]
-        subject = args.work / f"subject-{cue}.json"
+        subject = args.work / f"subject{tag}-{cue}.json"
         if not subject.is_file():
             _run(["init", str(session_folder), "--starts", "1", "--polish", "0", "--out",
                   str(subject), *cue_options])
         for particles in args.particles:
-            out = args.work / f"result-{cue}-{particles}"
+            out = args.work / f"result{tag}-{cue}-{particles}"
             if not (out / "tracking.npz").is_file():
                 _run(["track", str(session_folder), "--subject", str(subject), "--particles",
                       str(particles), "--out", str(out), "--quiet", "--overwrite",
@@ -92,13 +109,12 @@ def main() -> None:
             limbs = checks.keypoint_triangulation(saved, session)["limbs"]
             seconds = json.loads((out / "settings.json").read_text()).get(
                 "seconds_per_frame", float("nan"))
-            print(f"| {cue} | {particles} | "
+            print(f"| {calibration} | {cue} | {particles} | "
                   + " / ".join(f"{v:.3f}" for v in per_camera)
                   + f" ({np.mean(per_camera):.3f}) | {np.mean(reference_means):.3f} "
                   f"({min(reference_means):.3f}) | {keypoints['median_px']:.1f} | "
                   f"{limbs['median_mm']:.1f} ({limbs['p90_mm']:.1f}) | {seconds:.2f} |",
                   flush=True)
-
 
 if __name__ == "__main__":
     main()

@@ -37,7 +37,8 @@ def test_the_shipped_footage_is_whole():
 def test_the_real_demo_runs_from_import_to_report(tmp_path, capsys):
     out = tmp_path / "demo-real"
     assert cli.main(["demo", "--real", "--frames", "4", "--out", str(out)]) == 0
-    for name in ("session/session.toml", "session/keypoints.npz", "result/tracking.npz",
+    for name in ("session/session.toml", "session/keypoints.npz",
+                 "session/calibration.unrefined.toml", "result/tracking.npz",
                  "exports/motion.bvh", "exports/motion.glb", "report.html"):
         assert (out / name).is_file(), name
     printed = capsys.readouterr().out

@@ -259,7 +259,8 @@ def _run_keypoints(args) -> int:
 
 
 def _add_calibration(commands) -> None:
-    calibration = commands.add_parser("calibration", help="calibration files: convert",
+    calibration = commands.add_parser("calibration",
+                                      help="calibration files: convert, refine",
                                       description="Work with calibration files.")
     actions = calibration.add_subparsers(dest="action", metavar="ACTION", required=True)
     convert = actions.add_parser(
@@ -271,6 +272,19 @@ def _add_calibration(commands) -> None:
     convert.add_argument("source", help="the calibration file or folder")
     convert.add_argument("--out", required=True, help="the calibration.toml to write")
     convert.set_defaults(handler=_run_calibration_convert)
+    refine = actions.add_parser(
+        "refine", help="refine the cameras' poses from the person's keypoints",
+        description="A bundle adjustment of the session's cameras' poses and the 3D points of "
+                    "its 2D keypoints (keypoints.npz: pfmocap masks or keypoints write it), "
+                    "pulled towards the calibration it starts from (the floor, axes and "
+                    "scale kept): a camera a degree or a few centimetres off is brought "
+                    "back. Writes SESSION/calibration.toml, the one before kept as "
+                    "calibration.unrefined.toml; subjects and results made before it "
+                    "belong to the old calibration.")
+    refine.add_argument("session")
+    refine.add_argument("--out", default=None,
+                        help="write the refined calibration.toml here instead")
+    refine.set_defaults(handler=_run_calibration_refine)
 
 
 def _run_calibration_convert(args) -> int:
@@ -284,6 +298,41 @@ def _run_calibration_convert(args) -> int:
         print(f"  {camera.name}: {camera.size[0]}×{camera.size[1]} px, f = "
               f"{camera.K[0, 0]:.1f} / {camera.K[1, 1]:.1f} px, centre ({x:.3f}, {y:.3f}, "
               f"{z:.3f}) m")
+    return 0
+
+
+def _run_calibration_refine(args) -> int:
+    import shutil
+    from pathlib import Path
+
+    from pfmocap.calibrate.person import keypoint_pixels, refine_extrinsics
+    from pfmocap.errors import InputError
+    from pfmocap.geometry.camera import CameraRig
+    from pfmocap.io.calibration import read_calibration_toml, write_calibration_toml
+    from pfmocap.io.session import load_session
+
+    session = load_session(args.session)
+    if session.keypoints is None:
+        raise InputError(f"{session.path}: no keypoints.npz to refine the calibration with "
+                         f"(make them with `pfmocap keypoints {session.path}`)")
+    calibration = session.path / "calibration.toml"
+    if not calibration.is_file():
+        raise InputError(f"{session.path}: only a session folder's calibration.toml can be "
+                         "refined")
+    refined = refine_extrinsics(list(session.cameras), keypoint_pixels(session.keypoints))
+    print(refined.summary())
+    by_name = {camera.name: camera for camera in refined.cameras}
+    whole = read_calibration_toml(calibration)  # cameras the session does not use kept
+    rig = CameraRig([by_name.get(camera.name, camera) for camera in whole])
+    if args.out is not None:
+        out = Path(args.out)
+    else:
+        out, kept = calibration, session.path / "calibration.unrefined.toml"
+        if not kept.exists():
+            shutil.copy2(calibration, kept)
+            print(f"kept the calibration it started from as {kept}")
+    write_calibration_toml(rig, out, {"adjusted": True, "refined_from": "keypoints"})
+    print(f"wrote {out}")
     return 0
 
 

@@ -89,8 +89,9 @@ REAL_FOOTAGE = "pose2sim_demo"
 def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = False,
                   starts: int = 1, polish: int = 0, particles: int = 300) -> dict:
     """The whole chain on the shipped real footage (Pose2Sim's demo, 4 cameras, 100 frames),
-    each step by its command: import (with the segmenter's masks and keypoints), init,
-    track, eval (checks without truth), export, render and report, into ``out``. On real
+    each step by its command: import (with the segmenter's masks and keypoints), the
+    calibration refined from the keypoints, init, track, eval (checks without truth),
+    export, render and report, into ``out``. On real
     footage one start without the polish does as well as the default initialisation
     (issue 26), hence ``starts`` 1 and ``polish`` 0; and 300 particles, as the synthetic
     demo, track its 100 frames as well as the default 800 by the checks without truth
@@ -110,6 +111,8 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
         ("importing the footage, with masks and keypoints",
          ["import", str(recording), "--out", str(session)]
          + ([] if frames is None else ["--frames", f"0:{frames}"])),
+        ("refining the calibration from the keypoints",
+         ["calibration", "refine", str(session)]),
         ("initialising the subject",
          ["init", str(session), "--starts", str(starts), "--polish", str(polish), "--out",
           str(out / "subject.json")]),

@@ -114,3 +114,42 @@ def test_session_keypoints_become_points_by_instant_and_landmark():
     pixels = keypoint_pixels(keypoints, landmarks=[11, 13])
     assert pixels.shape == (4, 3, 2)
     assert np.array_equal(pixels[3, 2], (100, 200)) and np.isnan(pixels[3, 0]).all()
+
+
+def test_the_command_brings_a_knocked_camera_back_and_keeps_the_old_calibration(
+        synthetic_session, tmp_path, capsys):
+    import shutil
+
+    from pfmocap import cli
+    from pfmocap.calibrate.person import FOOT_LANDMARKS
+    from pfmocap.geometry.camera import CameraRig
+    from pfmocap.io.calibration import read_calibration_toml, write_calibration_toml
+    from pfmocap.io.session import load_session
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, empty_points
+
+    made = synthetic_session(frames=slice(0, 60), fps=10, noise="clean", seed=2)
+    folder = shutil.copytree(made.path, tmp_path / "session")
+    session = load_session(folder)
+    assert cli.main(["calibration", "refine", str(folder)]) != 0  # the CLI's message:
+    assert "no keypoints.npz" in capsys.readouterr().err
+    truth = list(session.cameras)
+    joints = session.truth["positions"]  # (F, J, 3): 16 of them stand for the landmarks
+    landmarks = sorted(JOINT_LANDMARKS.values()) + list(FOOT_LANDMARKS)
+    points = empty_points(len(joints), len(truth))
+    for c, camera in enumerate(truth):
+        points[:, c, landmarks, :2] = camera.project(joints[:, :len(landmarks)])
+        points[:, c, landmarks, 2] = 1.0
+    SessionKeypoints(points, np.arange(len(joints)), session.cameras.names).write(
+        folder / "keypoints.npz")
+    knocked = list(truth)
+    knocked[2] = _knocked(truth[2], np.random.default_rng(1), 1.0, 0.05)
+    write_calibration_toml(CameraRig(knocked), folder / "calibration.toml")
+    assert cli.main(["calibration", "refine", str(folder)]) == 0
+    printed = capsys.readouterr().out
+    assert "calibration.unrefined.toml" in printed and "cam3" in printed
+    kept = read_calibration_toml(folder / "calibration.unrefined.toml")
+    assert np.allclose(kept[2].R, knocked[2].R)
+    refined = list(read_calibration_toml(folder / "calibration.toml"))
+    exact = np.stack([c.project(joints.reshape(-1, 3)) for c in truth], axis=1)
+    assert cross_view_errors(knocked, exact).max() > 5
+    assert cross_view_errors(refined, exact).max() < 0.5
