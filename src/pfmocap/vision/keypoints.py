@@ -83,20 +83,18 @@ def triangulate_joints(keypoints: SessionKeypoints, cameras, t: int, min_views: 
     ``cameras`` (the session's, in the keypoints' order): joint → its point (3,), for
     those seen (visibility ≥ :data:`SEEN`) in ``min_views`` cameras or more that agree
     within ``max_error`` metres (:func:`pfmocap.geometry.triangulation.triangulate`)."""
-    from pfmocap.geometry.triangulation import triangulate
+    from pfmocap.geometry.triangulation import triangulate_many
 
     seen = keypoints.at(t)
-    found: dict[str, np.ndarray] = {}
     if seen is None:
-        return found
-    for joint, landmark in JOINT_LANDMARKS.items():
-        pixels = seen[:, landmark, :2].astype(float)
-        visible = seen[:, landmark, 2] >= SEEN
-        point, kept = triangulate(cameras, np.where(visible[:, None], pixels, np.nan),
-                                  min_views=min_views, max_error=max_error)
-        if kept.sum() >= min_views:
-            found[joint] = point
-    return found
+        return {}
+    landmarks = list(JOINT_LANDMARKS.values())
+    joints = seen[:, landmarks].transpose(1, 0, 2)  # (K, C, 3)
+    pixels = np.where((joints[..., 2] >= SEEN)[..., None], joints[..., :2], np.nan)
+    points, kept = triangulate_many(cameras, pixels.astype(float), min_views=min_views,
+                                    max_error=max_error)
+    return {joint: points[k] for k, joint in enumerate(JOINT_LANDMARKS)
+            if kept[k].sum() >= min_views}
 
 
 def read_keypoints(path: str | os.PathLike, cameras: list[str] | None = None
