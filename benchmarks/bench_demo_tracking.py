@@ -8,9 +8,10 @@ silhouettes and edges alone) and ``--particles`` — and prints one row each: th
 body's IoU with the session's masks per camera, its mean IoU with the reference masks of the 12
 reference frames (benchmarks/data/pose2sim_demo_masks, the goal's measure), the tracked
 joints against the keypoints (px) and the limbs (elbows, wrists, knees, ankles) against
-the joints triangulated from three or more cameras' keypoints (mm), and the seconds a
-frame. What ``--work`` already holds (the session, subjects, results) is reused, so a
-second run only prints; delete it to measure again.
+the joints triangulated from three or more cameras' keypoints (mm; as joints, and as the
+landmarks the detector would put on them), and the seconds a frame. What ``--work``
+already holds (the session, subjects, results) is reused, so a second run only prints;
+delete it to measure again.
 
     .venv/bin/python benchmarks/bench_demo_tracking.py [--work /tmp/demo-tracking]
         [--calibrations given refined] [--particles 300 800] [--cues keypoints silhouettes]
@@ -67,8 +68,9 @@ def main() -> None:
             _run(["import", str(recording), "--out", str(session_folder), "--overwrite"])
     print("| calibration | cues | particles | IoU cam01 / cam02 / cam03 / cam04 (mean) | IoU "
           "with the reference masks, 12 frames (min camera) | joints vs keypoints (px) | limbs "
-          "vs triangulated keypoints, median (p90) mm | s a frame |")
-    print("|---|---|---:|---|---|---:|---|---:|")
+          "vs triangulated keypoints, median (p90) mm | limbs' landmarks vs them, median "
+          "(p90) mm | s a frame |")
+    print("|---|---|---:|---|---|---:|---|---|---:|")
     for calibration in args.calibrations:
         folder = session_folder
         if calibration == "refined":
@@ -106,14 +108,16 @@ def _track_and_check(args, session_folder: Path, calibration: str) -> None:
                                             saved.arrays["states"][rows], np.array(frames)[rows])
             reference_means = [against.camera_summary(c)["mean"] for c in against.cameras]
             keypoints = checks.keypoint_reprojection(saved, session)["overall"]
-            limbs = checks.keypoint_triangulation(saved, session)["limbs"]
+            triangulated = checks.keypoint_triangulation(saved, session)
+            limbs, landmarks = triangulated["limbs"], triangulated["landmarks"]["limbs"]
             seconds = json.loads((out / "settings.json").read_text()).get(
                 "seconds_per_frame", float("nan"))
             print(f"| {calibration} | {cue} | {particles} | "
                   + " / ".join(f"{v:.3f}" for v in per_camera)
                   + f" ({np.mean(per_camera):.3f}) | {np.mean(reference_means):.3f} "
                   f"({min(reference_means):.3f}) | {keypoints['median_px']:.1f} | "
-                  f"{limbs['median_mm']:.1f} ({limbs['p90_mm']:.1f}) | {seconds:.2f} |",
+                  f"{limbs['median_mm']:.1f} ({limbs['p90_mm']:.1f}) | "
+                  f"{landmarks['median_mm']:.1f} ({landmarks['p90_mm']:.1f}) | {seconds:.2f} |",
                   flush=True)
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from pfmocap.io.results import read_result, write_result
 from pfmocap.io.session import load_session
 from pfmocap.tracking.init import InitialisationResult, write_subject
 from pfmocap.tracking.tracker import TrackResult
+from pfmocap.vision.keypoints import landmark_offsets
 from pfmocap.vision.raster import rasterise
 
 
@@ -286,6 +287,39 @@ def test_the_joints_triangulated_from_keypoints_worked_out(session, model, tmp_p
     moved = read_result(_result(session, model, tmp_path / "moved", shift_m=0.03))
     assert checks.keypoint_triangulation(moved, copy)["overall"]["median_mm"] == (
         pytest.approx(30.0, abs=1e-3))
+    # the tracked body's landmarks lie the detector's offsets off the joints
+    offsets = {j: 1000 * np.linalg.norm(v) for j, v in landmark_offsets().items()}
+    landmarks = figures["landmarks"]["per_joint"]
+    assert landmarks["l_ankle"]["median_mm"] == pytest.approx(offsets["l_ankle"], abs=1e-3)
+    assert set(landmarks) == set(figures["per_joint"])
     capsys.readouterr()
     assert cli.main(["eval", str(saved.path), str(copy.path)]) == 0
-    assert "triangulated from the keypoints of 3+ cameras" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "triangulated from the keypoints of 3+ cameras" in printed
+    assert "the tracked body's landmarks" in printed
+
+
+def test_keypoints_where_the_landmarks_are_put_the_landmarks_on_them(session, model, tmp_path):
+    from pfmocap.vision.keypoints import (
+        JOINT_LANDMARKS,
+        SessionKeypoints,
+        empty_points,
+        landmark_positions,
+    )
+
+    copy = load_session(_copy_without_truth(session, tmp_path / "session"))
+    saved = read_result(_result(session, model, tmp_path / "result"))
+    skeleton = load_body_model("pca").skeleton_for(saved.arrays["shape"])
+    names = list(JOINT_LANDMARKS)
+    at = landmark_positions(skeleton, *skeleton.forward_kinematics(saved.arrays["states"]),
+                            names)
+    points = empty_points(len(at), len(copy.cameras))
+    for c, camera in enumerate(copy.cameras):
+        points[:, c, list(JOINT_LANDMARKS.values()), :2] = camera.project(at)
+        points[:, c, list(JOINT_LANDMARKS.values()), 2] = 1.0
+    SessionKeypoints(points, saved.arrays["frames"], copy.cameras.names).write(
+        copy.path / "keypoints.npz")
+    copy.forget_keypoints()
+    figures = checks.keypoint_triangulation(saved, copy)
+    assert figures["landmarks"]["overall"]["p90_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert figures["limbs"]["median_mm"] > 10  # the joints are the offsets away

@@ -287,14 +287,19 @@ def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
     per joint the median and 90th-percentile distance in mm and how many frames were
     compared, and the median over the limbs' joints (:data:`LIMB_JOINTS`); None when
     the session has no keypoints. The detector's landmarks are not the skeleton's joint
-    centres (hips and shoulders least), so this bounds the error, it does not measure it."""
+    centres (the ankles' sit ~5 cm up the shin), so this bounds the error more than it
+    measures it; ``landmarks`` has the same figures for the tracked body's landmarks —
+    its joints moved by the detector's offsets learnt on renders
+    (:func:`pfmocap.vision.keypoints.landmark_positions`)."""
     from pfmocap.vision.keypoints import triangulate_joints
 
     keypoints = session.keypoints
     if keypoints is None:
         return None
     names = list(saved.joint_names)
+    landmark_names, landmarks = _tracked_landmarks(saved)
     per_joint: dict[str, list[float]] = {}
+    per_landmark: dict[str, list[float]] = {}
     for k, t in enumerate(saved.arrays["frames"]):
         for joint, point in triangulate_joints(keypoints, session.cameras, int(t),
                                                min_views).items():
@@ -302,24 +307,47 @@ def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
                 distance = 1000 * float(np.linalg.norm(saved.joints[k, names.index(joint)]
                                                        - point))
                 per_joint.setdefault(joint, []).append(distance)
+            if joint in landmark_names:
+                distance = 1000 * float(np.linalg.norm(
+                    landmarks[k, landmark_names.index(joint)] - point))
+                per_landmark.setdefault(joint, []).append(distance)
 
-    def summary(distances: list[float]) -> dict:
-        return _distance_summary(distances, "mm")
+    def summaries(found: dict[str, list[float]], order: list[str]) -> dict:
+        limbs = [d for joint in LIMB_JOINTS for d in found.get(joint, [])]
+        return {"limbs": _distance_summary(limbs, "mm"),
+                "overall": _distance_summary([d for ds in found.values() for d in ds], "mm"),
+                "per_joint": {joint: _distance_summary(found[joint], "mm")
+                              for joint in order if joint in found}}
 
-    limbs = [d for joint in LIMB_JOINTS for d in per_joint.get(joint, [])]
-    return {"min_views": min_views, "limbs": summary(limbs),
-            "overall": summary([d for ds in per_joint.values() for d in ds]),
-            "per_joint": {joint: summary(per_joint.get(joint, []))
-                          for joint in names if joint in per_joint}}
+    return {"min_views": min_views, **summaries(per_joint, names),
+            "landmarks": summaries(per_landmark, landmark_names)}
+
+
+def _tracked_landmarks(saved) -> tuple[list[str], np.ndarray]:
+    """The keypoints' joints a result's skeleton has, and where the detector would put
+    their landmarks on the tracked body, (T, K, 3)."""
+    from pfmocap.body import load_body_model
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS, landmark_positions
+
+    skeleton = load_body_model(str(saved.arrays["model"])).skeleton_for(saved.arrays["shape"])
+    names = [joint for joint in JOINT_LANDMARKS if joint in skeleton.joint_names]
+    transforms, joints = skeleton.forward_kinematics(saved.arrays["states"])
+    return names, landmark_positions(skeleton, transforms, joints, names)
 
 
 def triangulation_table(figures: dict) -> list[str]:
     """Lines of :func:`keypoint_triangulation`'s figures for ``pfmocap eval``."""
-    heading = [f"joints triangulated from the keypoints of {figures['min_views']}+ cameras "
-               "(mm; tracked joints against them):", "  joint         median     p90  frames"]
-    rows = [*figures["per_joint"].items(), ("limbs", figures["limbs"]),
-            ("all", figures["overall"])]
-    return _distance_table(heading, rows, "mm", 7, "never triangulated")
+    lines = []
+    for what, found in (("the tracked joints", figures),
+                        ("the tracked body's landmarks, its joints moved by the detector's "
+                         "offsets learnt on renders,", figures["landmarks"])):
+        heading = [f"joints triangulated from the keypoints of {figures['min_views']}+ "
+                   f"cameras (mm; {what} against them):",
+                   "  joint         median     p90  frames"]
+        rows = [*found["per_joint"].items(), ("limbs", found["limbs"]),
+                ("all", found["overall"])]
+        lines += _distance_table(heading, rows, "mm", 7, "never triangulated")
+    return lines
 
 
 def keypoint_table(figures: dict) -> list[str]:

@@ -452,7 +452,8 @@ def _run_report(args) -> int:
             sections.append(keypoint_section(reprojection, triangulated))
             if triangulated and triangulated["limbs"]["compared"]:
                 summary["limbs from the triangulated keypoints, median (mm)"] = (
-                    f"{triangulated['limbs']['median_mm']:.1f}")
+                    f"{triangulated['limbs']['median_mm']:.1f} as joints, "
+                    f"{triangulated['landmarks']['limbs']['median_mm']:.1f} as landmarks")
         from pfmocap.body import load_body_model
 
         parents = load_body_model(str(saved.arrays["model"])).skeleton.parents

@@ -151,6 +151,10 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
                    round(checks["triangulated"]["limbs"]["median_mm"], 1)
                    if checks and checks.get("triangulated")
                    and checks["triangulated"]["limbs"]["compared"] else None),
+               "limb_landmarks_from_triangulated_keypoints_mm": (
+                   round(checks["triangulated"]["landmarks"]["limbs"]["median_mm"], 1)
+                   if checks and checks.get("triangulated")
+                   and checks["triangulated"]["landmarks"]["limbs"]["compared"] else None),
                "step_seconds": timings,
                "total_seconds": round(time.perf_counter() - started, 1),
                "outputs": {"session": str(session), "result": str(result),

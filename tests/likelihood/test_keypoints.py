@@ -7,7 +7,13 @@ from pfmocap.body.skeletons import standard
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
 from pfmocap.likelihood.keypoints import KeypointSettings, KeypointTerm, WithKeypoints
-from pfmocap.vision.keypoints import JOINT_LANDMARKS, N_LANDMARKS, empty_points
+from pfmocap.vision.keypoints import (
+    JOINT_LANDMARKS,
+    N_LANDMARKS,
+    empty_points,
+    landmark_offsets,
+    landmark_positions,
+)
 from pfmocap.vision.observation import Observation
 
 
@@ -36,7 +42,8 @@ def setup():
 
 def test_exact_keypoints_cost_nothing_and_an_offset_costs_the_cauchy_loss(setup):
     skeleton, state, camera, joints, keypoints = setup
-    term = KeypointTerm(skeleton, CameraRig([camera]), KeypointSettings(weight=2.0))
+    term = KeypointTerm(skeleton, CameraRig([camera]),
+                        KeypointSettings(weight=2.0, landmark_offsets=False))
     assert term.log_likelihood(state[None], keypoints)[0] == pytest.approx(0.0, abs=1e-9)
     moved = keypoints.copy()
     moved[0, JOINT_LANDMARKS["l_wrist"], 0] += 20.0  # 20 px at the wrist's depth z
@@ -53,7 +60,7 @@ def test_exact_keypoints_cost_nothing_and_an_offset_costs_the_cauchy_loss(setup)
 
 def test_unseen_keypoints_and_frames_without_any_add_nothing(setup):
     skeleton, state, camera, _, keypoints = setup
-    term = KeypointTerm(skeleton, CameraRig([camera]))
+    term = KeypointTerm(skeleton, CameraRig([camera]), KeypointSettings(landmark_offsets=False))
     far = keypoints.copy()
     far[0, :, 0] += 300.0
     far[0, :, 2] = 0.4  # below min_visibility
@@ -76,6 +83,41 @@ def test_a_wrong_arm_scores_worse_than_the_right_one(setup):
     raised[shoulder] += 1.2
     scores = term.log_likelihood(np.stack([state, raised]), keypoints)
     assert scores[0] > scores[1] + 1.0
+
+
+def test_the_landmarks_sit_off_the_joints_and_turn_with_the_bone(setup):
+    """At rest the landmark is the joint plus its offset in world axes; with the knee bent
+    90° the ankle's offset turns with the shin: what was up the shin is still up the shin."""
+    skeleton, state, camera, joints, keypoints = setup
+    offsets = landmark_offsets()
+    assert set(offsets) == set(JOINT_LANDMARKS)
+    ankle = offsets["l_ankle"]
+    assert ankle[2] > 0.02  # the detector's ankle: centimetres up the shin (learnt)
+    names = skeleton.joint_names
+    transforms, positions = skeleton.forward_kinematics(state[None])
+    at_rest = landmark_positions(skeleton, transforms, positions, ["l_ankle", "r_wrist"])
+    assert np.allclose(at_rest[0, 0], joints[names.index("l_ankle")] + ankle)
+    assert np.allclose(at_rest[0, 1], joints[names.index("r_wrist")] + offsets["r_wrist"])
+    bent = state.copy()
+    bent[skeleton.dof_indices(["l_knee"])] = np.pi / 2
+    transforms, positions = skeleton.forward_kinematics(bent[None])
+    landmark = landmark_positions(skeleton, transforms, positions, ["l_ankle"])[0, 0]
+    foot, knee = positions[0, names.index("l_ankle")], positions[0, names.index("l_knee")]
+    up_the_shin = (knee - foot) / np.linalg.norm(knee - foot)
+    assert np.dot(landmark - foot, up_the_shin) == pytest.approx(ankle[2], abs=1e-9)
+    assert np.linalg.norm(landmark - foot) == pytest.approx(np.linalg.norm(ankle), abs=1e-9)
+    # keypoints where the landmarks are cost nothing with the offsets, something without
+    pixels = empty_points(1, 1)[0]
+    rest_landmarks = landmark_positions(skeleton, *skeleton.forward_kinematics(state[None]),
+                                        list(JOINT_LANDMARKS))[0]
+    for k, index in enumerate(JOINT_LANDMARKS.values()):
+        pixels[0, index, :2] = camera.project(rest_landmarks[k])
+        pixels[0, index, 2] = 1.0
+    rig = CameraRig([camera])
+    assert KeypointTerm(skeleton, rig).log_likelihood(state[None], pixels)[0] == \
+        pytest.approx(0.0, abs=1e-9)
+    assert KeypointTerm(skeleton, rig, KeypointSettings(landmark_offsets=False)
+                        ).log_likelihood(state[None], pixels)[0] < -0.5
 
 
 class ConstantImage:
@@ -127,9 +169,10 @@ def test_the_kernel_equals_the_plain_version_on_a_distorted_rig():
             keypoints[c, landmark, :2] = camera.project(truth[names.index(joint)]) \
                 + rng.normal(0.0, 8.0, 2)
             keypoints[c, landmark, 2] = rng.uniform(0.3, 1.0)
-    term = KeypointTerm(skeleton, cameras)
-    np.testing.assert_allclose(term.log_likelihood(states, keypoints),
-                               term.log_likelihood_reference(states, keypoints), rtol=1e-6)
+    for settings in (KeypointSettings(), KeypointSettings(landmark_offsets=False)):
+        term = KeypointTerm(skeleton, cameras, settings)
+        np.testing.assert_allclose(term.log_likelihood(states, keypoints),
+                                   term.log_likelihood_reference(states, keypoints), rtol=1e-6)
 
 
 def test_with_keypoints_on_the_silhouette_likelihood_is_the_sum(synthetic_session):

@@ -80,5 +80,7 @@ def test_the_report_shows_the_keypoint_checks(synthetic_session, tmp_path):
     page = (path / "report.html").read_text()
     table = page[page.index("Keypoints (no truth needed)"):]
     assert re.search(r"<td>l_wrist</td><td>\d+\.\d</td><td>\d+\.\d</td><td>24</td>"
-                     r"<td>50\.0</td><td>50\.0</td><td>6</td>", table), table[:600]
+                     r"<td>50\.0</td><td>50\.0</td><td>\d+\.\d</td><td>\d+\.\d</td>"
+                     r"<td>6</td>", table), table[:600]
+    assert "3D landmarks median (mm)" in table
     assert "limbs from the triangulated keypoints, median (mm)" in page

@@ -1,9 +1,12 @@
 """A robust reprojection term of 2D body keypoints, added to an image likelihood.
 
 For each camera c and keypoint k seen with visibility v_ck ≥ ``min_visibility``
-(:mod:`pfmocap.vision.keypoints`), the joint it stands for is projected and its distance
-from the detection, in pixels, is brought to metres at the joint's depth (× z / f), so one
-σ means the same on any camera and resolution:
+(:mod:`pfmocap.vision.keypoints`), the point where the detector puts the landmark of the
+joint it stands for — the joint moved by its learnt offset in its parent's frame
+(:func:`pfmocap.vision.keypoints.landmark_positions`: the ankles' ~5 cm up the shin), or
+the joint itself with ``landmark_offsets`` off — is projected and its distance from the
+detection, in pixels, is brought to metres at its depth (× z / f), so one σ means the same
+on any camera and resolution:
 
     log p(keypoints | x) = − weight Σ_c Σ_k v_ck log(1 + (e_ck / σ_k)²)
 
@@ -25,7 +28,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
-from pfmocap.vision.keypoints import JOINT_LANDMARKS
+from pfmocap.vision.keypoints import JOINT_LANDMARKS, landmark_positions
 
 BEHIND_LOSS = float(np.log1p(100.0))  # a joint at or behind a camera: as if 10 σ off
 
@@ -36,6 +39,8 @@ class KeypointSettings:
     sigma: float = 0.05  # m, at the joint's depth
     hip_sigma: float = 0.08  # m
     min_visibility: float = 0.5
+    #: compare the detections with where the detector puts a joint's landmark, not the joint
+    landmark_offsets: bool = True
 
 
 class KeypointTerm:
@@ -46,17 +51,32 @@ class KeypointTerm:
         names = skeleton.joint_names
         used = [(j, names.index(j), k) for j, k in JOINT_LANDMARKS.items() if j in names]
         self.skeleton, self.cameras, self.settings = skeleton, cameras, settings
+        self.names = [j for j, _, _ in used]
         self.joints = np.array([i for _, i, _ in used], dtype=np.int64)
         self.landmarks = np.array([k for _, _, k in used], dtype=np.int64)
         self.sigma = np.array([settings.hip_sigma if j.endswith("_hip") else settings.sigma
                                for j, _, _ in used])
         self._Ks, self._dists, self._Rs, self._ts, _ = CameraRig(cameras).arrays()
 
+    def points(self, states: np.ndarray, joints: np.ndarray | None = None,
+               transforms: np.ndarray | None = None) -> np.ndarray:
+        """The points (N, K, 3) compared with the keypoints: the landmarks' (or the joints',
+        ``landmark_offsets`` off), from the states' kinematics where given."""
+        if not self.settings.landmark_offsets:
+            if joints is None:
+                joints = self.skeleton.joint_positions(states)
+            return joints[:, self.joints]
+        if transforms is None or joints is None:
+            transforms, joints = self.skeleton.forward_kinematics(states)
+        return landmark_positions(self.skeleton, transforms, joints, self.names)
+
     def log_likelihood(self, states: np.ndarray, keypoints: np.ndarray | None,
-                       joints: np.ndarray | None = None) -> np.ndarray:
+                       joints: np.ndarray | None = None,
+                       transforms: np.ndarray | None = None) -> np.ndarray:
         """log p (N,) of states (N, D) given one frame's ``keypoints`` (C, 33, 3), 0 where
-        there are none; ``joints`` (N, J, 3): the states' joint positions if known. A
-        compiled kernel; :meth:`log_likelihood_reference` is the same in numpy."""
+        there are none; ``joints`` (N, J, 3) and ``transforms`` (N, J, 4, 4): the states'
+        kinematics if known. A compiled kernel; :meth:`log_likelihood_reference` is the
+        same in numpy."""
         states = np.atleast_2d(states)
         out = np.zeros(len(states))
         if keypoints is None:
@@ -64,10 +84,9 @@ class KeypointTerm:
         if len(keypoints) != len(self._Ks):
             raise InputError(f"keypoints of {len(keypoints)} cameras for a likelihood of "
                              f"{len(self._Ks)}")
-        if joints is None:
-            joints = self.skeleton.joint_positions(states)
         detected = np.ascontiguousarray(keypoints[:, self.landmarks], dtype=np.float64)
-        points = np.ascontiguousarray(joints[:, self.joints], dtype=np.float64)
+        points = np.ascontiguousarray(self.points(states, joints, transforms),
+                                      dtype=np.float64)
         _keypoint_kernel(points, detected, self._Ks, self._dists, self._Rs, self._ts,
                          self.sigma, self.settings.weight, self.settings.min_visibility, out)
         return out
@@ -79,8 +98,10 @@ class KeypointTerm:
         out = np.zeros(len(states))
         if keypoints is None:
             return out
-        points = self.skeleton.joint_positions(states)[:, self.joints]  # (N, K, 3)
         s = self.settings
+        transforms, joints = self.skeleton.forward_kinematics_numpy(states)
+        points = (landmark_positions(self.skeleton, transforms, joints, self.names)
+                  if s.landmark_offsets else joints[:, self.joints])  # (N, K, 3)
         for camera, seen in zip(self.cameras, keypoints, strict=True):
             detected = seen[self.landmarks]
             use = detected[:, 2] >= s.min_visibility
@@ -155,5 +176,6 @@ class WithKeypoints:
             transforms, joints = self.skeleton.forward_kinematics(states)
             out = self.image.log_likelihood_of_transforms(transforms, observation)
         else:
-            out, joints = self.image.log_likelihood(states, observation), None
-        return out + self.term.log_likelihood(states, keypoints, joints)
+            out = self.image.log_likelihood(states, observation)
+            transforms = joints = None
+        return out + self.term.log_likelihood(states, keypoints, joints, transforms)

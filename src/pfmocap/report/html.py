@@ -160,20 +160,26 @@ def keypoint_section(reprojection: dict, triangulated: dict | None) -> Section:
                 str(row["compared"])]
 
     joints = triangulated["per_joint"] if triangulated else {}
+    landmarks = triangulated["landmarks"]["per_joint"] if triangulated else {}
     names = list(dict.fromkeys([*reprojection["per_joint"], *joints]))
     rows = [[joint, *cells(reprojection["per_joint"].get(joint), "px"),
-             *cells(joints.get(joint), "mm")] for joint in names]
+             *cells(joints.get(joint), "mm")[:2], *cells(landmarks.get(joint), "mm")]
+            for joint in names]
     if triangulated:
         rows.append(["limbs (elbows, wrists, knees, ankles)", "", "", "",
-                     *cells(triangulated["limbs"], "mm")])
+                     *cells(triangulated["limbs"], "mm")[:2],
+                     *cells(triangulated["landmarks"]["limbs"], "mm")])
     rows.append(["all", *cells(reprojection["overall"], "px"),
-                 *cells(triangulated["overall"] if triangulated else None, "mm")])
+                 *cells(triangulated["overall"] if triangulated else None, "mm")[:2],
+                 *cells(triangulated["landmarks"]["overall"] if triangulated else None, "mm")])
     views = triangulated["min_views"] if triangulated else 3
     return Section("Keypoints (no truth needed)",
-                   ["joint", "2D median (px)", "2D p90 (px)", "seen", "3D median (mm)",
-                    "3D p90 (mm)", "frames"], rows, [],
+                   ["joint", "2D median (px)", "2D p90 (px)", "seen", "3D joints median (mm)",
+                    "3D joints p90 (mm)", "3D landmarks median (mm)", "3D landmarks p90 (mm)",
+                    "frames"], rows, [],
                    ["2D: the tracked joints projected into each camera against the detector's "
-                    "keypoints. 3D: the tracked joints against the joints triangulated from "
-                    f"the keypoints of {views} or more cameras that agree. The detector's "
-                    "landmarks are not the skeleton's joint centres (hips and shoulders "
-                    "least), so these bound the error rather than measure it."])
+                    "keypoints. 3D: against the joints triangulated from the keypoints of "
+                    f"{views} or more cameras that agree, the tracked joints, and the tracked "
+                    "body's landmarks (its joints moved by where the detector puts them, "
+                    "learnt on renders with truth: the ankles' ~4 cm up the shin). The "
+                    "detector errs too, so these bound the error rather than measure it."])

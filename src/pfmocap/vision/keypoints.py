@@ -16,6 +16,8 @@ skeleton (MediaPipe's left is the subject's left, as the skeleton's ``l_``).
 
 from __future__ import annotations
 
+import functools
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,6 +77,33 @@ class SessionKeypoints:
 
 #: a keypoint counts as seen from this visibility up (the keypoint term's own threshold)
 SEEN = 0.5
+#: where the detector puts each joint's landmark (tools/learn_landmark_offsets.py)
+OFFSETS_FILE = Path(__file__).parent / "data" / "landmark_offsets.json"
+
+
+@functools.cache
+def landmark_offsets() -> dict[str, np.ndarray]:
+    """Joint → the offset (3,) in metres of the detector's landmark from the joint, in the
+    frame of the joint's parent (the bone ending at the joint), whose axes at rest are the
+    world's (T-pose, z up, facing −y): the median over synthetic renders with truth
+    (``data/landmark_offsets.json``, made by ``tools/learn_landmark_offsets.py``). The
+    ankles' landmarks, for one, sit ~5 cm up the shin."""
+    document = json.loads(OFFSETS_FILE.read_text())
+    return {joint: np.asarray(offset, dtype=float)
+            for joint, offset in document["offsets"].items()}
+
+
+def landmark_positions(skeleton, transforms: np.ndarray, joints: np.ndarray,
+                       names: list[str]) -> np.ndarray:
+    """Where the detector would put the landmarks of the joints ``names``: (N, K, 3), each
+    joint's position plus its :func:`landmark_offsets` turned by its parent's rotation, of
+    the skeleton's world ``transforms`` (N, J, 4, 4) and ``joints`` (N, J, 3)."""
+    offsets = landmark_offsets()
+    index = [skeleton.joint_names.index(n) for n in names]
+    parents = skeleton.parents[index]
+    delta = np.array([offsets.get(n, np.zeros(3)) for n in names])  # (K, 3)
+    rotations = transforms[:, parents, :3, :3]  # (N, K, 3, 3)
+    return joints[:, index] + np.einsum("nkij,kj->nki", rotations, delta)
 
 
 def triangulate_joints(keypoints: SessionKeypoints, cameras, t: int, min_views: int = 3,
