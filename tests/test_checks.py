@@ -17,6 +17,7 @@ from pfmocap.tracking.init import InitialisationResult, write_subject
 from pfmocap.tracking.tracker import TrackResult
 from pfmocap.vision.keypoints import landmark_offsets
 from pfmocap.vision.raster import rasterise
+from tests.vision.exact_keypoints import exact_keypoints
 
 
 @pytest.fixture(scope="module")
@@ -231,17 +232,7 @@ def test_leaving_out_a_camera_keeps_the_others(session):
 
 def _projected_keypoints(saved, session) -> np.ndarray:
     """Keypoints (F, C, 33, 3) that are the result's joints projected, all seen."""
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, empty_points
-
-    frames, names = saved.arrays["frames"], list(saved.joint_names)
-    points = empty_points(len(frames), len(session.cameras))
-    for k in range(len(frames)):
-        for c, camera in enumerate(session.cameras):
-            pixels = camera.project(saved.joints[k])
-            for joint, landmark in JOINT_LANDMARKS.items():
-                points[k, c, landmark, :2] = pixels[names.index(joint)]
-                points[k, c, landmark, 2] = 1.0
-    return points
+    return exact_keypoints(session.cameras, saved.joints, saved.joint_names)
 
 
 def test_the_keypoint_reprojection_against_keypoints_worked_out(session, model, tmp_path,

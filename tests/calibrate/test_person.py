@@ -125,7 +125,8 @@ def test_the_command_brings_a_knocked_camera_back_and_keeps_the_old_calibration(
     from pfmocap.geometry.camera import CameraRig
     from pfmocap.io.calibration import read_calibration_toml, write_calibration_toml
     from pfmocap.io.session import load_session
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, empty_points
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS
+    from tests.vision.exact_keypoints import exact_keypoints
 
     made = synthetic_session(frames=slice(0, 60), fps=10, noise="clean", seed=2)
     folder = shutil.copytree(made.path, tmp_path / "session")
@@ -135,10 +136,8 @@ def test_the_command_brings_a_knocked_camera_back_and_keeps_the_old_calibration(
     truth = list(session.cameras)
     joints = session.truth["positions"]  # (F, J, 3): 16 of them stand for the landmarks
     landmarks = sorted(JOINT_LANDMARKS.values()) + list(FOOT_LANDMARKS)
-    points = empty_points(len(joints), len(truth))
-    for c, camera in enumerate(truth):
-        points[:, c, landmarks, :2] = camera.project(joints[:, :len(landmarks)])
-        points[:, c, landmarks, 2] = 1.0
+    names = [f"joint{j}" for j in range(joints.shape[1])]
+    points = exact_keypoints(truth, joints, names, dict(zip(names, landmarks, strict=False)))
     SessionKeypoints(points, np.arange(len(joints)), session.cameras.names).write(
         folder / "keypoints.npz")
     knocked = list(truth)

@@ -62,17 +62,14 @@ def test_the_ess_is_plotted_only_where_it_varies(tmp_path):
 
 def test_the_report_shows_the_keypoint_checks(synthetic_session, tmp_path):
     from pfmocap.io.session import load_session
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+    from pfmocap.vision.keypoints import SessionKeypoints
+    from tests.vision.exact_keypoints import exact_keypoints
 
     session = synthetic_session(frames=slice(0, 24), fps=30, noise="clean", seed=6)
     copy = load_session(shutil.copytree(session.path, tmp_path / "session"))
     truth = copy.truth
-    names = [str(n) for n in truth["joint_names"]]
-    points = empty_points(len(truth["positions"]), len(copy.cameras))
-    for c, camera in enumerate(copy.cameras):
-        for joint, landmark in JOINT_LANDMARKS.items():
-            points[:, c, landmark, :2] = camera.project(truth["positions"][:, names.index(joint)])
-            points[:, c, landmark, 2] = 1.0
+    points = exact_keypoints(copy.cameras, truth["positions"],
+                             [str(n) for n in truth["joint_names"]])
     SessionKeypoints(points, np.arange(len(points)), copy.cameras.names).write(
         copy.path / "keypoints.npz")
     path = _result(session, tmp_path / "result", {})  # the truth moved 5 cm along x

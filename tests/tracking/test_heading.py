@@ -86,16 +86,12 @@ def _with_true_keypoints(session, folder):
     import shutil
 
     from pfmocap.io.session import load_session
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, SessionKeypoints, empty_points
+    from pfmocap.vision.keypoints import SessionKeypoints
+    from tests.vision.exact_keypoints import exact_keypoints
 
     copy = load_session(shutil.copytree(session.path, folder))
     positions, names = copy.truth["positions"], [str(n) for n in copy.truth["joint_names"]]
-    points = empty_points(len(positions), len(copy.cameras))
-    for c, camera in enumerate(copy.cameras):
-        pixels = camera.project(positions.reshape(-1, 3)).reshape(len(positions), -1, 2)
-        for joint, landmark in JOINT_LANDMARKS.items():
-            points[:, c, landmark, :2] = pixels[:, names.index(joint)]
-            points[:, c, landmark, 2] = 1.0
+    points = exact_keypoints(copy.cameras, positions, names)
     SessionKeypoints(points, np.arange(len(positions)), copy.cameras.names).write(
         copy.path / "keypoints.npz")
     return copy
