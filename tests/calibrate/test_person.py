@@ -81,7 +81,9 @@ def test_a_knocked_rig_is_brought_back_to_the_keypoints():
     assert cross_view_errors(refined.cameras, exact).max() < 1.0
     # the prior keeps the world where it was: the rig is not carried off
     assert max(refined.moved_mm.values()) < 150 and max(refined.rotated_deg.values()) < 3
-    assert "cam02" in refined.summary()
+    assert "cam02" in refined.summary() and "only" not in refined.summary()
+    few = refine_extrinsics(knocked, pixels[:320])
+    assert f"only {few.n_points} points" in few.summary()  # ~300 of 320 kept: few
 
 
 def test_a_right_rig_stays_where_it_is():

@@ -42,6 +42,9 @@ MAX_VIEW_ERROR = 0.1
 OUTLIER_FACTOR = 4.0
 #: fewer points than this seen by a camera cannot move it
 MIN_POINTS = 30
+#: fewer points in all than this, and the summary says the rig rests on few (on the demo,
+#: 4 frames' 64 points turned the cameras 1.2–2.3°, 100 frames' 1,540 points 0.6–1.6°)
+STEADY_POINTS = 400
 
 
 @dataclass
@@ -68,6 +71,10 @@ class PersonCalibration:
             lines.append(f"  {name}: {self.before[name]:.1f} → {self.after[name]:.1f} px, "
                          f"turned {self.rotated_deg[name]:.2f}°, moved "
                          f"{self.moved_mm[name]:.0f} mm ({self.n_keypoints[name]} keypoints)")
+        if self.n_points < STEADY_POINTS:
+            lines.append(f"  only {self.n_points} points: with more frames (≥ "
+                         f"{STEADY_POINTS}) the cameras would move less on the detector's "
+                         "noise")
         return "\n".join(lines)
 
 
