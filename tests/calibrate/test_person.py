@@ -103,7 +103,7 @@ def test_a_camera_that_sees_too_little_is_a_clear_error():
     truth = _rig()
     pixels = _keypoints(truth, generator)
     pixels[10:, 2] = np.nan
-    with pytest.raises(CalibrationError, match=r"cam03.*two or more cameras"):
+    with pytest.raises(CalibrationError, match=r"cam03.*three or more cameras"):
         refine_extrinsics(truth, pixels)
 
 

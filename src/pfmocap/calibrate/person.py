@@ -3,10 +3,10 @@
 A calibration that is a degree or a few centimetres off (a Qualisys or board calibration
 made on another day, a camera knocked) puts the body's silhouette beside its mask in that
 camera and biases everything tracked. The person is a calibration object of their own:
-each keypoint seen by two or more cameras is a 3D point, and the cameras' poses and those
-points are adjusted together to bring every point onto its keypoints (scipy's
-least_squares, a sparse Jacobian, a robust loss, as a board's bundle adjustment in
-:mod:`pfmocap.calibrate.extrinsics`). Intrinsics stay as they are.
+each keypoint seen by three or more cameras that agree is a 3D point, and the cameras'
+poses and those points are adjusted together to bring every point onto its keypoints
+(scipy's least_squares, a sparse Jacobian, a Cauchy loss, as a board's bundle adjustment
+in :mod:`pfmocap.calibrate.extrinsics`). Intrinsics stay as they are.
 
 A detector's keypoints fix the rig only up to a similarity (where the world is, how it
 is turned, how big): a prior pulls each camera towards its starting pose (σ 2° and
@@ -186,7 +186,7 @@ def refine_extrinsics(cameras: Sequence[Camera], pixels: np.ndarray,
             few = {n: int(k) for n, k in zip(names, counts, strict=True) if k < MIN_POINTS}
             raise CalibrationError(
                 f"too few keypoints agree with the other cameras to refine {sorted(few)} "
-                f"({few}; {MIN_POINTS} needed): the person must be seen by two or more "
+                f"({few}; {MIN_POINTS} needed): the person must be seen by three or more "
                 "cameras at once, and the calibration roughly right to begin with")
         used = np.isfinite(points[:, 0])
         start = np.linalg.norm(np.stack([c.project(points[used]) for c in current], axis=1)
