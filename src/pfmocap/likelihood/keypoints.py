@@ -28,7 +28,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
-from pfmocap.vision.keypoints import JOINT_LANDMARKS, landmark_positions
+from pfmocap.vision.keypoints import JOINT_LANDMARKS, landmark_layout, landmark_positions
 
 BEHIND_LOSS = float(np.log1p(100.0))  # a joint at or behind a camera: as if 10 σ off
 
@@ -52,6 +52,7 @@ class KeypointTerm:
         used = [(j, names.index(j), k) for j, k in JOINT_LANDMARKS.items() if j in names]
         self.skeleton, self.cameras, self.settings = skeleton, cameras, settings
         self.names = [j for j, _, _ in used]
+        self._layout = landmark_layout(skeleton, self.names)
         self.joints = np.array([i for _, i, _ in used], dtype=np.int64)
         self.landmarks = np.array([k for _, _, k in used], dtype=np.int64)
         self.sigma = np.array([settings.hip_sigma if j.endswith("_hip") else settings.sigma
@@ -68,7 +69,7 @@ class KeypointTerm:
             return joints[:, self.joints]
         if transforms is None or joints is None:
             transforms, joints = self.skeleton.forward_kinematics(states)
-        return landmark_positions(self.skeleton, transforms, joints, self.names)
+        return landmark_positions(self.skeleton, transforms, joints, self.names, self._layout)
 
     def log_likelihood(self, states: np.ndarray, keypoints: np.ndarray | None,
                        joints: np.ndarray | None = None,

@@ -93,15 +93,23 @@ def landmark_offsets() -> dict[str, np.ndarray]:
             for joint, offset in document["offsets"].items()}
 
 
+def landmark_layout(skeleton, names: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The joints ``names``' indices (K,), their parents' (K,) and their
+    :func:`landmark_offsets` (K, 3) in ``skeleton``: what :func:`landmark_positions`
+    needs, worked out once for a likelihood that calls it every batch."""
+    offsets = landmark_offsets()
+    index = np.array([skeleton.joint_names.index(n) for n in names], dtype=np.int64)
+    delta = np.array([offsets.get(n, np.zeros(3)) for n in names]).reshape(-1, 3)
+    return index, skeleton.parents[index], delta
+
+
 def landmark_positions(skeleton, transforms: np.ndarray, joints: np.ndarray,
-                       names: list[str]) -> np.ndarray:
+                       names: list[str], layout=None) -> np.ndarray:
     """Where the detector would put the landmarks of the joints ``names``: (N, K, 3), each
     joint's position plus its :func:`landmark_offsets` turned by its parent's rotation, of
-    the skeleton's world ``transforms`` (N, J, 4, 4) and ``joints`` (N, J, 3)."""
-    offsets = landmark_offsets()
-    index = [skeleton.joint_names.index(n) for n in names]
-    parents = skeleton.parents[index]
-    delta = np.array([offsets.get(n, np.zeros(3)) for n in names])  # (K, 3)
+    the skeleton's world ``transforms`` (N, J, 4, 4) and ``joints`` (N, J, 3); ``layout``:
+    :func:`landmark_layout`'s, if already known."""
+    index, parents, delta = landmark_layout(skeleton, names) if layout is None else layout
     rotations = transforms[:, parents, :3, :3]  # (N, K, 3, 3)
     return joints[:, index] + np.einsum("nkij,kj->nki", rotations, delta)
 
