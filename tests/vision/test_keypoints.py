@@ -83,3 +83,49 @@ def test_the_command_writes_them_and_observations_carry_them(own_session, capsys
     assert observe(again, 3).keypoints is None  # a frame not detected
     assert cli.main(["keypoints", str(session.path), "--quiet"]) == 1
     assert "already exists" in capsys.readouterr().err
+
+
+def _standing_keypoints(cameras):
+    """Exact keypoints (C, 33, 3) of the standard skeleton at rest, 1 m up, in ``cameras``."""
+    from pfmocap.body.skeletons import standard
+    from tests.vision.exact_keypoints import exact_keypoints
+
+    skeleton = standard()
+    state = np.zeros(skeleton.layout.size)
+    joints = skeleton.joint_positions(state[None]) + np.array([0.0, 0.0, 0.1])
+    return exact_keypoints(cameras, joints, skeleton.joint_names)[0]
+
+
+def test_detections_that_disagree_with_the_other_cameras_are_unseen():
+    from pfmocap.geometry.rigs import ring_rig
+    from pfmocap.vision.keypoints import agreeing_keypoints
+
+    cameras = ring_rig(4)
+    exact = _standing_keypoints(cameras)
+    np.testing.assert_array_equal(agreeing_keypoints(exact, cameras), exact)
+    wrong = exact.copy()
+    wrong[2, :, :2] += np.array([180.0, 40.0])  # camera 3 found something else
+    judged = agreeing_keypoints(wrong, cameras)
+    assert not judged[2, :, 2].any()  # every landmark of camera 3, the feet's too
+    np.testing.assert_array_equal(judged[[0, 1, 3]], wrong[[0, 1, 3]])
+    np.testing.assert_array_equal(judged[..., :2], wrong[..., :2])  # positions kept
+    assert wrong[2, JOINT_LANDMARKS["l_knee"], 2] == 1.0  # the input is not changed
+    wrist = exact.copy()
+    wrist[1, JOINT_LANDMARKS["l_wrist"], :2] += 60.0  # camera 2 misplaced one wrist
+    judged = agreeing_keypoints(wrist, cameras)
+    assert judged[1, JOINT_LANDMARKS["l_wrist"], 2] == 0.0
+    others = [k for k in range(N_LANDMARKS) if k != JOINT_LANDMARKS["l_wrist"]]
+    np.testing.assert_array_equal(judged[1, others], wrist[1, others])
+    np.testing.assert_array_equal(judged[[0, 2, 3]], wrist[[0, 2, 3]])
+    both = wrong.copy()  # then the wrist has two views that agree: nothing to judge by
+    both[1, JOINT_LANDMARKS["l_wrist"], :2] += 60.0
+    assert agreeing_keypoints(both, cameras)[1, JOINT_LANDMARKS["l_wrist"], 2] == 1.0
+    # a 10-cm error at ~3.8 m is ~17 px with this rig: 8 px off is kept
+    near = exact.copy()
+    near[0, list(JOINT_LANDMARKS.values()), :2] += 8.0
+    np.testing.assert_array_equal(agreeing_keypoints(near, cameras), near)
+    two = ring_rig(2)  # two views cannot tell which is wrong
+    shifted = _standing_keypoints(two)
+    shifted[0, :, :2] += 180.0
+    np.testing.assert_array_equal(agreeing_keypoints(shifted, two), shifted)
+    assert agreeing_keypoints(None, cameras) is None

@@ -134,6 +134,41 @@ def triangulate_joints(keypoints: SessionKeypoints, cameras, t: int, min_views: 
             if kept[k].sum() >= min_views}
 
 
+#: a joint's detection more than this far (m, at its depth) from where the other cameras'
+#: detections put it disagrees with them (:func:`agreeing_keypoints`)
+DISAGREEMENT = 0.10
+
+
+def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISAGREEMENT,
+                       min_views: int = 3) -> np.ndarray | None:
+    """One frame's keypoints (C, 33, 3) with the detections that disagree with the other
+    cameras' unseen (visibility 0): a joint's landmark that the view-dropping triangulation
+    of ``min_views`` or more agreeing views leaves out (more than ``max_error`` metres off
+    at its depth), and every landmark of a camera whose detection disagrees for more than
+    half of the joints it could be judged on — the detector found something else there
+    (on the demo footage, cam02 in 25 of 100 frames). Fewer than ``min_views`` cameras
+    seeing a joint judge nothing."""
+    if seen is None or len(cameras) < min_views:
+        return seen
+    from pfmocap.geometry.triangulation import triangulate_many
+
+    landmarks = list(JOINT_LANDMARKS.values())
+    joints = seen[:, landmarks].transpose(1, 0, 2)  # (K, C, 3)
+    visible = joints[..., 2] >= SEEN
+    pixels = np.where(visible[..., None], joints[..., :2], np.nan).astype(float)
+    _, kept = triangulate_many(cameras, pixels, min_views=min_views, max_error=max_error)
+    judged = kept.sum(axis=1) >= min_views  # (K,)
+    dropped = visible & ~kept & judged[:, None]  # (K, C)
+    if not dropped.any():
+        return seen
+    out = seen.copy()
+    for c in range(len(cameras)):
+        out[c, np.array(landmarks)[dropped[:, c]], 2] = 0.0
+        if dropped[:, c].sum() > 0.5 * (visible[:, c] & judged).sum():
+            out[c, :, 2] = 0.0
+    return out
+
+
 def read_keypoints(path: str | os.PathLike, cameras: list[str] | None = None
                    ) -> SessionKeypoints:
     """A ``keypoints.npz``; ``cameras``: the session's camera names, which it must have (the

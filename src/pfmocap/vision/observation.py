@@ -18,6 +18,7 @@ import numpy as np
 from pfmocap.errors import InputError
 from pfmocap.vision.edges import grey
 from pfmocap.vision.foreground import subtract_background
+from pfmocap.vision.keypoints import agreeing_keypoints
 
 MASK_SOURCES = ("auto", "session", "background")
 
@@ -49,7 +50,8 @@ class Observation:
 
 def observe(session, t: int, masks: str = "auto", keypoints: bool = True) -> Observation:
     """The observation of frame ``t`` of a session (see the module's docstring), with the
-    session's 2D keypoints where it has them and ``keypoints`` is on."""
+    session's 2D keypoints where it has them and ``keypoints`` is on — those that disagree
+    with the other cameras' unseen (:func:`pfmocap.vision.keypoints.agreeing_keypoints`)."""
     if masks not in MASK_SOURCES:
         raise InputError(f"masks must be one of {', '.join(MASK_SOURCES)}, got {masks!r}")
     images, found = [], []
@@ -67,4 +69,4 @@ def observe(session, t: int, masks: str = "auto", keypoints: bool = True) -> Obs
                          f"(no masks/ and no background/ plates)")
     found_keypoints = session.keypoints if keypoints else None
     return Observation(t, images, found, keypoints=None if found_keypoints is None
-                       else found_keypoints.at(t))
+                       else agreeing_keypoints(found_keypoints.at(t), session.cameras))
