@@ -355,6 +355,9 @@ def _add_demo(commands) -> None:
                       help="the initialisation's independent searches (default: init's)")
     demo.add_argument("--polish", type=int, default=None, metavar="N",
                       help="the initialisation's last polish, evaluations (default: init's)")
+    demo.add_argument("--refine", type=int, default=None, metavar="N",
+                      help="evaluations of each tracked frame's last refinement (default: "
+                           "track's)")
     demo.add_argument("--overwrite", action="store_true")
     demo.set_defaults(handler=_run_demo)
 
@@ -368,10 +371,11 @@ def _run_demo(args) -> int:
         run_real_demo(args.out, frames=args.frames, overwrite=args.overwrite,
                       starts=1 if args.starts is None else args.starts,
                       polish=0 if args.polish is None else args.polish,
-                      particles=args.particles)
+                      particles=args.particles, refine=args.refine)
         return 0
     run_demo(args.out, seconds=args.seconds, particles=args.particles, layers=args.layers,
-             overwrite=args.overwrite, starts=args.starts, polish=args.polish)
+             overwrite=args.overwrite, starts=args.starts, polish=args.polish,
+             refine=args.refine)
     return 0
 
 

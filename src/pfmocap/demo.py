@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
@@ -19,9 +20,10 @@ CLIP = "131_01.bvh"
 
 def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles: int = 300,
              layers: int = 5, overwrite: bool = False, starts: int | None = None,
-             polish: int | None = None) -> dict:
+             polish: int | None = None, refine: int | None = None) -> dict:
     """Run every step into ``out`` and return the summary (also printed); ``starts`` and
-    ``polish`` of the initialisation default to :mod:`pfmocap.tracking.init`'s."""
+    ``polish`` of the initialisation default to :mod:`pfmocap.tracking.init`'s, ``refine``
+    (each frame's last refinement, evaluations) to the tracker's."""
 
     from pfmocap.body import load_body_model
     from pfmocap.evaluate import motion_errors
@@ -49,6 +51,8 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     print("3/6 tracking …", flush=True)
     likelihood = tracking_likelihood(model, subject.shape, session.cameras)
     settings = TrackerSettings(strategy="hierarchical", n_particles=particles, n_layers=layers)
+    if refine is not None:
+        settings = replace(settings, refine_evaluations=refine)
     tracking_started = time.perf_counter()
     result = Tracker(model, subject.shape, likelihood, settings).track(session,
                                                                        subject.initial_state)
@@ -87,7 +91,8 @@ REAL_FOOTAGE = "pose2sim_demo"
 
 
 def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = False,
-                  starts: int = 1, polish: int = 0, particles: int = 300) -> dict:
+                  starts: int = 1, polish: int = 0, particles: int = 300,
+                  refine: int | None = None) -> dict:
     """The whole chain on the shipped real footage (Pose2Sim's demo, 4 cameras, 100 frames),
     each step by its command: import (with the segmenter's masks and keypoints), the
     calibration refined from the keypoints, init, track, eval (checks without truth),
@@ -117,7 +122,8 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
          ["init", str(session), "--starts", str(starts), "--polish", str(polish), "--out",
           str(out / "subject.json")]),
         ("tracking", ["track", str(session), "--subject", str(out / "subject.json"),
-                      "--particles", str(particles), "--out", str(result), "--quiet"]),
+                      "--particles", str(particles), "--out", str(result), "--quiet"]
+         + ([] if refine is None else ["--refine", str(refine)])),
         ("checking without truth", ["eval", str(result), str(session), "--json"]),
         ("exporting", None),
         ("rendering overlays", ["render", str(result), str(session), "--out",

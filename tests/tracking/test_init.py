@@ -88,19 +88,23 @@ def test_the_masks_hull_closes_over_the_head(synthetic_session, shared_data):
     assert 1.70 < theirs < 1.75 and 0.0 < ours - theirs < 0.08, (ours, theirs)  # 1.725, 1.77
 
 
+POLISH = 300  # evaluations of the last polish on the mesh (the default's 1,200: a minute)
+
+
 def test_initialisation_finds_the_subject(session, tmp_path):
     model = load_body_model("pca")
     result = initialise(session, model, frames=[0], n_particles=150, n_layers=6, n_shape=6,
-                        rounds=1, progress=False, starts=1)
+                        rounds=1, progress=False, starts=1, polish=POLISH)
     truth = session.truth
     true_height = model.measurements(truth["shape"])["height"]
     mean_height = model.measurements(model.default_shape())["height"]  # 126 mm off
     error = abs(result.measurements["height"] - true_height)
-    assert error < 0.5 * abs(mean_height - true_height), error  # measured 31 mm (41 unpolished)
+    # measured 43 mm (polish 300; 31 with the default 1,200, 41 without)
+    assert error < 0.5 * abs(mean_height - true_height), error
     skeleton = model.skeleton_for(result.shape)
     joints = skeleton.joint_positions(result.initial_state[None])
     errors = motion_errors(joints, truth["positions"][:1], model.skeleton.joint_names)
-    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 63 mm (59 unpolished)
+    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 79 mm (63, 59)
     assert errors["per_joint_mm"]["pelvis"] < 80
     path = write_subject(result, tmp_path / "subject.json")
     again = read_subject(path)
@@ -186,7 +190,7 @@ def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, ca
     monkeypatch.setattr(init_module, "initialise", counted_initialise)
     result, whole = tmp_path / "result", tmp_path / "whole"
     arguments = ["track", str(session.path), "--frames", "0:6", "--particles", "40",
-                 "--layers", "2", "--quiet"]
+                 "--layers", "2", "--refine", "96", "--quiet"]
     monkeypatch.setattr(cli, "CHECKPOINT_EVERY", 2)
     original = tracker_module.Tracker._search
     calls = {"n": 0}

@@ -20,6 +20,9 @@ def setup(synthetic_session):
     return session, model, likelihood
 
 
+REFINE = 480  # the last refinement's evaluations a frame (default 3,000: most of the time)
+
+
 @pytest.mark.parametrize("strategy,self_intersection", [("hierarchical", False),
                                                         ("annealed", False), ("sir", False),
                                                         ("hierarchical", True)])
@@ -30,7 +33,8 @@ def test_tracking_stays_on_the_motion(setup, strategy, self_intersection):
     for seed in range(3):  # one short run can lose a limb: the median of three
         tracker = Tracker(model, truth["shape"], likelihood,
                           TrackerSettings(strategy=strategy, n_particles=150, n_layers=3,
-                                          self_intersection=self_intersection, seed=seed))
+                                          self_intersection=self_intersection, seed=seed,
+                                          refine_evaluations=REFINE))
         result = tracker.track(session, truth["states"][0], progress=False)
         n = session.n_frames
         assert result.states.shape == (n, model.skeleton.layout.size)
@@ -44,8 +48,8 @@ def test_tracking_stays_on_the_motion(setup, strategy, self_intersection):
     # standing still in the first pose: the error tracking must beat by far
     still = np.repeat(truth["positions"][:1], n, axis=0)
     baseline = motion_errors(still, truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
-    # hierarchical, seeds 0–4: 29.0–50.7 mm (median 31.3) against 46; with the
-    # self-intersection check 26.6–42.0 (median 30.0)
+    # hierarchical, seeds 0–2: 25.0, 33.3, 31.0 mm against 46 (refinement of 480; with
+    # 3,000, seeds 0–4: 29.0–50.7, median 31.3)
     bound = 0.9 if self_intersection else 0.8
     assert np.median(errors) < bound * baseline, (errors, baseline)
 
