@@ -1,5 +1,5 @@
-"""Where BlazePose puts each joint's landmark relative to the skeleton's joint, learnt on
-synthetic sessions with truth.
+"""Where BlazePose puts each joint's landmark relative to the skeleton's joint (and the
+heels' and toe tips' relative to the toe joints), learnt on synthetic sessions with truth.
 
 For each clip: a synthetic session (``pfmocap synth``, humaneva4, ``--fps``, realistic
 noise, a shape of its own) and its keypoints (``pfmocap keypoints``), kept in ``--work``.
@@ -24,7 +24,7 @@ import numpy as np
 from pfmocap import cli
 from pfmocap.body import load_body_model
 from pfmocap.io.session import load_session
-from pfmocap.vision.keypoints import JOINT_LANDMARKS, triangulate_joints
+from pfmocap.vision.keypoints import landmark_sites, triangulate_joints
 
 ROOT = Path(__file__).resolve().parents[1]
 MOCAP = ROOT.parent / "shared" / "data" / "mocap"
@@ -37,18 +37,23 @@ def _run(arguments: list[str]) -> None:
 
 
 def offsets_of(session) -> dict[str, list[np.ndarray]]:
-    """Each joint's landmark offsets (parent frame, metres), one a frame it was seen."""
+    """Each landmark's offsets from its joint (its parent's frame, metres), one a frame it
+    was seen: the joints' and the feet's (:func:`pfmocap.vision.keypoints.landmark_sites`)."""
     truth = session.truth
     model = load_body_model(str(truth["model"]))
     skeleton = model.skeleton_for(truth["shape"])
     transforms, joints = skeleton.forward_kinematics(truth["states"])
     names = skeleton.joint_names
+    sites = landmark_sites()
+    which = {site: landmark for site, (_, landmark) in sites.items()}
     found: dict[str, list[np.ndarray]] = {}
     for t in range(session.n_frames):
-        for joint, point in triangulate_joints(session.keypoints, session.cameras, t).items():
+        seen = triangulate_joints(session.keypoints, session.cameras, t, which=which)
+        for site, point in seen.items():
+            joint = sites[site][0]
             j = names.index(joint)
             R = transforms[t, skeleton.parents[j], :3, :3]
-            found.setdefault(joint, []).append(R.T @ (point - joints[t, j]))
+            found.setdefault(site, []).append(R.T @ (point - joints[t, j]))
     return found
 
 
@@ -80,15 +85,16 @@ def main() -> None:
         sources.append({"clip": clip.name, "frames": session.n_frames})
         print(f"{clip.stem}: {session.n_frames} frames", flush=True)
     table = {}
-    print("| joint | frames | offset in the parent's frame x / y / z (mm) | |offset| median (mm) |")
-    print("|---|---:|---|---:|")
-    for joint in JOINT_LANDMARKS:
+    print("| landmark | joint | frames | offset in the joint's parent's frame x / y / z (mm) "
+          "| |offset| median (mm) |")
+    print("|---|---|---:|---|---:|")
+    for joint, (on, _) in landmark_sites().items():
         found = np.array(samples.get(joint, []))
         if len(found) == 0:
             continue
         median = np.median(found, axis=0)
         table[joint] = [round(float(v), 4) for v in median]
-        print(f"| {joint} | {len(found)} | "
+        print(f"| {joint} | {on} | {len(found)} | "
               + " / ".join(f"{1000 * v:+.0f}" for v in median)
               + f" | {1000 * np.median(np.linalg.norm(found, axis=1)):.0f} |")
     document = {"detector": "mediapipe-blazepose-full-0.10.14",

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,23 +102,24 @@ def mask_agreement(session, model, shape: np.ndarray, states: np.ndarray, frames
     iou = np.full((len(frames), len(names)), np.nan)
     empty: dict[str, list[int]] = {name: [] for name in names}
     missing: dict[str, list[int]] = {name: [] for name in names}
-    for k, t in enumerate(frames):
-        vertices = model.vertices(shape, states[k:k + 1])[0]
-        for c, camera in enumerate(rig):
-            mask = session.mask(int(t), camera.name)
-            if mask is None:
-                missing[camera.name].append(int(t))
-                continue
-            width, height = camera.size
-            if mask.shape != (height, width):
-                raise InputError(f"{session.path}: the mask of camera {camera.name!r} at frame "
-                                 f"{t} is {mask.shape[1]}×{mask.shape[0]} px, the camera "
-                                 f"{width}×{height}")
-            if not mask.any():
-                empty[camera.name].append(int(t))
-                continue
-            silhouette = rasterise(camera.project(vertices), model.faces, camera.size)
-            iou[k, c] = intersection_over_union(silhouette, mask)
+    with ThreadPoolExecutor(max_workers=max(1, len(rig))) as pool:  # PNGs decode without the GIL
+        for k, t in enumerate(frames):
+            vertices = model.vertices(shape, states[k:k + 1])[0]
+            masks = list(pool.map(lambda camera, t=int(t): session.mask(t, camera.name), rig))
+            for c, (camera, mask) in enumerate(zip(rig, masks, strict=True)):
+                if mask is None:
+                    missing[camera.name].append(int(t))
+                    continue
+                width, height = camera.size
+                if mask.shape != (height, width):
+                    raise InputError(f"{session.path}: the mask of camera {camera.name!r} at frame "
+                                     f"{t} is {mask.shape[1]}×{mask.shape[0]} px, the camera "
+                                     f"{width}×{height}")
+                if not mask.any():
+                    empty[camera.name].append(int(t))
+                    continue
+                silhouette = rasterise(camera.project(vertices), model.faces, camera.size)
+                iou[k, c] = intersection_over_union(silhouette, mask)
     return MaskAgreement(frames, names, iou, empty, missing)
 
 
@@ -290,19 +292,20 @@ def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
     centres (the ankles' sit ~5 cm up the shin), so this bounds the error more than it
     measures it; ``landmarks`` has the same figures for the tracked body's landmarks —
     its joints moved by the detector's offsets learnt on renders
-    (:func:`pfmocap.vision.keypoints.landmark_positions`)."""
-    from pfmocap.vision.keypoints import triangulate_joints
+    (:func:`pfmocap.vision.keypoints.landmark_positions`), the heels and toe tips too."""
+    from pfmocap.vision.keypoints import landmark_sites, triangulate_joints
 
     keypoints = session.keypoints
     if keypoints is None:
         return None
     names = list(saved.joint_names)
     landmark_names, landmarks = _tracked_landmarks(saved)
+    which = {site: landmark for site, (_, landmark) in landmark_sites().items()}
     per_joint: dict[str, list[float]] = {}
     per_landmark: dict[str, list[float]] = {}
     for k, t in enumerate(saved.arrays["frames"]):
         for joint, point in triangulate_joints(keypoints, session.cameras, int(t),
-                                               min_views).items():
+                                               min_views, which=which).items():
             if joint in names:
                 distance = 1000 * float(np.linalg.norm(saved.joints[k, names.index(joint)]
                                                        - point))
@@ -324,13 +327,14 @@ def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:
 
 
 def _tracked_landmarks(saved) -> tuple[list[str], np.ndarray]:
-    """The keypoints' joints a result's skeleton has, and where the detector would put
-    their landmarks on the tracked body, (T, K, 3)."""
+    """The keypoints' landmarks (the joints', the feet's) a result's skeleton has, and where
+    the detector would put them on the tracked body, (T, K, 3)."""
     from pfmocap.body import load_body_model
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS, landmark_positions
+    from pfmocap.vision.keypoints import landmark_positions, landmark_sites
 
     skeleton = load_body_model(str(saved.arrays["model"])).skeleton_for(saved.arrays["shape"])
-    names = [joint for joint in JOINT_LANDMARKS if joint in skeleton.joint_names]
+    names = [site for site, (joint, _) in landmark_sites().items()
+             if joint in skeleton.joint_names]
     transforms, joints = skeleton.forward_kinematics(saved.arrays["states"])
     return names, landmark_positions(skeleton, transforms, joints, names)
 

@@ -123,11 +123,10 @@ def test_the_command_brings_a_knocked_camera_back_and_keeps_the_old_calibration(
     import shutil
 
     from pfmocap import cli
-    from pfmocap.calibrate.person import FOOT_LANDMARKS
     from pfmocap.geometry.camera import CameraRig
     from pfmocap.io.calibration import read_calibration_toml, write_calibration_toml
     from pfmocap.io.session import load_session
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS
+    from pfmocap.vision.keypoints import FOOT_SITES, JOINT_LANDMARKS
     from tests.vision.exact_keypoints import exact_keypoints
 
     made = synthetic_session(frames=slice(0, 60), fps=10, noise="clean", seed=2)
@@ -137,7 +136,7 @@ def test_the_command_brings_a_knocked_camera_back_and_keeps_the_old_calibration(
     assert "no keypoints.npz" in capsys.readouterr().err
     truth = list(session.cameras)
     joints = session.truth["positions"]  # (F, J, 3): 16 of them stand for the landmarks
-    landmarks = sorted(JOINT_LANDMARKS.values()) + list(FOOT_LANDMARKS)
+    landmarks = sorted(JOINT_LANDMARKS.values()) + [k for _, k in FOOT_SITES.values()]
     names = [f"joint{j}" for j in range(joints.shape[1])]
     points = exact_keypoints(truth, joints, names, dict(zip(names, landmarks, strict=False)))
     SessionKeypoints(points, np.arange(len(joints)), session.cameras.names).write(

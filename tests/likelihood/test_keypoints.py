@@ -13,6 +13,7 @@ from pfmocap.vision.keypoints import (
     empty_points,
     landmark_offsets,
     landmark_positions,
+    landmark_sites,
 )
 from pfmocap.vision.observation import Observation
 
@@ -90,7 +91,7 @@ def test_the_landmarks_sit_off_the_joints_and_turn_with_the_bone(setup):
     90° the ankle's offset turns with the shin: what was up the shin is still up the shin."""
     skeleton, state, camera, joints, keypoints = setup
     offsets = landmark_offsets()
-    assert set(offsets) == set(JOINT_LANDMARKS)
+    assert set(offsets) == set(landmark_sites())
     ankle = offsets["l_ankle"]
     assert ankle[2] > 0.02  # the detector's ankle: centimetres up the shin (learnt)
     names = skeleton.joint_names
@@ -118,6 +119,36 @@ def test_the_landmarks_sit_off_the_joints_and_turn_with_the_bone(setup):
         pytest.approx(0.0, abs=1e-9)
     assert KeypointTerm(skeleton, rig, KeypointSettings(landmark_offsets=False)
                         ).log_likelihood(state[None], pixels)[0] < -0.5
+
+
+def test_the_heels_and_toe_tips_hold_the_foots_pitch(setup):
+    """Keypoints where the heels and toe tips are: a foot pitched 0.4 rad costs something
+    with the feet's landmarks, nothing without (the ankle's landmark rides on the shin);
+    the heel sits behind the toe joint, turned with the foot."""
+    skeleton, state, camera, _, _ = setup
+    sites = landmark_sites()
+    names = list(sites)
+    transforms, positions = skeleton.forward_kinematics(state[None])
+    where = landmark_positions(skeleton, transforms, positions, names)[0]
+    heel, toe = where[names.index("l_heel")], positions[0, skeleton.joint_names.index("l_toe")]
+    assert 0.1 < np.linalg.norm(heel - toe) < 0.25 and heel[1] > toe[1]  # behind: +y
+    pixels = empty_points(1, 1)[0]
+    for k, (_, landmark) in enumerate(sites.values()):
+        pixels[0, landmark, :2] = camera.project(where[k])
+        pixels[0, landmark, 2] = 1.0
+    pitched = state.copy()
+    pitched[skeleton.dof_indices(["l_ankle"])[0]] += 0.4
+    poses = np.stack([state, pitched])
+    rig = CameraRig([camera])
+    feet = KeypointTerm(skeleton, rig, KeypointSettings(feet=True))
+    with_feet = feet.log_likelihood(poses, pixels)
+    without = KeypointTerm(skeleton, rig).log_likelihood(poses, pixels)  # the default
+    # one camera in front, which sees the pitch as the heel and toes moving up and down:
+    # -0.87 when written
+    assert with_feet[0] == pytest.approx(0.0, abs=1e-9) and with_feet[1] < -0.5
+    assert without[1] == pytest.approx(without[0], abs=1e-9)
+    np.testing.assert_allclose(feet.log_likelihood_reference(poses, pixels), with_feet,
+                               rtol=1e-9, atol=1e-9)
 
 
 class ConstantImage:

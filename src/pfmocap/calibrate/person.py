@@ -218,14 +218,11 @@ def keypoint_pixels(keypoints, landmarks: Sequence[int] | None = None,
     points of :func:`refine_extrinsics`: (frames × landmarks, C, 2), NaN where a camera
     saw the landmark with visibility under ``seen``. ``landmarks``: BlazePose indices
     (default: the joints' and the feet's, whose places the detector knows best)."""
-    from pfmocap.vision.keypoints import JOINT_LANDMARKS
+    from pfmocap.vision.keypoints import FOOT_SITES, JOINT_LANDMARKS
 
     chosen = list(landmarks) if landmarks is not None else (
-        sorted(JOINT_LANDMARKS.values()) + list(FOOT_LANDMARKS))
+        sorted(JOINT_LANDMARKS.values()) + [k for _, k in FOOT_SITES.values()])
     points = keypoints.points[:, :, chosen]  # (F, C, L, 3)
     pixels = np.where((points[..., 2] >= seen)[..., None], points[..., :2], np.nan)
     return pixels.transpose(0, 2, 1, 3).reshape(-1, points.shape[1], 2).astype(float)
 
-
-#: BlazePose's heels and toes (left, right)
-FOOT_LANDMARKS = (29, 30, 31, 32)

@@ -12,7 +12,9 @@ on any camera and resolution:
 
 a Cauchy (Lorentzian) loss: a detection far off — a swapped limb, another person —
 costs at most a few units, where a squared loss would let it pull the whole body. σ is
-larger at the hips, whose landmarks sit above and outside the joint centres. On a
+larger at the hips, whose landmarks sit above and outside the joint centres. The heels'
+and toe tips' landmarks (``feet``, off by default: they did not pay) ride on the toe
+joints at learnt offsets in the foot's frame, to hold the foot's pitch and turn. On a
 synthetic session (raised hands, humaneva4) the detector's landmarks lay 25–60 mm
 (median) from the true joints at their depth (design notes).
 
@@ -28,7 +30,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, distort_point
-from pfmocap.vision.keypoints import JOINT_LANDMARKS, landmark_layout, landmark_positions
+from pfmocap.vision.keypoints import landmark_layout, landmark_positions, landmark_sites
 
 BEHIND_LOSS = float(np.log1p(100.0))  # a joint at or behind a camera: as if 10 σ off
 
@@ -41,6 +43,10 @@ class KeypointSettings:
     min_visibility: float = 0.5
     #: compare the detections with where the detector puts a joint's landmark, not the joint
     landmark_offsets: bool = True
+    #: the heels' and toe tips' landmarks too (:data:`pfmocap.vision.keypoints.FOOT_SITES`;
+    #: only with ``landmark_offsets``: they are offsets from the toe joints). Off: on the
+    #: wide takes they moved MPJPE +0.3 to +3.1 mm (four), and the demo's mask IoU −0.008
+    feet: bool = False
 
 
 class KeypointTerm:
@@ -49,9 +55,11 @@ class KeypointTerm:
     def __init__(self, skeleton, cameras, settings: KeypointSettings = KeypointSettings()
                  ) -> None:
         names = skeleton.joint_names
-        used = [(j, names.index(j), k) for j, k in JOINT_LANDMARKS.items() if j in names]
+        used = [(site, names.index(joint), k)
+                for site, (joint, k) in landmark_sites(
+                    settings.feet and settings.landmark_offsets).items() if joint in names]
         self.skeleton, self.cameras, self.settings = skeleton, cameras, settings
-        self.names = [j for j, _, _ in used]
+        self.names = [site for site, _, _ in used]  # the joints' and the feet's landmarks
         self._layout = landmark_layout(skeleton, self.names)
         self.joints = np.array([i for _, i, _ in used], dtype=np.int64)
         self.landmarks = np.array([k for _, _, k in used], dtype=np.int64)

@@ -30,13 +30,27 @@ from pfmocap.io.files import atomic_output
 N_LANDMARKS = 33
 FILE_NAME = "keypoints.npz"
 DETECTOR = "mediapipe-blazepose-full-0.10.14"
-#: BlazePose landmark → standard-skeleton joint. The head, hands' and feet's extra
-#: landmarks have no joint of the skeleton at the same place and are not used.
+#: BlazePose landmark → standard-skeleton joint. The head's and hands' extra landmarks
+#: have no joint of the skeleton near them and are not used.
 JOINT_LANDMARKS = {
     "l_shoulder": 11, "r_shoulder": 12, "l_elbow": 13, "r_elbow": 14, "l_wrist": 15,
     "r_wrist": 16, "l_hip": 23, "r_hip": 24, "l_knee": 25, "r_knee": 26, "l_ankle": 27,
     "r_ankle": 28,
 }
+#: the feet's landmarks (heels, toe tips): name → (the joint they ride on, landmark). Each
+#: sits at a learnt offset from its joint, the toe, in the frame of the toe's parent — the
+#: foot, so they tell its pitch and turn (the keypoint term uses them on request: they
+#: did not pay on the benchmark; the triangulation check reports them).
+FOOT_SITES = {"l_heel": ("l_toe", 29), "r_heel": ("r_toe", 30), "l_toe_tip": ("l_toe", 31),
+              "r_toe_tip": ("r_toe", 32)}
+
+
+def landmark_sites(feet: bool = True) -> dict[str, tuple[str, int]]:
+    """Every landmark the keypoint term compares: name → (joint, BlazePose landmark): the
+    joints' own (:data:`JOINT_LANDMARKS`, named as their joint) and, with ``feet``, the
+    feet's (:data:`FOOT_SITES`)."""
+    sites = {joint: (joint, landmark) for joint, landmark in JOINT_LANDMARKS.items()}
+    return {**sites, **FOOT_SITES} if feet else sites
 
 
 @dataclass
@@ -83,30 +97,34 @@ OFFSETS_FILE = Path(__file__).parent / "data" / "landmark_offsets.json"
 
 @functools.cache
 def landmark_offsets() -> dict[str, np.ndarray]:
-    """Joint → the offset (3,) in metres of the detector's landmark from the joint, in the
-    frame of the joint's parent (the bone ending at the joint), whose axes at rest are the
-    world's (T-pose, z up, facing −y): the median over synthetic renders with truth
-    (``data/landmark_offsets.json``, made by ``tools/learn_landmark_offsets.py``). The
-    ankles' landmarks, for one, sit ~5 cm up the shin."""
+    """Landmark (a joint's, or a :data:`FOOT_SITES` name) → the offset (3,) in metres of
+    the detector's landmark from its joint, in the frame of the joint's parent (the bone
+    ending at the joint), whose axes at rest are the world's (T-pose, z up, facing −y):
+    the median over synthetic renders with truth (``data/landmark_offsets.json``, made by
+    ``tools/learn_landmark_offsets.py``). The ankles' landmarks, for one, sit ~5 cm up the
+    shin; the heels' 17 cm behind the toe joints."""
     document = json.loads(OFFSETS_FILE.read_text())
     return {joint: np.asarray(offset, dtype=float)
             for joint, offset in document["offsets"].items()}
 
 
 def landmark_layout(skeleton, names: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The joints ``names``' indices (K,), their parents' (K,) and their
-    :func:`landmark_offsets` (K, 3) in ``skeleton``: what :func:`landmark_positions`
-    needs, worked out once for a likelihood that calls it every batch."""
-    offsets = landmark_offsets()
-    index = np.array([skeleton.joint_names.index(n) for n in names], dtype=np.int64)
+    """The landmarks ``names``' (joints, or :func:`landmark_sites`' names) joint indices
+    (K,), their parents' (K,) and their :func:`landmark_offsets` (K, 3) in ``skeleton``:
+    what :func:`landmark_positions` needs, worked out once for a likelihood that calls it
+    every batch."""
+    offsets, sites = landmark_offsets(), landmark_sites()
+    index = np.array([skeleton.joint_names.index(sites.get(n, (n,))[0]) for n in names],
+                     dtype=np.int64)
     delta = np.array([offsets.get(n, np.zeros(3)) for n in names]).reshape(-1, 3)
     return index, skeleton.parents[index], delta
 
 
 def landmark_positions(skeleton, transforms: np.ndarray, joints: np.ndarray,
                        names: list[str], layout=None) -> np.ndarray:
-    """Where the detector would put the landmarks of the joints ``names``: (N, K, 3), each
-    joint's position plus its :func:`landmark_offsets` turned by its parent's rotation, of
+    """Where the detector would put the landmarks ``names`` (joints, or
+    :func:`landmark_sites`' names): (N, K, 3), each one's joint's position plus its
+    :func:`landmark_offsets` turned by the joint's parent's rotation, of
     the skeleton's world ``transforms`` (N, J, 4, 4) and ``joints`` (N, J, 3); ``layout``:
     :func:`landmark_layout`'s, if already known."""
     index, parents, delta = landmark_layout(skeleton, names) if layout is None else layout
@@ -115,22 +133,25 @@ def landmark_positions(skeleton, transforms: np.ndarray, joints: np.ndarray,
 
 
 def triangulate_joints(keypoints: SessionKeypoints, cameras, t: int, min_views: int = 3,
-                       max_error: float = 0.05) -> dict[str, np.ndarray]:
-    """The joints of :data:`JOINT_LANDMARKS` triangulated from frame ``t``'s keypoints in
-    ``cameras`` (the session's, in the keypoints' order): joint → its point (3,), for
-    those seen (visibility ≥ :data:`SEEN`) in ``min_views`` cameras or more that agree
-    within ``max_error`` metres (:func:`pfmocap.geometry.triangulation.triangulate`)."""
+                       max_error: float = 0.05, which: dict[str, int] | None = None
+                       ) -> dict[str, np.ndarray]:
+    """The landmarks ``which`` (name → landmark; default :data:`JOINT_LANDMARKS`, the
+    joints') triangulated from frame ``t``'s keypoints in ``cameras`` (the session's, in the
+    keypoints' order): name → its point (3,), for those seen (visibility ≥ :data:`SEEN`)
+    in ``min_views`` cameras or more that agree within ``max_error`` metres
+    (:func:`pfmocap.geometry.triangulation.triangulate`)."""
     from pfmocap.geometry.triangulation import triangulate_many
 
+    which = JOINT_LANDMARKS if which is None else which
     seen = keypoints.at(t)
     if seen is None:
         return {}
-    landmarks = list(JOINT_LANDMARKS.values())
+    landmarks = list(which.values())
     joints = seen[:, landmarks].transpose(1, 0, 2)  # (K, C, 3)
     pixels = np.where((joints[..., 2] >= SEEN)[..., None], joints[..., :2], np.nan)
     points, kept = triangulate_many(cameras, pixels.astype(float), min_views=min_views,
                                     max_error=max_error)
-    return {joint: points[k] for k, joint in enumerate(JOINT_LANDMARKS)
+    return {name: points[k] for k, name in enumerate(which)
             if kept[k].sum() >= min_views}
 
 
