@@ -465,15 +465,19 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
                 k0, k1 = (x0 >> 6) + 1, (x1 >> 6) + 1
                 rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
                 P = _PIXELS
-                for p in range(n_frusta):
-                    fill_quad_bits(rows, S[P, p], S[P + 1, p], S[P + 2, p], S[P + 3, p],
-                                   S[P + 4, p], S[P + 5, p], S[P + 6, p], S[P + 7, p], x0, x1,
-                                   y0, y1)
-                for k in range(links.shape[0]):  # p's ring-1 chord to q's ring-0 chord
-                    p, q = links[k, 0], links[k, 1]
-                    fill_quad_bits(rows, S[P + 2, p], S[P + 3, p], S[P, q], S[P + 1, q],
-                                   S[P + 6, q], S[P + 7, q], S[P + 4, p], S[P + 5, p], x0, x1,
-                                   y0, y1)
+                # each frustum's quadrilateral (its corners 0 1 2 3), then each
+                # link's between p's ring-1 chord and q's ring-0 chord (p's 1, q's 0, q's 3,
+                # p's 2): one loop, so that the filler is inlined (and compiled) once
+                for k in range(n_frusta + links.shape[0]):
+                    if k < n_frusta:
+                        p = q = k
+                        i0, i1, i2, i3 = P, P + 2, P + 4, P + 6
+                    else:
+                        p, q = links[k - n_frusta, 0], links[k - n_frusta, 1]
+                        i0, i1, i2, i3 = P + 2, P, P + 6, P + 4
+                    fill_quad_bits(rows, S[i0, p], S[i0 + 1, p], S[i1, q], S[i1 + 1, q],
+                                   S[i2, q], S[i2 + 1, q], S[i3, p], S[i3 + 1, p], x0, x1, y0,
+                                   y1)
                 area, covered, contour, chamfer = _count_pixels(rows, mask_bits[c],
                                                                 edge_distance[c], y0, y1, k0,
                                                                 k1, cap)

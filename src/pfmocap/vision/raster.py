@@ -177,20 +177,32 @@ def fill_quad_bits(rows, ax, ay, bx, by, cx, cy, dx, dy, x_min, x_max, y_min, y_
                    margin=1) -> None:
     """The quadrilateral a b c d into bit-packed rows: where it is convex (its four turns of
     one sign), the pixels inside or on all four edges; otherwise (or degenerate, or NaN)
-    those of the triangles a b c and a c d (:func:`rasterise_quads_numpy`)."""
+    those of the triangles a b c and a c d (:func:`rasterise_quads_numpy`). One span
+    filler serves both cases (a loop over the pieces), so that a kernel inlining this
+    compiles it once, not three times."""
     t0, t1 = _turn(ax, ay, bx, by, cx, cy), _turn(bx, by, cx, cy, dx, dy)
     t2, t3 = _turn(cx, cy, dx, dy, ax, ay), _turn(dx, dy, ax, ay, bx, by)
-    if (t0 > 0.0 and t1 > 0.0 and t2 > 0.0 and t3 > 0.0) or \
-            (t0 < 0.0 and t1 < 0.0 and t2 < 0.0 and t3 < 0.0):
-        x0 = max(int(np.ceil(min(min(ax, bx), min(cx, dx)))), x_min)
-        x1 = min(int(np.floor(max(max(ax, bx), max(cx, dx)))), x_max)
-        y0 = max(int(np.ceil(min(min(ay, by), min(cy, dy)))), y_min)
-        y1 = min(int(np.floor(max(max(ay, by), max(cy, dy)))), y_max)
-        _fill_convex_bits(rows, 1.0 if t0 > 0.0 else -1.0, ax, ay, bx, by, cx, cy, dx, dy,
-                          x0, x1, y0, y1, margin)
-    else:
-        fill_triangle_bits(rows, ax, ay, bx, by, cx, cy, x_min, x_max, y_min, y_max, margin)
-        fill_triangle_bits(rows, ax, ay, cx, cy, dx, dy, x_min, x_max, y_min, y_max, margin)
+    convex = (t0 > 0.0 and t1 > 0.0 and t2 > 0.0 and t3 > 0.0) or \
+        (t0 < 0.0 and t1 < 0.0 and t2 < 0.0 and t3 < 0.0)
+    for piece in range(1 if convex else 2):
+        if convex:  # a b c d
+            qx, qy, rx, ry, sx, sy = bx, by, cx, cy, dx, dy
+            sign = 1.0 if t0 > 0.0 else -1.0
+            x0 = max(int(np.ceil(min(min(ax, bx), min(cx, dx)))), x_min)
+            x1 = min(int(np.floor(max(max(ax, bx), max(cx, dx)))), x_max)
+            y0 = max(int(np.ceil(min(min(ay, by), min(cy, dy)))), y_min)
+            y1 = min(int(np.floor(max(max(ay, by), max(cy, dy)))), y_max)
+        else:  # a b c, then a c d (the last corner repeated: a triangle)
+            if piece == 0:
+                qx, qy, rx, ry = bx, by, cx, cy
+            else:
+                qx, qy, rx, ry = cx, cy, dx, dy
+            sx, sy = rx, ry
+            sign, x0, x1, y0, y1 = _triangle_box(ax, ay, qx, qy, rx, ry, x_min, x_max, y_min,
+                                                 y_max)
+            if sign == 0.0:  # degenerate, or NaN (behind the camera)
+                continue
+        _fill_convex_bits(rows, sign, ax, ay, qx, qy, rx, ry, sx, sy, x0, x1, y0, y1, margin)
 
 
 @numba.njit(cache=True)
