@@ -27,6 +27,8 @@ silhouette's bounding box, then counting area, coverage and contour 64 pixels at
 
 from __future__ import annotations
 
+import functools
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 
 import cv2
@@ -407,7 +409,7 @@ def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
     return area, covered, contour, chamfer
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks, dists,
                             Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
                             has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
@@ -489,19 +491,19 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
         out[n] = -sharpness * total
 
 
-@numba.njit(cache=True, parallel=True)
-def _silhouette_edge_parallel(transforms, ring_joints, rings, centres, shared, links, Ks,
-                              dists, Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
-                              has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
-                              n_chunks):
-    """The kernel over ``n_chunks`` blocks of particles in parallel (one scratch each)."""
-    n = transforms.shape[0]
-    for chunk in numba.prange(n_chunks):
-        first, last = chunk * n // n_chunks, (chunk + 1) * n // n_chunks
-        _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks,
-                                dists, Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
-                                has_mask, silhouette_weight, edge_weight, cap, sharpness,
-                                out, first, last)
+def _in_threads(kernel, arguments: tuple, n: int, threads: int) -> None:
+    """``kernel(*arguments, first, last)`` over ``threads`` blocks of the n particles, in
+    Python threads (the kernel releases the GIL). numba's ``parallel=True`` did the same
+    but compiled the kernel into its own gufunc again: 24 of a cold start's 54 s."""
+    pool = _thread_pool(threads)
+    bounds = [(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
+    for future in [pool.submit(kernel, *arguments, first, last) for first, last in bounds]:
+        future.result()
+
+
+@functools.cache
+def _thread_pool(threads: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="pfmocap-kernel")
 
 
 class SilhouetteEdgeLikelihood:
@@ -562,7 +564,7 @@ class SilhouetteEdgeLikelihood:
                      s.edge_cap_px, s.sharpness, out)
         threads = numba.get_num_threads()
         if threads > 1 and len(transforms) >= PARALLEL_FROM:
-            _silhouette_edge_parallel(*arguments, threads)
+            _in_threads(_silhouette_edge_kernel, arguments, len(transforms), threads)
         else:
             # first and last given: numba's dispatch of omitted arguments costs 0.25 ms a call
             _silhouette_edge_kernel(*arguments, 0, len(transforms))
