@@ -52,6 +52,28 @@ def test_kernel_equals_the_plain_version(session, likelihood):
     np.testing.assert_allclose(fast, plain, rtol=1e-10)
 
 
+def test_threads_score_as_one_thread_does(session, likelihood):
+    """The batch split between threads (each its own scratch) gives the serial scores to
+    the bit, whatever the split (an odd count, fewer poses than threads included)."""
+    import numba
+
+    observation = observe(session, 2)
+    states = perturbed(likelihood, session.truth["states"][2], np.random.default_rng(5), 37)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        serial = likelihood.log_likelihood(states, observation)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        if numba.get_num_threads() < 2:
+            pytest.skip("one thread on this machine: nothing to split")
+        threaded = likelihood.log_likelihood(states, observation)
+        single = likelihood.log_likelihood(states[:1], observation)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(threaded, serial)
+    np.testing.assert_array_equal(single, serial[:1])
+
+
 def test_the_true_pose_beats_poses_30_mm_away(session, likelihood):
     rng = np.random.default_rng(1)
     skeleton = likelihood.skeleton
