@@ -76,13 +76,16 @@ def main() -> None:
         reference[None])[0]
     names = model.skeleton.joint_names
     common = [n for n in primitive.skeleton.joint_names if n in names]
-    distance = np.mean([np.linalg.norm(found_joints[names.index(n)] - reference_joints[
-        primitive.skeleton.joint_names.index(n)]) for n in common])
+    per_joint = {n: np.linalg.norm(found_joints[names.index(n)] - reference_joints[
+        primitive.skeleton.joint_names.index(n)]) for n in common}
+    distance = np.mean(list(per_joint.values()))
     cue = "silhouettes, edges and 2D keypoints" if args.keypoints else "silhouettes and edges"
     print(f"\n{args.model} model on {cue}: found in {seconds:.1f} s "
           f"({args.particles} particles × {args.layers} layers); "
           f"mean distance of {len(common)} joints to the reference pose {distance * 1000:.0f} mm"
           f"; height {found.measurements.get('height', float('nan')):.3f} m")
+    print("per joint (mm): " + ", ".join(f"{n} {d * 1000:.0f}" for n, d in
+                                         sorted(per_joint.items(), key=lambda kv: -kv[1])))
     tiles = []
     for c in range(len(session.cameras)):
         picture = cv2.cvtColor(session.frame(0, c), cv2.COLOR_GRAY2BGR)
