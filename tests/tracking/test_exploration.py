@@ -85,6 +85,47 @@ def test_a_hidden_arm_is_found_again(raised_arm):
         assert wrist_error(left[0]) < 0.05
 
 
+def test_the_keypoints_place_a_lost_arm_without_the_masks(raised_arm):
+    """The hidden right arm of the raised-arm frame, with 2D keypoints (the true joints
+    projected, the left wrist's swapped in one camera) and no masks: the arm reaching the
+    triangulated elbow and wrist is found; without keypoints nothing is tried."""
+    from dataclasses import replace
+
+    from pfmocap.vision.keypoints import JOINT_LANDMARKS
+
+    session, model = raised_arm
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    observation = observe(session, 1)
+    names = skeleton.joint_names
+    seen = np.zeros((len(session.cameras), 33, 3))
+    for name, landmark in JOINT_LANDMARKS.items():
+        for c, camera in enumerate(session.cameras):
+            seen[c, landmark, :2] = camera.project(truth["positions"][1][None,
+                                                   names.index(name)])[0]
+            seen[c, landmark, 2] = 0.9
+    seen[2, JOINT_LANDMARKS["r_wrist"], :2] += 60.0  # one camera's detection astray
+    likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
+    observation = replace(observation, masks=[None] * len(session.cameras), keypoints=seen)
+    arm = skeleton.dof_indices(["r_clavicle", "r_shoulder", "r_elbow", "r_wrist"])
+    hidden = truth["states"][1].copy()
+    hidden[arm] = neutral_state(skeleton)[arm]
+    wrist = names.index("r_wrist")
+
+    def score(poses):
+        return likelihood.log_likelihood(poses, observation)
+
+    exploration = LimbExploration(skeleton)
+    found = exploration.recover_arm(hidden, 1, score, np.random.default_rng(0),
+                                    session.cameras, observation.masks, keypoints=seen)
+    assert found is not None
+    error = np.linalg.norm(skeleton.joint_positions(found[0][None])[0, wrist]
+                           - truth["positions"][1, wrist])
+    assert error < 0.05, error
+    assert exploration.recover_arm(hidden, 1, score, np.random.default_rng(0),
+                                   session.cameras, observation.masks) is None
+
+
 def test_an_arm_lost_at_the_start_is_found_within_ten_frames(synthetic_session):
     """Silhouettes alone: the right arm raised forward (CMU 01_01, 1.3 s in), started
     hanging by the hip inside the torso's silhouette."""

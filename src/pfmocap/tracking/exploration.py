@@ -26,6 +26,12 @@ and the arm moves there if that beats the current arm refined by the same search
 that a refinement is not taken for a lost arm found). Started with a raised arm hanging
 inside the torso's silhouette (CMU 01_01, silhouettes alone), the tracker finds it in
 1–5 frames in 5 seeds of 5, where the angle draws found it in 1 of 5 within 10 frames.
+
+Where the frame has 2D keypoints, one more candidate joins them: the arm reaching the
+elbow and wrist that two or more cameras agree on (triangulated), when the current arm's
+elbow or wrist is KEYPOINT_LOST or more from them — also an arm in front of the body,
+which the hull cannot tell from the torso. On CMU 131_01 (60 Hz, keypoints) a wrist
+lost for 12 frames came back after 2 with it.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ import numpy as np
 from pfmocap.body.retarget import JointPositionFit
 from pfmocap.tracking.collisions import segment_distance
 from pfmocap.tracking.search import LocalSearch
+from pfmocap.vision.keypoints import JOINT_LANDMARKS, triangulate_landmarks
 
 #: the limbs redrawn (clavicle, wrist, ankle and toe stay), with the joints of their chain
 EXPLORED_LIMBS = ((("l_shoulder", "l_elbow"), ("l_shoulder", "l_elbow", "l_wrist")),
@@ -50,6 +57,8 @@ CLAVICLE_REACH = 0.1  # m: how much nearer the shoulder the clavicle can bring a
 IK_ITERATIONS = 8  # Levenberg–Marquardt iterations reaching each candidate arm
 RECOVERY_SCORED = 40  # of those inside the hull and off the body, at most this many scored
 OFF_BODY = 0.25  # m from the spine: a wrist this far sticks out of the body
+KEYPOINT_AGREEMENT = 0.05  # m at their depth: keypoints of an arm's joints that agree
+KEYPOINT_LOST = 0.10  # m: an elbow or wrist this far from where they agree is lost
 
 
 def hull_consistent(points: np.ndarray, cameras, masks) -> np.ndarray:
@@ -114,17 +123,22 @@ class LimbExploration:
         return points, joints
 
     def recover_arm(self, pose: np.ndarray, arm: int, score, rng: np.random.Generator,
-                    cameras, masks, n_particles: int = 100,
-                    n_layers: int = 4) -> tuple[np.ndarray, float] | None:
+                    cameras, masks, n_particles: int = 100, n_layers: int = 4,
+                    keypoints: np.ndarray | None = None) -> tuple[np.ndarray, float] | None:
         """Arm ``arm`` (0 left, 1 right) of ``pose`` searched afresh among draws inside
-        the visual hull that stick out of the body; (pose, score) if that beats the
-        current arm refined alike, by ``score`` (poses (N, D) → (N,)), else None."""
+        the visual hull that stick out of the body, and the arm reaching the elbow and
+        wrist triangulated from the frame's ``keypoints`` (C, 33, 3; None: none) where two
+        or more cameras agree on them; (pose, score) if that beats the current arm
+        refined alike, by ``score`` (poses (N, D) → (N,)), else None."""
         names = self.skeleton.joint_names
-        if arm >= len(self.arms) or masks is None or all(m is None for m in masks) \
-                or "pelvis" not in names or "neck" not in names:
+        if arm >= len(self.arms):
             return None
         dofs, chain = self.arms[arm]
-        candidates = self._arm_candidates(pose, dofs, chain, rng, cameras, masks)
+        candidates = [self._keypoint_arm(pose, dofs, chain, cameras, keypoints)]
+        if masks is not None and any(m is not None for m in masks) \
+                and "pelvis" in names and "neck" in names:
+            candidates.append(self._arm_candidates(pose, dofs, chain, rng, cameras, masks))
+        candidates = np.concatenate(candidates)
         if len(candidates) == 0:
             return None
         scores = score(candidates)
@@ -136,6 +150,26 @@ class LimbExploration:
         _, kept_score = search.run_scored(pose, dofs, np.full(len(dofs), 0.1))
         current = max(float(score(pose[None])[0]), kept_score)
         return (found, found_score) if found_score > current else None
+
+    def _keypoint_arm(self, pose, dofs, chain, cameras, keypoints) -> np.ndarray:
+        """The pose (1, D) with its arm reaching the elbow and wrist that two or more
+        cameras' ``keypoints`` agree on (within KEYPOINT_AGREEMENT), by Levenberg–Marquardt
+        on the arm's DOFs; none (0, D) without both, or where the arm's elbow and wrist
+        are both within KEYPOINT_LOST of them already."""
+        names = self.skeleton.joint_names
+        wanted = {names[j]: JOINT_LANDMARKS[names[j]] for j in chain[1:]
+                  if names[j] in JOINT_LANDMARKS}
+        found = triangulate_landmarks(keypoints, cameras, 2, KEYPOINT_AGREEMENT, wanted) \
+            if len(wanted) == 2 else {}
+        if len(found) < 2:
+            return np.empty((0, len(pose)))
+        targets = self.skeleton.joint_positions(pose[None])
+        if max(np.linalg.norm(targets[0, j] - found[names[j]]) for j in chain[1:]) \
+                < KEYPOINT_LOST:  # the arm is where the keypoints say: nothing to recover
+            return np.empty((0, len(pose)))
+        for j in chain[1:]:
+            targets[0, j] = found[names[j]]
+        return self._fit.solve_batch(pose[None], targets, IK_ITERATIONS, dofs)
 
     def _arm_candidates(self, pose, dofs, chain, rng, cameras, masks) -> np.ndarray:
         """Poses (K, D) of the arm placed where the visual hull has room for it, sticking

@@ -271,7 +271,7 @@ class Tracker:
         pose = motion.pose(best[None])[0]
         found = self.exploration.recover_arm(
             pose, state.done % 2, lambda x: self._score(x, observation), rng, self._cameras,
-            observation.masks)
+            observation.masks, keypoints=observation.keypoints)
         if found is None:
             return particles, best, best_ll
         new_pose, _ = found

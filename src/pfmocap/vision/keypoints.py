@@ -135,15 +135,22 @@ def landmark_positions(skeleton, transforms: np.ndarray, joints: np.ndarray,
 def triangulate_joints(keypoints: SessionKeypoints, cameras, t: int, min_views: int = 3,
                        max_error: float = 0.05, which: dict[str, int] | None = None
                        ) -> dict[str, np.ndarray]:
+    """:func:`triangulate_landmarks` of frame ``t``'s keypoints (none where the frame has
+    none)."""
+    return triangulate_landmarks(keypoints.at(t), cameras, min_views, max_error, which)
+
+
+def triangulate_landmarks(seen: np.ndarray | None, cameras, min_views: int = 3,
+                          max_error: float = 0.05, which: dict[str, int] | None = None
+                          ) -> dict[str, np.ndarray]:
     """The landmarks ``which`` (name → landmark; default :data:`JOINT_LANDMARKS`, the
-    joints') triangulated from frame ``t``'s keypoints in ``cameras`` (the session's, in the
-    keypoints' order): name → its point (3,), for those seen (visibility ≥ :data:`SEEN`)
-    in ``min_views`` cameras or more that agree within ``max_error`` metres
-    (:func:`pfmocap.geometry.triangulation.triangulate`)."""
+    joints') triangulated from one frame's keypoints ``seen`` (C, 33, 3) in ``cameras``
+    (the session's, in the keypoints' order): name → its point (3,), for those seen
+    (visibility ≥ :data:`SEEN`) in ``min_views`` cameras or more that agree within
+    ``max_error`` metres (:func:`pfmocap.geometry.triangulation.triangulate`)."""
     from pfmocap.geometry.triangulation import triangulate_many
 
     which = JOINT_LANDMARKS if which is None else which
-    seen = keypoints.at(t)
     if seen is None:
         return {}
     landmarks = list(which.values())
