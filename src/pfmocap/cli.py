@@ -63,10 +63,12 @@ def _add_import(commands) -> None:
 def _run_import(args) -> int:
     import tomllib
 
-    from pfmocap.io.recording import import_recording, parse_frame_range
+    from pfmocap import pipeline
+    from pfmocap.io.recording import parse_frame_range
 
-    path = import_recording(args.recording, args.out, args.calibration,
-                            parse_frame_range(args.frames), args.fps, args.overwrite)
+    path = pipeline.import_recording(args.recording, args.out, args.calibration,
+                                     parse_frame_range(args.frames), args.fps, args.overwrite,
+                                     masks=None)
     with open(path / "session.toml", "rb") as stream:
         settings = tomllib.load(stream)
     print(f"wrote {path}: {len(settings['cameras'])} cameras "
@@ -190,12 +192,12 @@ def _add_masks(commands) -> None:
 
 
 def _make_masks(path, method: str, overwrite: bool, frames: str | None = None) -> None:
+    from pfmocap import pipeline
     from pfmocap.io.session import load_session
-    from pfmocap.masks import make_masks
 
     session = load_session(path)
     chosen = None if frames is None else _session_frames(frames, session.n_frames)
-    report = make_masks(session, method, overwrite=overwrite, frames=chosen)
+    report = pipeline.make_masks(session, method, overwrite=overwrite, frames=chosen)
     print(f"wrote {session.path / 'masks'}: {report.n_frames} frames × "
           f"{len(report.cameras)} cameras by {method} in {report.seconds:.1f} s "
           f"({report.frames_per_second:.1f} camera frames a second)")
@@ -302,36 +304,12 @@ def _run_calibration_convert(args) -> int:
 
 
 def _run_calibration_refine(args) -> int:
-    import shutil
-    from pathlib import Path
+    from pfmocap import pipeline
 
-    from pfmocap.calibrate.person import keypoint_pixels, refine_extrinsics
-    from pfmocap.errors import InputError
-    from pfmocap.geometry.camera import CameraRig
-    from pfmocap.io.calibration import read_calibration_toml, write_calibration_toml
-    from pfmocap.io.session import load_session
-
-    session = load_session(args.session)
-    if session.keypoints is None:
-        raise InputError(f"{session.path}: no keypoints.npz to refine the calibration with "
-                         f"(make them with `pfmocap keypoints {session.path}`)")
-    calibration = session.path / "calibration.toml"
-    if not calibration.is_file():
-        raise InputError(f"{session.path}: only a session folder's calibration.toml can be "
-                         "refined")
-    refined = refine_extrinsics(list(session.cameras), keypoint_pixels(session.keypoints))
+    refined, out, kept = pipeline.refine_calibration(args.session, args.out)
     print(refined.summary())
-    by_name = {camera.name: camera for camera in refined.cameras}
-    whole = read_calibration_toml(calibration)  # cameras the session does not use kept
-    rig = CameraRig([by_name.get(camera.name, camera) for camera in whole])
-    if args.out is not None:
-        out = Path(args.out)
-    else:
-        out, kept = calibration, session.path / "calibration.unrefined.toml"
-        if not kept.exists():
-            shutil.copy2(calibration, kept)
-            print(f"kept the calibration it started from as {kept}")
-    write_calibration_toml(rig, out, {"adjusted": True, "refined_from": "keypoints"})
+    if kept is not None:
+        print(f"kept the calibration it started from as {kept}")
     print(f"wrote {out}")
     return 0
 
@@ -391,83 +369,9 @@ def _add_report(commands) -> None:
 
 
 def _run_report(args) -> int:
-    import tempfile
-    from pathlib import Path
+    from pfmocap import pipeline
 
-    from pfmocap import checks
-    from pfmocap.evaluate import motion_errors
-    from pfmocap.io.results import read_result
-    from pfmocap.io.session import load_session
-    from pfmocap.report.html import (
-        Section,
-        iou_section,
-        keypoint_section,
-        motion_figure,
-        write_report,
-    )
-    from pfmocap.report.plots import ess_varies, plot_mask_iou
-
-    saved = read_result(args.result)
-    session = load_session(args.session)
-    settings = saved.settings
-    tracker = settings.get("tracker", {})
-    frames = saved.arrays["frames"]
-    summary = {"session": session.path, "frames": len(frames),
-               "strategy": tracker.get("strategy", "?"),
-               "particles × layers": f"{tracker.get('n_particles', '?')} × "
-                                     f"{tracker.get('n_layers', '?')}",
-               "seconds a frame": f"{settings.get('seconds_per_frame', float('nan')):.2f}",
-               "recoveries": len(saved.arrays.get("recoveries", []))}
-    ess = saved.arrays["ess"]
-    if len(ess) and not ess_varies(ess):
-        summary["ESS"] = (f"{ess[0]:.0f} in every frame, as the annealing sets it (survival "
-                          f"rate × particles): not plotted")
-    truth_joints = _truth_joints(saved, session.truth)
-    if truth_joints is not None:
-        errors = motion_errors(saved.joints, truth_joints, saved.joint_names)
-        summary.update({"MPJPE (mm)": f"{errors['mpjpe_mm']:.1f}",
-                        "PA-MPJPE (mm)": f"{errors['pa_mpjpe_mm']:.1f}",
-                        "frames over 100 mm": errors["frames_over_100mm"]})
-    left_out = checks.left_out_camera(saved)
-    if left_out is not None:
-        summary["left out of the tracking"] = left_out
-        if left_out not in session.cameras.names:
-            left_out = None  # another session's camera: nothing to check it in here
-    with tempfile.TemporaryDirectory() as folder:
-        pictures = _render_pictures(saved, session, Path(folder), 2, False)
-        if session.has_masks:
-            agreement = checks.result_agreement(saved, session)
-            figures = checks.iou_figures(agreement, left_out)
-            plot = plot_mask_iou(Path(folder) / "mask_iou.png", frames, agreement.iou,
-                                 agreement.cameras, figures["threshold"], left_out)
-            sections = [iou_section(figures, plot)]
-            for name, part in (("mask IoU, mean", figures["overall"]),
-                               (f"cross-view IoU in {left_out}, mean",
-                                (figures["cross_view"] or {}).get(left_out))):
-                if part is not None and part["mean"] is not None:
-                    summary[name] = f"{part['mean']:.3f}"
-        else:
-            sections = [Section("Mask agreement", notes=[
-                f"{session.path} has no masks/ to check the result against "
-                f"(`pfmocap masks` makes them)."])]
-        reprojection = checks.keypoint_reprojection(saved, session)
-        if reprojection is not None:
-            triangulated = checks.keypoint_triangulation(saved, session)
-            sections.append(keypoint_section(reprojection, triangulated))
-            if triangulated and triangulated["limbs"]["compared"]:
-                summary["limbs from the triangulated keypoints, median (mm)"] = (
-                    f"{triangulated['limbs']['median_mm']:.1f} as joints, "
-                    f"{triangulated['landmarks']['limbs']['median_mm']:.1f} as landmarks")
-        from pfmocap.body import load_body_model
-
-        parents = load_body_model(str(saved.arrays["model"])).skeleton.parents
-        figure = motion_figure(saved.joints, parents, session.fps, truth_joints)
-        out = Path(args.out) if args.out else Path(args.result) / "report.html"
-        title = (f"pfmocap: session {session.path.resolve().name}, "
-                 f"result {Path(args.result).resolve().name}")
-        path = write_report(out, title, summary,
-                            [p for p in pictures if p.suffix == ".png"], figure, sections)
-    print(f"wrote {path}")
+    print(f"wrote {pipeline.report(args.result, args.session, args.out)}")
     return 0
 
 
@@ -484,62 +388,10 @@ def _add_render(commands) -> None:
     render.set_defaults(handler=_run_render)
 
 
-def _render_pictures(saved, session, out, stills: int, video: bool) -> list:
-    """Overlay stills (and an MP4) and the diagnostics plot of a result, into ``out``."""
-
-    import numpy as np
-
-    from pfmocap.body import load_body_model
-    from pfmocap.evaluate import joint_errors_mm
-    from pfmocap.report.overlay import FOUND, TRUE, overlay_frame, write_mp4, write_png
-    from pfmocap.report.plots import plot_diagnostics
-
-    model = load_body_model(str(saved.arrays["model"]))
-    shape, states, frames = saved.arrays["shape"], saved.arrays["states"], saved.arrays["frames"]
-    truth = session.truth
-    truth_model = load_body_model(str(truth["model"])) if truth is not None else None
-
-    def surfaces(k: int):
-        found = [(model.vertices(shape, states[k:k + 1])[0], model.faces, FOUND)]
-        if truth_model is not None:
-            t = int(frames[k])
-            found.append((truth_model.vertices(truth["shape"], truth["states"][t:t + 1])[0],
-                          truth_model.faces, TRUE))
-        return found
-
-    picks = np.unique(np.linspace(0, len(frames) - 1, max(stills, 1)).astype(int))
-    written = [write_png(out / f"overlay_{int(frames[k]):06d}.png",
-                         overlay_frame(session, int(frames[k]), surfaces(k))) for k in picks]
-    if video:
-        written.append(write_mp4(out / "overlay.mp4",
-                                 [overlay_frame(session, int(t), surfaces(k))
-                                  for k, t in enumerate(frames)], session.fps))
-    truth_joints = _truth_joints(saved, truth)
-    errors = None if truth_joints is None else joint_errors_mm(saved.joints, truth_joints)
-    from pfmocap.io.files import atomic_output
-    from pfmocap.report.html import motion_figure
-
-    figure = motion_figure(saved.joints, model.skeleton.parents, session.fps, truth_joints)
-    with atomic_output(out / "skeleton3d.html") as temporary:  # the 3D skeleton animation
-        figure.write_html(str(temporary), include_plotlyjs=True, full_html=True)
-    written.append(out / "skeleton3d.html")
-    written.append(plot_diagnostics(out / "diagnostics.png", frames,
-                                    saved.arrays["log_likelihood"], saved.arrays["ess"],
-                                    saved.arrays["spread_mm"],
-                                    saved.settings.get("tracker", {}).get("n_particles"),
-                                    errors, saved.joint_names))
-    return written
-
-
 def _run_render(args) -> int:
-    from pathlib import Path
+    from pfmocap import pipeline
 
-    from pfmocap.io.results import read_result
-    from pfmocap.io.session import load_session
-
-    written = _render_pictures(read_result(args.result), load_session(args.session),
-                               Path(args.out), args.stills, args.video)
-    for path in written:
+    for path in pipeline.render(args.result, args.session, args.out, args.stills, args.video):
         print(f"wrote {path}")
     return 0
 
@@ -559,30 +411,10 @@ def _add_export(commands) -> None:
 
 
 def _run_export(args) -> int:
-    from pathlib import Path
+    from pfmocap import pipeline
 
-    from pfmocap.body import load_body_model
-    from pfmocap.errors import InputError
-    from pfmocap.io.exports import export
-    from pfmocap.io.results import read_result
-
-    saved = read_result(args.result)
-    fps = args.fps or saved.settings.get("fps")
-    if not fps:
-        raise InputError(f"{args.result} records no frame rate: pass --fps")
-    model = load_body_model(str(saved.arrays["model"]))
-    skeleton = model.skeleton_for(saved.arrays["shape"])
-    out = Path(args.out) if args.out else Path(args.result) / f"motion.{args.format}"
-    print(f"wrote {export(saved, skeleton, float(fps), args.format, out, model)}")
+    print(f"wrote {pipeline.export(args.result, args.format, args.out, args.fps)}")
     return 0
-
-
-def _truth_joints(saved, truth):
-    """The truth's joint positions at the result's frames, or None where the session has
-    no truth or names its joints differently."""
-    if truth is None or [str(n) for n in truth["joint_names"]] != saved.joint_names:
-        return None
-    return truth["positions"][saved.arrays["frames"]]
 
 
 def _add_init(commands) -> None:
@@ -616,30 +448,16 @@ def _session_frames(text: str, n_frames: int) -> range:
     return range(n_frames)[parse_frames(text)]
 
 
-def _initialise(args, session, model, first: int = 0):
-    """The subject, for ``init`` on its --frames, for ``track`` on the first tracked frame."""
-    from pfmocap.tracking.init import initialise
-
-    frames = (_session_frames(args.frames, session.n_frames) if args.command == "init"
-              else range(first, first + 1))
-    from pfmocap.tracking.init import POLISH, STARTS
-
-    starts = getattr(args, "starts", None)  # track initialises with the defaults
-    polish = getattr(args, "polish", None)
-    return initialise(session, model, frames=frames, n_particles=args.particles,
-                      n_layers=getattr(args, "init_layers", None) or args.layers,
-                      seed=args.seed, progress=True,
-                      starts=STARTS if starts is None else starts,
-                      polish=POLISH if polish is None else polish, keypoints=args.keypoints)
-
-
 def _run_init(args) -> int:
-    from pfmocap.body import load_body_model
+    from pfmocap import pipeline
     from pfmocap.io.session import load_session
     from pfmocap.tracking.init import write_subject
 
     session = load_session(args.session)
-    result = _initialise(args, session, load_body_model(args.model))
+    options = pipeline.InitOptions(args.particles, args.layers, args.seed, args.starts,
+                                   args.polish, args.keypoints)
+    result = pipeline.initialise(session, args.model,
+                                 _session_frames(args.frames, session.n_frames), options)
     path = write_subject(result, args.out)
     m = result.measurements
     print(f"wrote {path}: {result.model} body, height {m['height']:.3f} m, found in "
@@ -700,119 +518,22 @@ def _add_track(commands) -> None:
     track.set_defaults(handler=_run_track)
 
 
-CHECKPOINT_EVERY = 10  # frames between the checkpoints of pfmocap track
-
-
 def _run_track(args) -> int:
-    import hashlib
-    import json
-    import shutil
-    import time
-    from dataclasses import asdict
-    from pathlib import Path
-
-    from pfmocap.body import load_body_model
-    from pfmocap.errors import InputError
-    from pfmocap.io.results import write_result
+    from pfmocap import pipeline
     from pfmocap.io.session import load_session
-    from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
-    from pfmocap.tracking.init import find_pose, read_subject, write_subject
-    from pfmocap.tracking.tracker import TrackState
+    from pfmocap.tracking import TrackerSettings
 
-    if args.level < 0:
-        raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {args.level}")
-    if args.refine < 0:
-        raise InputError(f"--refine is a number of evaluations (0: none), got {args.refine}")
-    if args.heading_check < 0:
-        raise InputError(f"--heading-check is a number of frames (0: never), got "
-                         f"{args.heading_check}")
-    session = load_session(args.session)
-    if args.leave_out is not None:
-        from pfmocap.checks import session_without
-
-        session = session_without(session, args.leave_out)
-    frames = _session_frames(args.frames, session.n_frames)
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
                                n_layers=args.layers, seed=args.seed,
                                self_intersection=args.self_intersection, floor=args.floor,
                                refine_evaluations=args.refine, keypoints=args.keypoints,
                                heading_check=args.heading_check)
-    out = Path(args.out)
-    if out.exists() and not args.overwrite:
-        raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
-    # the work in progress beside the result: the subject and its start, and checkpoints,
-    # so that an interrupted run carries on when run again, initialisation included
-    partial = out.with_name(out.name + ".partial")
-    checkpoint, inputs_file = partial / "checkpoint.npz", partial / "run.json"
-    kept_subject = partial / "subject.json"
-    subject_source = (hashlib.sha256(Path(args.subject).read_bytes()).hexdigest()
-                      if args.subject and Path(args.subject).is_file() else args.subject)
-    inputs = json.dumps({"session": str(Path(args.session).resolve()),
-                         "frames": [frames.start, frames.stop],
-                         "settings": asdict(settings), "level": args.level,
-                         "subject": subject_source, "leave_out": args.leave_out},
-                        sort_keys=True)
-    carried_on = (inputs_file.is_file() and inputs_file.read_text() == inputs
-                  and kept_subject.is_file())
-    if carried_on:
-        subject = read_subject(kept_subject)
-        model = load_body_model(subject.model)
-        start = subject.frame_states[frames[0]]
-    else:
-        if args.subject:
-            subject = read_subject(args.subject)
-            model = load_body_model(subject.model)
-        else:
-            model = load_body_model("pca")
-            subject = _initialise(args, session, model, frames[0])
-        start = subject.frame_states.get(frames[0])
-        if start is None:
-            known = ", ".join(str(t) for t in sorted(subject.frame_states)) or "unknown"
-            print(f"the subject was initialised on frame {known}, not {frames[0]}: finding "
-                  f"its pose at frame {frames[0]} (shape kept)", flush=True)
-            start = find_pose(session, model, subject.shape, frames[0], seed=args.seed,
-                              keypoints=args.keypoints)
-            subject.frame_states[frames[0]] = start
-        if partial.exists():
-            shutil.rmtree(partial)
-        partial.mkdir(parents=True)
-        write_subject(subject, kept_subject)
-        inputs_file.write_text(inputs)
-    likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
-    tracker = Tracker(model, subject.shape, likelihood, settings)
-    resume = None
-    if carried_on and checkpoint.is_file():
-        resume = TrackState.load(checkpoint)
-        print(f"resuming after frame {resume.done} of {len(frames)} ({checkpoint})")
-
-    def save(state):
-        if state.done % CHECKPOINT_EVERY == 0 and state.done < len(frames):
-            state.save(checkpoint)
-
-    started = time.perf_counter()
-    result = tracker.track(session, start, frames, progress=not args.quiet, resume=resume,
-                           on_frame=save)
-    seconds = time.perf_counter() - started
-    if args.smooth:
-        from pfmocap.tracking.smoothing import smooth_result
-
-        result = smooth_result(result, tracker.skeleton, session.fps)
-    path = write_result(args.out, result, subject.shape, model.skeleton.joint_names,
-                        model.name, {"tracker": result.settings,
-                                     "likelihood": {"kind": likelihood.kind,
-                                                    "level": args.level,
-                                                    "keypoints": bool(
-                                                        args.keypoints
-                                                        and session.keypoints is not None)},
-                                     "session": str(Path(args.session).resolve()),
-                                     "cameras": session.cameras.names,
-                                     "left_out_camera": args.leave_out,
-                                     "subject": subject.to_json(),
-                                     "seconds": seconds, "fps": session.fps,
-                                     "seconds_per_frame": seconds / len(frames)},
-                        overwrite=args.overwrite)
-    print(f"wrote {path}: {len(frames)} frames in {seconds:.1f} s "
-          f"({seconds / len(frames):.2f} s a frame), {len(result.recoveries)} recoveries")
+    pipeline.check_track_settings(settings, args.level)
+    frames = _session_frames(args.frames, load_session(args.session).n_frames)
+    run = pipeline.track(args.session, args.out, args.subject, settings, args.level, frames,
+                         args.leave_out, args.smooth, args.overwrite, not args.quiet)
+    print(f"wrote {run.path}: {run.frames} frames in {run.seconds:.1f} s "
+          f"({run.seconds / run.frames:.2f} s a frame), {len(run.recoveries)} recoveries")
     return 0
 
 
@@ -839,65 +560,11 @@ def _add_eval(commands) -> None:
 def _run_eval(args) -> int:
     import json
 
-    from pfmocap import checks
-    from pfmocap.errors import InputError
-    from pfmocap.evaluate import motion_errors
-    from pfmocap.io.results import read_result
-    from pfmocap.io.session import load_session
+    from pfmocap import pipeline
 
-    result = read_result(args.result)
-    session = load_session(args.session)
-    truth = session.truth
-    if truth is None and not session.has_masks:
-        raise InputError(f"{args.session}: the session has neither truth.npz nor masks/ to "
-                         f"check the result against (make masks with `pfmocap masks "
-                         f"{args.session}`)")
-    frames = result.arrays["frames"]
-    report: dict = {"frames": int(len(frames))}
-    lines: list[str] = []
-    if truth is not None:
-        if frames.max() >= len(truth["positions"]):
-            raise InputError(f"{args.result} has frames beyond the truth of {args.session}")
-        names = [str(n) for n in truth["joint_names"]]
-        if names != result.joint_names:
-            raise InputError("the result and the truth name their joints differently")
-        errors = motion_errors(result.joints, truth["positions"][frames], names)
-        report.update({k: v for k, v in errors.items() if k != "per_frame_mm"})
-        lines.append(f"{errors['frames']} frames: MPJPE {errors['mpjpe_mm']:.1f} mm, "
-                     f"PA-MPJPE {errors['pa_mpjpe_mm']:.1f} mm, "
-                     f"{errors['frames_over_100mm']} frames over 100 mm")
-        lines += [f"  {joint:12s} {value:6.1f} mm"
-                  for joint, value in errors["per_joint_mm"].items()]
-    left_out = checks.left_out_camera(result)
-    if args.cross_view and left_out is not None:
-        raise InputError(f"{args.result} was tracked without {left_out}: its IoU there is "
-                         f"already the cross-view figure (--cross-view is for results "
-                         f"tracked with every camera)")
-    if left_out is not None and left_out not in session.cameras.names:
-        raise InputError(f"{args.result} was tracked without camera {left_out!r}, which "
-                         f"{args.session} does not have ({session.cameras.names})")
-    if session.has_masks:
-        agreement = checks.result_agreement(result, session)
-        cross_view = (checks.cross_view(result, session, progress=not args.json)
-                      if args.cross_view else None)
-        report["mask_iou"] = checks.iou_figures(agreement, left_out, cross_view)
-        lines += checks.iou_table(report["mask_iou"])
-    else:
-        report["mask_iou"] = None
-        lines.append(f"mask IoU: {args.session} has no masks/ (`pfmocap masks` makes them)")
-    report["keypoints"] = checks.keypoint_reprojection(result, session)
-    if report["keypoints"] is None:
-        lines.append(f"keypoint reprojection: {args.session} has no 2D keypoints "
-                     "(`pfmocap keypoints` detects them)")
-    else:
-        lines += checks.keypoint_table(report["keypoints"])
-    report["triangulated"] = checks.keypoint_triangulation(result, session)
-    if report["triangulated"] is not None:
-        lines += checks.triangulation_table(report["triangulated"])
-    if args.json:
-        print(json.dumps(report))
-    else:
-        print("\n".join(lines))
+    evaluation = pipeline.evaluate(args.result, args.session, args.cross_view,
+                                   progress=not args.json)
+    print(json.dumps(evaluation.figures) if args.json else "\n".join(evaluation.lines))
     return 0
 
 

@@ -15,6 +15,8 @@ from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
+from pfmocap import pipeline
+
 CLIP = "131_01.bvh"
 
 
@@ -69,13 +71,9 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     for fmt in ("bvh", "c3d", "trc", "json", "glb"):
         export(saved, skeleton, session.fps, fmt, out / "exports" / f"motion.{fmt}", model)
     print("5/6 rendering overlays and plots …", flush=True)
-    from pfmocap import cli
-
-    cli.main(["render", str(out / "result"), str(out / "session"), "--out",
-              str(out / "render"), "--stills", "3"])
+    pipeline.render(out / "result", out / "session", out / "render", stills=3)
     print("6/6 writing the report …", flush=True)
-    cli.main(["report", str(out / "result"), str(out / "session"), "--out",
-              str(out / "report.html")])
+    pipeline.report(out / "result", out / "session", out / "report.html")
     summary = {"frames": int(session.n_frames), "mpjpe_mm": round(errors["mpjpe_mm"], 1),
                "pa_mpjpe_mm": round(errors["pa_mpjpe_mm"], 1),
                "seconds_per_frame": round(per_frame, 2),
@@ -94,9 +92,9 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
                   starts: int = 1, polish: int = 0, particles: int = 300,
                   refine: int | None = None) -> dict:
     """The whole chain on the shipped real footage (Pose2Sim's demo, 4 cameras, 100 frames),
-    each step by its command: import (with the segmenter's masks and keypoints), the
-    calibration refined from the keypoints, init, track, eval (checks without truth),
-    export, render and report, into ``out``. On real
+    each step by the :mod:`pfmocap.pipeline` function that its command runs: import (with
+    the segmenter's masks and keypoints), the calibration refined from the keypoints, init,
+    track, eval (checks without truth), export, render and report, into ``out``. On real
     footage one start without the polish does as well as the default initialisation
     (issue 26), hence ``starts`` 1 and ``polish`` 0; and 300 particles, as the synthetic
     demo, track its 100 frames as well as the default 800 by the checks without truth
@@ -105,6 +103,12 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
     printed)."""
     import shutil
 
+    from pfmocap.tracking import TrackerSettings
+    from pfmocap.tracking.init import write_subject
+
+    tracking = TrackerSettings(n_particles=particles)
+    if refine is not None:
+        tracking = replace(tracking, refine_evaluations=refine)
     out = _fresh_folder(out, overwrite)
     started = time.perf_counter()
     footage = resources.files("pfmocap").joinpath("data", REAL_FOOTAGE)
@@ -112,39 +116,34 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
     with resources.as_file(footage) as source:  # copied: the session links to its videos
         shutil.copytree(source, recording)
     session, result = out / "session", out / "result"
+    subject = out / "subject.json"
     steps = [
         ("importing the footage, with masks and keypoints",
-         ["import", str(recording), "--out", str(session)]
-         + ([] if frames is None else ["--frames", f"0:{frames}"])),
+         lambda: pipeline.import_recording(recording, session, frames=(0, frames)), "import"),
         ("refining the calibration from the keypoints",
-         ["calibration", "refine", str(session)]),
+         lambda: pipeline.refine_calibration(session), "calibration"),
         ("initialising the subject",
-         ["init", str(session), "--starts", str(starts), "--polish", str(polish), "--out",
-          str(out / "subject.json")]),
-        ("tracking", ["track", str(session), "--subject", str(out / "subject.json"),
-                      "--particles", str(particles), "--out", str(result), "--quiet"]
-         + ([] if refine is None else ["--refine", str(refine)])),
-        ("checking without truth", ["eval", str(result), str(session), "--json"]),
-        ("exporting", None),
-        ("rendering overlays", ["render", str(result), str(session), "--out",
-                                str(out / "render"), "--stills", "3"]),
-        ("writing the report", ["report", str(result), str(session), "--out",
-                                str(out / "report.html")]),
+         lambda: write_subject(pipeline.initialise(
+             session, options=pipeline.InitOptions(starts=starts, polish=polish)), subject),
+         "init"),
+        ("tracking", lambda: pipeline.track(session, result, subject, tracking,
+                                            progress=False), "track"),
+        ("checking without truth",
+         lambda: pipeline.evaluate(result, session, progress=False).figures, "eval"),
+        ("exporting", lambda: [pipeline.export(result, fmt, out / "exports" / f"motion.{fmt}")
+                               for fmt in ("bvh", "c3d", "trc", "json", "glb")], "export"),
+        ("rendering overlays",
+         lambda: pipeline.render(result, session, out / "render", stills=3), "render"),
+        ("writing the report",
+         lambda: pipeline.report(result, session, out / "report.html"), "report"),
     ]
-    timings, checks = {}, None
-    for k, (what, arguments) in enumerate(steps, 1):
+    timings, outputs = {}, {}
+    for k, (what, step, name) in enumerate(steps, 1):
         print(f"{k}/{len(steps)} {what} …", flush=True)
         step_started = time.perf_counter()
-        if arguments is None:
-            for fmt in ("bvh", "c3d", "trc", "json", "glb"):
-                _command(["export", str(result), "--format", fmt, "--out",
-                          str(out / "exports" / f"motion.{fmt}")])
-        elif arguments[0] == "eval":
-            checks = _json_output(arguments)
-        else:
-            _command(arguments)
-        timings[arguments[0] if arguments else "export"] = round(
-            time.perf_counter() - step_started, 1)
+        outputs[name] = step()
+        timings[name] = round(time.perf_counter() - step_started, 1)
+    checks = outputs["eval"]
     settings = json.loads((result / "settings.json").read_text())
     iou = checks["mask_iou"]["per_camera"] if checks and checks.get("mask_iou") else {}
     summary = {"frames": checks["mask_iou"]["frames"] if checks and checks.get("mask_iou")
@@ -181,23 +180,3 @@ def _fresh_folder(out: str | Path, overwrite: bool) -> Path:
             raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
         shutil.rmtree(out)
     return out
-
-
-def _command(arguments: list[str]) -> None:
-    """Run one pfmocap command; its failure stops the demo with its message."""
-    from pfmocap import cli
-    from pfmocap.errors import PfmocapError
-
-    if cli.main(arguments) != 0:
-        raise PfmocapError(f"the demo's step `pfmocap {' '.join(arguments)}` failed")
-
-
-def _json_output(arguments: list[str]) -> dict:
-    """Run a command that prints one JSON object, and return it (printing nothing)."""
-    import contextlib
-    import io
-
-    buffer = io.StringIO()
-    with contextlib.redirect_stdout(buffer):
-        _command(arguments)
-    return json.loads(buffer.getvalue())

@@ -6,7 +6,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from pfmocap.body import load_body_model
-from pfmocap.io.exports import Z_UP_TO_Y_UP
+from pfmocap.geometry.rotations import Z_UP_TO_Y_UP
 from pfmocap.io.gltf import write_glb
 
 

@@ -10,6 +10,7 @@ from pfmocap.smc import (
     ParticleFilter,
     StateSpaceModel,
     anneal,
+    backward_smoothing,
     effective_sample_size,
     resample,
 )
@@ -62,7 +63,7 @@ class _PositiveWalk(StateSpaceModel):
 def test_marginal_smoother_survives_dead_unreachable_particles():
     res = ParticleFilter(_PositiveWalk(), 300, ess_threshold=0.0, seed=0).run(
         np.zeros(4), keep_history=True)
-    smoothed = res.smooth("marginal")
+    smoothed = backward_smoothing(res, "marginal")
     assert np.isfinite(smoothed.mean).all() and (smoothed.mean > 0).all()
 
 
@@ -95,4 +96,4 @@ def test_annealed_filter_checks_and_bounds():
         y, keep_history=True)
     assert all(((s.particles >= 0) & (s.particles <= 1)).all() for s in res.history)
     with pytest.raises(InputError, match="not filtering weights"):
-        res.smooth()
+        backward_smoothing(res)

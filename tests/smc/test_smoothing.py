@@ -23,7 +23,7 @@ def smoothing_case(request):
 @pytest.mark.parametrize("method", ["marginal", "simulation"])
 def test_particle_smoother_matches_rts(smoothing_case, method):
     res, rts_mean, rts_sd, rts_cov = smoothing_case
-    smoothed = res.smooth(method, n_trajectories=300)
+    smoothed = backward_smoothing(res, method, n_trajectories=300)
     smoother_error = np.sqrt(np.mean(((smoothed.mean - rts_mean) / rts_sd) ** 2))
     assert smoother_error < 0.2  # in units of the smoothed posterior's standard deviation
     # the filter alone is far from the smoothed answer, so this is no accident
@@ -46,8 +46,10 @@ def test_smoothing_needs_history_and_transition_density():
 
     y = np.zeros((5, 1))
     with pytest.raises(InputError, match="keep_history=True"):
-        ParticleFilter(linear_gaussian_1d(), 50).run(y).smooth()
+        backward_smoothing(ParticleFilter(linear_gaussian_1d(), 50).run(y))
     with pytest.raises(ModelError, match="log_transition"):
-        ParticleFilter(_Huge(), 50).run(np.zeros((5, 2)), keep_history=True).smooth()
+        backward_smoothing(ParticleFilter(_Huge(), 50).run(np.zeros((5, 2)),
+                                          keep_history=True))
     with pytest.raises(InputError, match="unknown smoother"):
-        ParticleFilter(linear_gaussian_1d(), 50).run(y, keep_history=True).smooth("bogus")
+        backward_smoothing(ParticleFilter(linear_gaussian_1d(), 50).run(y, keep_history=True),
+                           "bogus")

@@ -5,8 +5,9 @@ import pytest
 
 from pfmocap.body import load_body_model
 from pfmocap.tracking import tracking_likelihood
-from pfmocap.tracking.exploration import LimbExploration, hull_consistent
+from pfmocap.tracking.exploration import LimbExploration
 from pfmocap.tracking.init import neutral_state
+from pfmocap.vision.hull import hull_consistent
 from pfmocap.vision.observation import observe
 
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from pfmocap import cli
+from pfmocap import cli, pipeline
 from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
@@ -14,7 +14,6 @@ from pfmocap.io.results import read_result
 from pfmocap.io.session import load_session
 from pfmocap.tracking.init import (
     find_pose,
-    hull_top,
     initialise,
     mask_heights,
     posed_hull_top,
@@ -24,6 +23,7 @@ from pfmocap.tracking.init import (
     triangulate_mask_centres,
     write_subject,
 )
+from pfmocap.vision.hull import hull_top
 from pfmocap.vision.observation import Observation, observe
 
 
@@ -191,7 +191,7 @@ def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, ca
     result, whole = tmp_path / "result", tmp_path / "whole"
     arguments = ["track", str(session.path), "--frames", "0:6", "--particles", "40",
                  "--layers", "2", "--refine", "96", "--quiet"]
-    monkeypatch.setattr(cli, "CHECKPOINT_EVERY", 2)
+    monkeypatch.setattr(pipeline, "CHECKPOINT_EVERY", 2)
     original = tracker_module.Tracker._search
     calls = {"n": 0}
 

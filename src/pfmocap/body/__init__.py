@@ -19,7 +19,7 @@ def load_body_model(name: str = "pca", path: str | os.PathLike | None = None) ->
 
         return PcaBodyModel()
     if name == "needle":
-        from pfmocap.body.needle import default_needle_model
+        from pfmocap.body.pca import default_needle_model
 
         return default_needle_model()
     if name == "bodytrack":

@@ -433,14 +433,4 @@ def fit_needles(mesh, skeleton: Skeleton, owners: np.ndarray | None = None,
     return NeedleBodyModel(skeleton, segments, np.array(needles))
 
 
-def default_needle_model() -> NeedleBodyModel:
-    """Needles fitted to the mean adult of the pca model (its own skin owners)."""
-    from pfmocap.body.pca import PcaBodyModel
-
-    pca = PcaBodyModel()
-    beta = pca.default_shape()
-    owners = pca.owners
-    return fit_needles((pca.rest_vertices(beta), pca.faces), pca.skeleton_for(beta), owners)
-
-
-__all__ = ["NeedleBodyModel", "Segment", "default_needle_model", "fit_needles"]
+__all__ = ["NeedleBodyModel", "Segment", "fit_needles"]

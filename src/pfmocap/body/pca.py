@@ -17,6 +17,8 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from pfmocap.body.model import BodyModel, GaussianShapePrior, SurfaceProxy
+from pfmocap.body.needle import NeedleBodyModel, fit_needles
+from pfmocap.body.rings import rings_from_needles
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.body.skeletons import standard
 from pfmocap.body.skinning import as_homogeneous, joint_motions, skin_kernel, skin_numpy
@@ -139,9 +141,6 @@ class PcaBodyModel(BodyModel):
     def ring_chain(self, beta: np.ndarray, stations: int = 5, directions: int = 8):
         """Convex rings of the shape's surface (needles cast against it at ``stations``
         stations a segment) for fast silhouettes; kept for the last shape."""
-        from pfmocap.body.needle import fit_needles
-        from pfmocap.body.rings import rings_from_needles
-
         beta = self.check_shape(beta)
         key = (beta.tobytes(), stations, directions)
         if self._last_rings is None or self._last_rings[0] != key:
@@ -210,3 +209,11 @@ class PcaTrackingProxy(SurfaceProxy):
         points, rotation, translation = self.model._skinning(beta, states)
         subset = np.ascontiguousarray(points[self.model.proxy_vertices])
         return skin_kernel(subset, self._weights, self._joints, rotation, translation)
+
+
+def default_needle_model() -> NeedleBodyModel:
+    """Needles fitted to the mean adult of the pca model (its own skin owners)."""
+    pca = PcaBodyModel()
+    beta = pca.default_shape()
+    return fit_needles((pca.rest_vertices(beta), pca.faces), pca.skeleton_for(beta),
+                       pca.owners)

@@ -24,8 +24,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pfmocap.body.needle import NeedleBodyModel
-
 
 @dataclass(frozen=True)
 class RingChain:
@@ -94,10 +92,10 @@ def link_quads(corners: np.ndarray, links: np.ndarray) -> np.ndarray:
     return np.stack([first[:, 1], second[:, 0], second[:, 3], first[:, 2]], axis=1)
 
 
-def rings_from_needles(model: NeedleBodyModel, beta: np.ndarray,
+def rings_from_needles(model, beta: np.ndarray,
                        stations: int | None = None) -> RingChain:
-    """The needle model's own rings (every station, or ``stations`` evenly chosen ones a
-    segment) as a ring chain."""
+    """The rings of a needle body ``model`` (:class:`pfmocap.body.needle.NeedleBodyModel`)
+    at every station, or ``stations`` evenly chosen ones a segment, as a ring chain."""
     n = model.n_stations
     chosen = np.arange(n) if stations is None else np.unique(
         np.round(np.linspace(0, n - 1, max(stations, 2))).astype(int))

@@ -15,6 +15,8 @@ import numpy as np
 
 from pfmocap.errors import InputError
 
+#: ours (z up, facing −y) → BVH's and glTF's (y up, facing +z): (x, y, z) ↦ (x, z, −y)
+Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 _SMALL_ANGLE = 1e-4  # below this θ the Taylor series replace sin θ / θ and friends
 _GIMBAL_TOLERANCE = 1e-9  # |cos β| (Tait–Bryan) or |sin β| (proper) below this: locked

@@ -1,1 +1,17 @@
-"""Reading and writing files: motion capture, calibrations, sessions, exports."""
+"""Reading and writing files: sessions, calibrations, motion capture, results, exports.
+
+Every writer goes through :func:`atomic_output` (a temporary name, renamed when whole).
+"""
+
+from pfmocap._faces import lazy_face
+
+__all__, __getattr__, __dir__ = lazy_face(__name__, {
+    "session": ("Session", "load_session"),
+    "recording": ("import_recording",),
+    "calibration": ("convert_calibration", "read_calibration", "read_calibration_toml",
+                    "write_calibration_toml"),
+    "bvh": ("BvhClip", "read_bvh", "write_bvh"),
+    "results": ("SavedResult", "read_result", "write_result"),
+    "exports": ("FORMATS", "export"),
+    "files": ("atomic_output",),
+})

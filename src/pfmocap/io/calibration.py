@@ -30,50 +30,17 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pfmocap.errors import InputError, PfmocapError
+from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
+from pfmocap.io.calibration_fields import (
+    array_field,
+    checked_camera,
+    matrix_to_rodrigues,
+    rodrigues_to_matrix,
+)
 from pfmocap.io.files import atomic_output
 
 MILLIMETRE_DISTANCE = 50.0  # a median camera distance above this (in file units) means mm
-
-
-def _finite(value, where: str, key: str) -> np.ndarray:
-    """``value`` as a float64 array, or an InputError if it is not numeric or not finite."""
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise InputError(f"{where}: {key} is not numeric ({error})") from None
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{where}: {key} has values that are not finite: {array.tolist()}")
-    return array
-
-
-def _array(value, shape: tuple[int, ...], where: str, key: str) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as error:
-        raise InputError(f"{where}: {key} is not numeric ({error})") from None
-    if array.size != int(np.prod(shape)) or (len(shape) > 1 and array.shape != shape):
-        raise InputError(f"{where}: {key} must have shape {shape}, got {array.shape}")
-    return _finite(array, where, key).reshape(shape)
-
-
-def _camera(where: str, name: str, **fields) -> Camera:
-    try:
-        return Camera(name, **fields)
-    except PfmocapError as error:
-        raise InputError(f"{where}: {error}") from None
-
-
-def rodrigues_to_matrix(vector: np.ndarray) -> np.ndarray:
-    """A rotation matrix from a Rodrigues (axis × angle) vector, as OpenCV's."""
-    matrix, _ = cv2.Rodrigues(np.asarray(vector, dtype=np.float64).reshape(3, 1))
-    return matrix
-
-
-def matrix_to_rodrigues(matrix: np.ndarray) -> np.ndarray:
-    vector, _ = cv2.Rodrigues(np.asarray(matrix, dtype=np.float64))
-    return vector.reshape(3)
 
 
 # calibration.toml --------------------------------------------------------------------------
@@ -106,19 +73,19 @@ def read_calibration_toml(path: str | os.PathLike, unit: str = "auto") -> Camera
             raise InputError(f"{where}: missing {', '.join(missing)}")
         if table.get("fisheye", False):
             raise InputError(f"{where}: fisheye calibrations are not supported")
-        size = _array(table["size"], (2,), where, "size")
-        raw.append((name, where, size, _array(table["matrix"], (3, 3), where, "matrix"),
+        size = array_field(table["size"], (2,), where, "size")
+        raw.append((name, where, size, array_field(table["matrix"], (3, 3), where, "matrix"),
                     np.asarray(table.get("distortions", np.zeros(5)), dtype=np.float64),
-                    _array(table["rotation"], (3,), where, "rotation"),
-                    _array(table["translation"], (3,), where, "translation")))
+                    array_field(table["rotation"], (3,), where, "rotation"),
+                    array_field(table["translation"], (3,), where, "translation")))
     scale = 1.0
     if unit == "mm":
         scale = 1e-3
     elif unit == "auto":
         distances = [np.linalg.norm(rodrigues_to_matrix(r).T @ t) for *_, r, t in raw]
         scale = 1e-3 if np.median(distances) > MILLIMETRE_DISTANCE else 1.0
-    return CameraRig([_camera(where, name, size=(int(size[0]), int(size[1])), K=K,
-                              distortion=dist, R=rodrigues_to_matrix(r), t=t * scale)
+    return CameraRig([checked_camera(where, name, size=(int(size[0]), int(size[1])), K=K,
+                                     distortion=dist, R=rodrigues_to_matrix(r), t=t * scale)
                       for name, where, size, K, dist, r, t in raw])
 
 
@@ -165,7 +132,7 @@ def _matrix(storage: cv2.FileStorage, key: str, shape: tuple[int, ...], where: s
     node = storage.getNode(key)
     if node.empty():
         raise InputError(f"{where}: missing {key}")
-    return _array(node.mat(), shape, where, key)
+    return array_field(node.mat(), shape, where, key)
 
 
 def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = None,
@@ -196,8 +163,8 @@ def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = N
             size = tuple(int(v) for v in image_size)
         else:
             size = (int(round(2 * K[0, 2])), int(round(2 * K[1, 2])))
-        cameras.append(_camera(f"{intri} and {extri.name}", name, size=size, K=K,
-                               distortion=dist, R=R, t=t))
+        cameras.append(checked_camera(f"{intri} and {extri.name}", name, size=size, K=K,
+                                      distortion=dist, R=R, t=t))
     return CameraRig(cameras)
 
 
@@ -221,8 +188,8 @@ def read_bodytrack_camera(path: str | os.PathLike, name: str | None = None,
                          f"R, T, omc), got {values.size}")
     fc, cc, alpha, kc = values[0:2], values[2:4], values[4], values[5:10]
     K = np.array([[fc[0], alpha * fc[0], cc[0]], [0.0, fc[1], cc[1]], [0.0, 0.0, 1.0]])
-    return _camera(f"{path}", name, size=image_size, K=K, distortion=kc,
-                   R=values[10:19].reshape(3, 3), t=values[19:22] / 1000.0)
+    return checked_camera(f"{path}", name, size=image_size, K=K, distortion=kc,
+                          R=values[10:19].reshape(3, 3), t=values[19:22] / 1000.0)
 
 
 def read_bodytrack_calibration(folder: str | os.PathLike) -> CameraRig:

@@ -17,7 +17,12 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig
-from pfmocap.io.calibration import _array, _camera, _finite, rodrigues_to_matrix
+from pfmocap.io.calibration_fields import (
+    array_field,
+    checked_camera,
+    finite_field,
+    rodrigues_to_matrix,
+)
 
 
 def caliscope_tables(document: dict) -> dict[str, dict] | None:
@@ -71,17 +76,18 @@ def read_caliscope(path: str | os.PathLike, document: dict | None = None) -> Cam
         missing = [k for k in ("size", "matrix", "rotation", "translation") if k not in table]
         if missing:
             raise InputError(f"{where}: missing {', '.join(missing)} (not calibrated yet?)")
-        size = _array(table["size"], (2,), where, "size")
-        rotation = _finite(table["rotation"], where, "rotation")
+        size = array_field(table["size"], (2,), where, "size")
+        rotation = finite_field(table["rotation"], where, "rotation")
         if rotation.size == 3:
             R = rodrigues_to_matrix(rotation.reshape(3))
         else:
-            R = _array(rotation, (3, 3), where, "rotation")
-        cameras.append(_camera(where, name, size=(int(size[0]), int(size[1])),
-                               K=_array(table["matrix"], (3, 3), where, "matrix"),
-                               distortion=_finite(table.get("distortions", np.zeros(5)), where,
-                                                  "distortions").reshape(-1),
-                               R=R, t=_array(table["translation"], (3,), where, "translation")))
+            R = array_field(rotation, (3, 3), where, "rotation")
+        distortion = finite_field(table.get("distortions", np.zeros(5)), where, "distortions")
+        cameras.append(checked_camera(
+            where, name, size=(int(size[0]), int(size[1])),
+            K=array_field(table["matrix"], (3, 3), where, "matrix"),
+            distortion=distortion.reshape(-1), R=R,
+            t=array_field(table["translation"], (3,), where, "translation")))
     if not cameras:
         raise InputError(f"{path}: every camera is ignored")
     return CameraRig(cameras)

@@ -21,13 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
-from pfmocap.geometry.rotations import matrix_to_euler
+from pfmocap.geometry.rotations import Z_UP_TO_Y_UP, matrix_to_euler
 from pfmocap.io.bvh import BvhClip, write_bvh
 from pfmocap.io.files import atomic_output, write_npz
 
 FORMATS = ("bvh", "c3d", "trc", "mot", "json", "npz", "glb")
-#: ours (z up, facing −y) → BVH's (y up, facing +z): (x, y, z) ↦ (x, z, −y)
-Z_UP_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
 
 def bvh_clip(skeleton: Skeleton, states: np.ndarray, fps: float) -> BvhClip:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pfmocap.io.exports import Z_UP_TO_Y_UP
+from pfmocap.geometry.rotations import Z_UP_TO_Y_UP
 from pfmocap.io.files import atomic_output
 
 

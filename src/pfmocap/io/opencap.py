@@ -20,8 +20,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
-from pfmocap.io.calibration import _array, _camera, _finite
-from pfmocap.io.qualisys import _natural
+from pfmocap.io.calibration_fields import array_field, checked_camera, finite_field, natural_order
 
 OPENCAP_FILE = "cameraIntrinsicsExtrinsics.pickle"
 BOARD_TO_WORLD = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]])
@@ -82,15 +81,15 @@ def read_opencap_camera(path: str | os.PathLike, name: str | None = None) -> Cam
                            "imageSize") if k not in data]
     if missing:
         raise InputError(f"{where}: missing {', '.join(missing)}")
-    K = _array(data["intrinsicMat"], (3, 3), where, "intrinsicMat")
-    distortion = _finite(np.ravel(data["distortion"]), where, "distortion")
-    R = _array(data["rotation"], (3, 3), where, "rotation")
-    t = _array(data["translation"], (3,), where, "translation") / 1000.0
-    height, width = _array(data["imageSize"], (2,), where, "imageSize")
+    K = array_field(data["intrinsicMat"], (3, 3), where, "intrinsicMat")
+    distortion = finite_field(np.ravel(data["distortion"]), where, "distortion")
+    R = array_field(data["rotation"], (3, 3), where, "rotation")
+    t = array_field(data["translation"], (3,), where, "translation") / 1000.0
+    height, width = array_field(data["imageSize"], (2,), where, "imageSize")
     if height != int(height) or width != int(width):
         raise InputError(f"{where}: imageSize must be whole pixels, got {[height, width]}")
-    return _camera(where, name, size=(int(width), int(height)), K=K, distortion=distortion,
-                   R=R @ BOARD_TO_WORLD.T, t=t)
+    return checked_camera(where, name, size=(int(width), int(height)), K=K,
+                          distortion=distortion, R=R @ BOARD_TO_WORLD.T, t=t)
 
 
 def read_opencap(path: str | os.PathLike) -> CameraRig:
@@ -102,7 +101,7 @@ def read_opencap(path: str | os.PathLike) -> CameraRig:
     files = sorted(path.glob("*.pickle")) or sorted(path.glob(f"*/{OPENCAP_FILE}"))
     if not files:
         raise InputError(f"{path}: no OpenCap calibration (*.pickle or */{OPENCAP_FILE})")
-    cameras = sorted((read_opencap_camera(f) for f in files), key=lambda c: _natural(c.name))
+    cameras = sorted((read_opencap_camera(f) for f in files), key=lambda c: natural_order(c.name))
     try:
         return CameraRig(cameras)
     except InputError as error:

@@ -19,7 +19,6 @@ of the demo's cameras gives coefficients of the file's size (k1 ≈ -0.03 … -0
 from __future__ import annotations
 
 import os
-import re
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
@@ -27,7 +26,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
-from pfmocap.io.calibration import _camera, _finite
+from pfmocap.io.calibration_fields import checked_camera, finite_field, natural_order
 
 SUBPIXELS = 64.0  # QTM's sub-pixel units per pixel
 OPENGL_TO_OPENCV = np.diag([1.0, -1.0, -1.0])  # camera looking along -z, y up → +z, y down
@@ -63,11 +62,7 @@ def attributes(element: ElementTree.Element | None, keys: tuple[str, ...], where
         except ValueError:
             raise InputError(f"{where}: <{tag}> {key}={element.attrib[key]!r} is not a "
                              "number") from None
-    return _finite(values, where, f"<{tag}> {', '.join(keys)}")
-
-
-def _natural(name: str) -> list:
-    return [int(part) if part.isdigit() else part.lower() for part in re.split(r"(\d+)", name)]
+    return finite_field(values, where, f"<{tag}> {', '.join(keys)}")
 
 
 def read_qualisys_camera(element: ElementTree.Element, where: str, binning_factor: int = 1,
@@ -104,8 +99,8 @@ def read_qualisys_camera(element: ElementTree.Element, where: str, binning_facto
                         "transform").reshape(3, 3)
     centre = attributes(transform, ("x", "y", "z"), where, "transform") / 1000.0
     R = OPENGL_TO_OPENCV @ matrix
-    return _camera(where, name, size=(int(round(width)), int(round(height))), K=K,
-                   distortion=distortion, R=R, t=-R @ centre)
+    return checked_camera(where, name, size=(int(round(width)), int(round(height))), K=K,
+                          distortion=distortion, R=R, t=-R @ centre)
 
 
 def read_qualisys(path: str | os.PathLike, binning_factor: int = 1,
@@ -138,6 +133,6 @@ def read_qualisys(path: str | os.PathLike, binning_factor: int = 1,
         raise InputError(f"{path}: no video cameras (models: "
                          f"{sorted({e.get('model', '') for e in elements})})")
     try:
-        return CameraRig(sorted(cameras, key=lambda c: _natural(c.name)))
+        return CameraRig(sorted(cameras, key=lambda c: natural_order(c.name)))
     except InputError as error:
         raise InputError(f"{path}: {error}") from None

@@ -24,8 +24,8 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import Camera, CameraRig
-from pfmocap.io.calibration import _camera, _finite
-from pfmocap.io.qualisys import _natural, parse_xml
+from pfmocap.io.calibration_fields import checked_camera, finite_field, natural_order
+from pfmocap.io.qualisys import parse_xml
 
 DISTORTION_FIT_TOLERANCE = 0.5  # pixels: the worst disagreement allowed between the two models
 
@@ -43,7 +43,7 @@ def _numbers(element: ElementTree.Element, key: str, count: int | tuple[int, ...
     if len(values) not in counts:
         raise InputError(f"{where}: {key} must have {' or '.join(map(str, counts))} numbers, "
                          f"got {len(values)}")
-    return _finite(values, where, key)
+    return finite_field(values, where, key)
 
 
 def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
@@ -130,7 +130,7 @@ def read_vicon_camera(element: ElementTree.Element, where: str,
         except ValueError:
             raise InputError(f"{where}: VICON_RADIAL2={text!r} is not '<model> cx cy k1 k2 "
                              "[k3]'") from None
-        values = _finite(numbers, where, "VICON_RADIAL2")
+        values = finite_field(numbers, where, "VICON_RADIAL2")
         if values.size not in (4, 5):
             raise InputError(f"{where}: VICON_RADIAL2={text!r} is not '<model> cx cy k1 k2 "
                              "[k3]'")
@@ -138,7 +138,7 @@ def read_vicon_camera(element: ElementTree.Element, where: str,
         k[:values.size - 2] = values[2:]
         if np.any(k != 0):
             distortion = fit_opencv_distortion(K, size, values[:2] - offset, k, aspect, where)
-    return _camera(where, name, size=size, K=K, distortion=distortion, R=R, t=-R @ centre)
+    return checked_camera(where, name, size=size, K=K, distortion=distortion, R=R, t=-R @ centre)
 
 
 def read_vicon(path: str | os.PathLike, image_size: tuple[int, int] | None = None,
@@ -170,6 +170,6 @@ def read_vicon(path: str | os.PathLike, image_size: tuple[int, int] | None = Non
         raise InputError(f"{path}: no calibrated {'video ' if video_only else ''}cameras "
                          "(video cameras have SYSTEM=\"DV\"; video_only=False reads the others)")
     try:
-        return CameraRig(sorted(cameras, key=lambda c: _natural(c.name)))
+        return CameraRig(sorted(cameras, key=lambda c: natural_order(c.name)))
     except InputError as error:
         raise InputError(f"{path}: {error}") from None

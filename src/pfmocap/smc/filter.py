@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -18,9 +18,6 @@ from pfmocap.smc.model import (
 )
 from pfmocap.smc.resampling import get_scheme
 from pfmocap.smc.weights import Weights, weighted_mean_cov
-
-if TYPE_CHECKING:
-    from pfmocap.smc.smoothing import SmoothingResult
 
 
 @dataclass
@@ -59,7 +56,8 @@ class FilterResult:
     """A filtered sequence: weighted means, covariances, ESS and the evidence estimate.
 
     ``history`` holds every :class:`FilterStep` (particles and weights) when the
-    filter was run with ``keep_history=True``; smoothing needs it.
+    filter was run with ``keep_history=True``; smoothing
+    (:func:`pfmocap.smc.backward_smoothing`) needs it.
     """
 
     mean: np.ndarray
@@ -72,12 +70,6 @@ class FilterResult:
     model: StateSpaceModel
     history: list[FilterStep] | None = None
     extra: dict[str, np.ndarray] = field(default_factory=dict)
-
-    def smooth(self, method: str = "marginal", **kwargs: Any) -> SmoothingResult:
-        """Backward smoothing of this run; see :func:`pfmocap.smc.backward_smoothing`."""
-        from pfmocap.smc.smoothing import backward_smoothing
-
-        return backward_smoothing(self, method=method, **kwargs)
 
 
 def collect(steps: Iterable[FilterStep], model: StateSpaceModel, keep_history: bool,

@@ -41,6 +41,7 @@ import numpy as np
 from pfmocap.body.retarget import JointPositionFit
 from pfmocap.tracking.collisions import segment_distance
 from pfmocap.tracking.search import LocalSearch
+from pfmocap.vision.hull import hull_consistent
 from pfmocap.vision.keypoints import JOINT_LANDMARKS, triangulate_landmarks
 
 #: the limbs redrawn (clavicle, wrist, ankle and toe stay), with the joints of their chain
@@ -59,23 +60,6 @@ RECOVERY_SCORED = 40  # of those inside the hull and off the body, at most this 
 OFF_BODY = 0.25  # m from the spine: a wrist this far sticks out of the body
 KEYPOINT_AGREEMENT = 0.05  # m at their depth: keypoints of an arm's joints that agree
 KEYPOINT_LOST = 0.10  # m: an elbow or wrist this far from where they agree is lost
-
-
-def hull_consistent(points: np.ndarray, cameras, masks) -> np.ndarray:
-    """(N,) whether each world point (N, 3) falls on the mask of every camera whose
-    picture it projects into (cameras without a mask, or not seeing it, do not object)."""
-    ok = np.ones(len(points), dtype=bool)
-    for camera, mask in zip(cameras, masks, strict=True):
-        if mask is None:
-            continue
-        pixels = camera.project(points)
-        height, width = mask.shape
-        with np.errstate(invalid="ignore"):
-            x, y = np.floor(pixels[:, 0] + 0.5), np.floor(pixels[:, 1] + 0.5)
-            seen = np.isfinite(x) & np.isfinite(y) & (x >= 0) & (x < width) & (y >= 0) \
-                & (y < height)
-        ok[seen] &= mask[y[seen].astype(int), x[seen].astype(int)].astype(bool)
-    return ok
 
 
 def _on_sphere(rng: np.random.Generator, n: int) -> np.ndarray:

@@ -50,6 +50,7 @@ from pfmocap.tracking.heading import facing_alike, heading_dof, turned_round
 from pfmocap.tracking.polish import polish_subject
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.tracking.tracker import tracking_likelihood
+from pfmocap.vision.hull import hull_top
 from pfmocap.vision.observation import observe
 
 TORSO = ("pelvis", "spine", "thorax", "neck", "head")
@@ -78,7 +79,6 @@ POLISH = 1200
 EXACT_SHAPE_PARTICLES, EXACT_SHAPE_LAYERS = 20, 5
 EXACT_SHAPE_SPREAD, EXACT_SHAPE_NOISE = 0.3, 0.15
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
-HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
 #: pyramid levels here are at the reference scale: each camera adds its own extra levels
 #: (likelihood.silhouette_edge.extra_levels; 0 on the benchmark's rigs)
 SEARCH_LEVEL = 3  # pyramid level of the heading and coarse limb searches
@@ -175,35 +175,6 @@ def posed_silhouette_height(session, model, beta: np.ndarray, state: np.ndarray,
         top = np.nanmin(pixels[:, 1])
         tops[c] = np.array([pixels[pixels[:, 1] < top + 1.0, 0].mean(), top])
     return _heights_through(session.cameras, tops, centre)
-
-
-def hull_top(cameras, masks, centre: np.ndarray, radius: float = HULL_RADIUS,
-             step: float = 0.02, dz: float = 0.005, z_max: float = 2.6) -> float | None:
-    """The top (m) of the masks' visual hull over the body: the highest point, on the
-    verticals within ``radius`` of ``centre``, whose projection falls inside every mask
-    (cameras without a mask left out); None when no point is. From cameras looking down
-    no mask shows the top of the head, but their hull still closes over it."""
-    offsets = np.arange(-radius, radius + step / 2, step)
-    x, y, z = np.meshgrid(centre[0] + offsets, centre[1] + offsets,
-                          np.arange(0.0, z_max, dz), indexing="ij")
-    points = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
-    inside = np.ones(len(points), dtype=bool)
-    seen = False
-    for camera, mask in zip(cameras, masks, strict=True):
-        if mask is None:
-            continue
-        seen = True
-        pixels = camera.project(points)
-        finite = np.isfinite(pixels).all(axis=1)
-        u = np.where(finite, np.floor(pixels[:, 0] + 0.5), -1).astype(np.int64)
-        v = np.where(finite, np.floor(pixels[:, 1] + 0.5), -1).astype(np.int64)
-        within = (u >= 0) & (u < mask.shape[1]) & (v >= 0) & (v < mask.shape[0])
-        hit = np.zeros(len(points), dtype=bool)
-        hit[within] = mask[v[within], u[within]] > 0
-        inside &= hit
-    if not seen or not inside.any():
-        return None
-    return float(points[inside, 2].max())
 
 
 def posed_hull_top(session, model, beta: np.ndarray, state: np.ndarray,

@@ -7,6 +7,10 @@ a voxel is occupied when it falls inside the masks of every camera that sees it 
 most ``misses`` of them. Projected back, the hull tells, in each camera, which parts of a
 mask the other cameras agree with — the subject — and which they do not: a bystander
 seen by two cameras, a moving object, a ghost.
+
+Points tested against the hull at full resolution (:func:`in_every_mask`) serve the
+tracker's exploration (:func:`hull_consistent`: is a limb's guess inside every mask?) and
+the initialiser (:func:`hull_top`: how tall is the person, from cameras looking down?).
 """
 
 from __future__ import annotations
@@ -112,3 +116,48 @@ def hull_silhouettes(grid: VoxelGrid, voxels: np.ndarray, dilate: int = 1
         picture = picture.reshape(shape)
         out.append(cv2.dilate(picture, kernel) > 0 if dilate else picture > 0)
     return out
+
+
+def in_every_mask(points: np.ndarray, cameras, masks, unseen_inside: bool) -> np.ndarray:
+    """(N,) whether each world point (N, 3) projects inside the mask of every camera that
+    has one (pixels rounded to the nearest); a point a camera does not see (outside its
+    picture, or behind it) passes that camera with ``unseen_inside``, else fails it."""
+    inside = np.ones(len(points), dtype=bool)
+    for camera, mask in zip(cameras, masks, strict=True):
+        if mask is None:
+            continue
+        pixels = camera.project(points)
+        height, width = mask.shape
+        with np.errstate(invalid="ignore"):
+            x, y = np.floor(pixels[:, 0] + 0.5), np.floor(pixels[:, 1] + 0.5)
+            seen = np.isfinite(x) & np.isfinite(y) & (x >= 0) & (x < width) & (y >= 0) \
+                & (y < height)
+        hit = np.full(len(points), unseen_inside)
+        hit[seen] = mask[y[seen].astype(int), x[seen].astype(int)].astype(bool)
+        inside &= hit
+    return inside
+
+
+def hull_consistent(points: np.ndarray, cameras, masks) -> np.ndarray:
+    """(N,) whether each world point (N, 3) falls on the mask of every camera whose
+    picture it projects into (cameras without a mask, or not seeing it, do not object)."""
+    return in_every_mask(points, cameras, masks, unseen_inside=True)
+
+
+HULL_RADIUS = 0.3  # m: round the body's centre, where the hull's top is looked for
+
+
+def hull_top(cameras, masks, centre: np.ndarray, radius: float = HULL_RADIUS,
+             step: float = 0.02, dz: float = 0.005, z_max: float = 2.6) -> float | None:
+    """The top (m) of the masks' visual hull over the body: the highest point, on the
+    verticals within ``radius`` of ``centre``, whose projection falls inside every mask
+    (cameras without a mask left out); None when no point is. From cameras looking down
+    no mask shows the top of the head, but their hull still closes over it."""
+    if all(mask is None for mask in masks):
+        return None
+    offsets = np.arange(-radius, radius + step / 2, step)
+    x, y, z = np.meshgrid(centre[0] + offsets, centre[1] + offsets,
+                          np.arange(0.0, z_max, dz), indexing="ij")
+    points = np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
+    inside = in_every_mask(points, cameras, masks, unseen_inside=False)
+    return float(points[inside, 2].max()) if inside.any() else None
