@@ -129,3 +129,35 @@ def test_detections_that_disagree_with_the_other_cameras_are_unseen():
     shifted[0, :, :2] += 180.0
     np.testing.assert_array_equal(agreeing_keypoints(shifted, two), shifted)
     assert agreeing_keypoints(None, cameras) is None
+
+
+def test_a_lone_confident_detection_is_judged_by_the_other_cameras_guesses():
+    """A wrist seen (visibility ≥ 0.5) by one camera only: where the other three cameras'
+    low-visibility guesses agree on a point, a detection 0.25 m or more from it is unseen;
+    one near it is kept, and guesses that disagree judge nothing."""
+    from pfmocap.geometry.rigs import ring_rig
+    from pfmocap.vision.keypoints import LONE_DISAGREEMENT, agreeing_keypoints
+
+    cameras = ring_rig(4)
+    wrist = JOINT_LANDMARKS["l_wrist"]
+    lone = _standing_keypoints(cameras)
+    lone[[1, 2, 3], wrist, 2] = 0.1  # guessed there, not seen
+    np.testing.assert_array_equal(agreeing_keypoints(lone, cameras), lone)
+    # 60 px at ~3.8 m with this rig (~17 px a decimetre) is ~0.35 m
+    astray = lone.copy()
+    astray[0, wrist, 1] -= 60.0
+    judged = agreeing_keypoints(astray, cameras)
+    assert judged[0, wrist, 2] == 0.0
+    judged[0, wrist, 2] = astray[0, wrist, 2]
+    np.testing.assert_array_equal(judged, astray)  # nothing else changed
+    assert LONE_DISAGREEMENT > 0.1
+    near = lone.copy()
+    near[0, wrist, 1] -= 25.0  # ~0.15 m: within LONE_DISAGREEMENT
+    np.testing.assert_array_equal(agreeing_keypoints(near, cameras), near)
+    scattered = astray.copy()  # the guesses disagree among themselves: nothing to judge by
+    scattered[1, wrist, :2] += 90.0
+    scattered[2, wrist, :2] -= 90.0
+    np.testing.assert_array_equal(agreeing_keypoints(scattered, cameras), scattered)
+    missing = astray.copy()  # guesses in only two other cameras (the third found nobody)
+    missing[3, wrist, :2] = np.nan
+    np.testing.assert_array_equal(agreeing_keypoints(missing, cameras), missing)

@@ -165,6 +165,9 @@ def triangulate_landmarks(seen: np.ndarray | None, cameras, min_views: int = 3,
 #: a joint's detection more than this far (m, at its depth) from where the other cameras'
 #: detections put it disagrees with them (:func:`agreeing_keypoints`)
 DISAGREEMENT = 0.10
+#: a joint's confident detection that no other camera backs up, this far (m, at its depth)
+#: from where the other cameras' guesses (of any visibility) agree it is, is unseen
+LONE_DISAGREEMENT = 0.25
 
 
 def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISAGREEMENT,
@@ -174,8 +177,15 @@ def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISA
     of ``min_views`` or more agreeing views leaves out (more than ``max_error`` metres off
     at its depth), and every landmark of a camera whose detection disagrees for more than
     half of the joints it could be judged on — the detector found something else there
-    (on the demo footage, cam02 in 25 of 100 frames). Fewer than ``min_views`` cameras
-    seeing a joint judge nothing."""
+    (on the demo footage, cam02 in 25 of 100 frames). A joint seen by fewer than
+    ``min_views`` cameras is judged by the detector's guesses in the others, whatever their
+    visibility: where ``min_views`` of those agree (within ``max_error``), a confident
+    detection LONE_DISAGREEMENT or more from their point is unseen. (On a synthetic session
+    of CMU 131_01 the detector put a left wrist, with visibility 0.9, 50 px up the forearm
+    in one camera for 45 frames, seen by no other; the tracker followed it. The guesses
+    of the other three, at visibility 0.02–0.3, agreed where the wrist was; on the
+    benchmark's sessions the rule unseeed 43 such detections of 433, all more than 25 px
+    from the true joint, and 2 of 196 within it.)"""
     if seen is None or len(cameras) < min_views:
         return seen
     from pfmocap.geometry.triangulation import triangulate_many
@@ -187,13 +197,37 @@ def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISA
     _, kept = triangulate_many(cameras, pixels, min_views=min_views, max_error=max_error)
     judged = kept.sum(axis=1) >= min_views  # (K,)
     dropped = visible & ~kept & judged[:, None]  # (K, C)
-    if not dropped.any():
+    lone = _lone_disagreeing(joints, visible & ~judged[:, None], cameras, max_error,
+                             min_views)
+    if not dropped.any() and not lone.any():
         return seen
     out = seen.copy()
     for c in range(len(cameras)):
-        out[c, np.array(landmarks)[dropped[:, c]], 2] = 0.0
+        out[c, np.array(landmarks)[dropped[:, c] | lone[:, c]], 2] = 0.0
         if dropped[:, c].sum() > 0.5 * (visible[:, c] & judged).sum():
             out[c, :, 2] = 0.0
+    return out
+
+
+def _lone_disagreeing(joints: np.ndarray, lone: np.ndarray, cameras, max_error: float,
+                      min_views: int) -> np.ndarray:
+    """(K, C): which of the ``lone`` confident detections (K, C) of ``joints`` (K, C, 3)
+    lie LONE_DISAGREEMENT or more from where ``min_views`` or more of the other cameras'
+    detections, of any visibility, agree the joint is."""
+    from pfmocap.geometry.triangulation import triangulate, view_errors
+
+    out = np.zeros_like(lone)
+    for k, c in zip(*np.nonzero(lone), strict=True):
+        others = [i for i in range(len(cameras))
+                  if i != c and np.isfinite(joints[k, i, :2]).all()]
+        if len(others) < min_views:
+            continue
+        point, agree = triangulate([cameras[i] for i in others],
+                                   joints[k, others, :2].astype(float), min_views=min_views,
+                                   max_error=max_error)
+        if agree.sum() >= min_views:
+            error = view_errors([cameras[c]], point, joints[k, c:c + 1, :2].astype(float))[0]
+            out[k, c] = error >= LONE_DISAGREEMENT
     return out
 
 
