@@ -114,17 +114,9 @@ def track(session: PathLike, out: PathLike, subject=None,
     subject initialised on other frames has its pose found at the first tracked frame.
     Run again with the same inputs, an interrupted track carries on from its last
     checkpoint, its subject kept."""
-    from pfmocap.body import load_body_model
     from pfmocap.io.results import write_result
     from pfmocap.io.session import load_session
     from pfmocap.tracking import Tracker, tracking_likelihood
-    from pfmocap.tracking.init import (
-        InitialisationResult,
-        find_pose,
-        read_subject,
-        write_subject,
-    )
-    from pfmocap.tracking.tracker import TrackState
 
     settings = TrackerSettings() if settings is None else settings
     check_track_settings(settings, level)
@@ -137,54 +129,22 @@ def track(session: PathLike, out: PathLike, subject=None,
     out = Path(out)
     if out.exists() and not overwrite:
         raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
-    # the work in progress beside the result: the subject and its start, and checkpoints,
-    # so that an interrupted run carries on when run again, initialisation included
-    partial = out.with_name(out.name + ".partial")
-    checkpoint, inputs_file = partial / "checkpoint.npz", partial / "run.json"
-    kept_subject = partial / "subject.json"
-    inputs = json.dumps({"session": str(Path(session).resolve()),
-                         "frames": [frames.start, frames.stop], "settings": asdict(settings),
-                         "level": level, "subject": _subject_source(subject),
-                         "leave_out": leave_out}, sort_keys=True)
-    carried_on = (inputs_file.is_file() and inputs_file.read_text() == inputs
-                  and kept_subject.is_file())
-    if carried_on:
-        subject = read_subject(kept_subject)
-        model = load_body_model(subject.model)
-        start = subject.frame_states[frames[0]]
-    else:
-        if subject is None:
-            model = load_body_model("pca")
-            subject = initialise(loaded, model, range(frames[0], frames[0] + 1),
-                                 InitOptions(settings.n_particles, settings.n_layers,
-                                             settings.seed, keypoints=settings.keypoints))
-        else:
-            if not isinstance(subject, InitialisationResult):
-                subject = read_subject(subject)
-            model = load_body_model(subject.model)
-        start = subject.frame_states.get(frames[0])
-        if start is None:
-            known = ", ".join(str(t) for t in sorted(subject.frame_states)) or "unknown"
-            print(f"the subject was initialised on frame {known}, not {frames[0]}: finding "
-                  f"its pose at frame {frames[0]} (shape kept)", flush=True)
-            start = find_pose(loaded, model, subject.shape, frames[0], seed=settings.seed,
-                              keypoints=settings.keypoints)
-            subject.frame_states[frames[0]] = start
-        if partial.exists():
-            shutil.rmtree(partial)
-        partial.mkdir(parents=True)
-        write_subject(subject, kept_subject)
-        inputs_file.write_text(inputs)
+    work = _WorkInProgress(out, {"session": str(Path(session).resolve()),
+                                 "frames": [frames.start, frames.stop],
+                                 "settings": asdict(settings), "level": level,
+                                 "subject": _subject_source(subject),
+                                 "leave_out": leave_out})
+    subject, model, start = work.subject() or work.keep(
+        *_subject_and_start(subject, loaded, frames[0], settings))
     likelihood = tracking_likelihood(model, subject.shape, loaded.cameras, level)
     tracker = Tracker(model, subject.shape, likelihood, settings)
-    resume = None
-    if carried_on and checkpoint.is_file():
-        resume = TrackState.load(checkpoint)
-        print(f"resuming after frame {resume.done} of {len(frames)} ({checkpoint})")
+    resume = work.checkpoint()
+    if resume is not None:
+        print(f"resuming after frame {resume.done} of {len(frames)} ({work.checkpoint_file})")
 
     def save(state):
         if state.done % CHECKPOINT_EVERY == 0 and state.done < len(frames):
-            state.save(checkpoint)
+            state.save(work.checkpoint_file)
 
     started = time.perf_counter()
     result = tracker.track(loaded, start, frames, progress=progress, resume=resume,
@@ -206,6 +166,77 @@ def track(session: PathLike, out: PathLike, subject=None,
                         overwrite=overwrite)
     return TrackRun(path, len(frames), seconds, list(result.recoveries),
                     None if resume is None else resume.done)
+
+
+class _WorkInProgress:
+    """A track's work in progress beside its result (RESULT.partial/): the inputs it was
+    started with, the subject and its start, and checkpoints, so that a run interrupted
+    carries on when run again with the same inputs, initialisation included."""
+
+    def __init__(self, out: Path, inputs: dict) -> None:
+        self.folder = out.with_name(out.name + ".partial")
+        self.checkpoint_file = self.folder / "checkpoint.npz"
+        self.inputs_file, self.subject_file = self.folder / "run.json", self.folder / "subject.json"
+        self.inputs = json.dumps(inputs, sort_keys=True)
+        self.carried_on = (self.inputs_file.is_file() and self.subject_file.is_file()
+                           and self.inputs_file.read_text() == self.inputs)
+
+    def subject(self):
+        """(subject, model, start) kept by an interrupted run of the same inputs, or None."""
+        if not self.carried_on:
+            return None
+        from pfmocap.body import load_body_model
+        from pfmocap.tracking.init import read_subject
+
+        subject = read_subject(self.subject_file)
+        start = subject.frame_states[json.loads(self.inputs)["frames"][0]]
+        return subject, load_body_model(subject.model), start
+
+    def keep(self, subject, model, start):
+        """A fresh start: earlier work removed, the subject and the inputs kept."""
+        from pfmocap.tracking.init import write_subject
+
+        if self.folder.exists():
+            shutil.rmtree(self.folder)
+        self.folder.mkdir(parents=True)
+        write_subject(subject, self.subject_file)
+        self.inputs_file.write_text(self.inputs)
+        return subject, model, start
+
+    def checkpoint(self):
+        """The tracker's state at the last checkpoint of an interrupted run, or None."""
+        if not (self.carried_on and self.checkpoint_file.is_file()):
+            return None
+        from pfmocap.tracking.tracker import TrackState
+
+        return TrackState.load(self.checkpoint_file)
+
+
+def _subject_and_start(subject, session, first: int, settings: TrackerSettings):
+    """(subject, body model, state at frame ``first``) of a subject given (or None:
+    initialised there with the tracker's particles, layers and seed); a subject known at
+    other frames has its pose found at ``first``, its shape kept."""
+    from pfmocap.body import load_body_model
+    from pfmocap.tracking.init import InitialisationResult, find_pose, read_subject
+
+    if subject is None:
+        model = load_body_model("pca")
+        subject = initialise(session, model, range(first, first + 1),
+                             InitOptions(settings.n_particles, settings.n_layers,
+                                         settings.seed, keypoints=settings.keypoints))
+    else:
+        if not isinstance(subject, InitialisationResult):
+            subject = read_subject(subject)
+        model = load_body_model(subject.model)
+    start = subject.frame_states.get(first)
+    if start is None:
+        known = ", ".join(str(t) for t in sorted(subject.frame_states)) or "unknown"
+        print(f"the subject was initialised on frame {known}, not {first}: finding its pose "
+              f"at frame {first} (shape kept)", flush=True)
+        start = find_pose(session, model, subject.shape, first, seed=settings.seed,
+                          keypoints=settings.keypoints)
+        subject.frame_states[first] = start
+    return subject, model, start
 
 
 def check_track_settings(settings: TrackerSettings, level: int) -> None:

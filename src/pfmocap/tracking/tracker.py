@@ -401,6 +401,108 @@ class Tracker:
         return TrackState(done=0, particles=particles, previous_best=particles[0].copy(),
                           last_good=initial_state.copy(), rng=rng)
 
+    def _track_frame(self, session, t: int, motion, state: TrackState, rng) -> None:
+        """One frame, in named steps: predict, search, recover (a lost frame, an arm, the
+        heading), summarise."""
+        observation = observe(session, t, keypoints=self.settings.keypoints)
+        mask_centre = self._centre(session, observation)
+        shift = None if mask_centre is None or state.centre is None \
+            else mask_centre - state.centre
+        moved, move = self._predict(state, motion, shift, rng)
+        particles, weights, best = self._search(moved, motion, observation, rng, move=move)
+        best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
+                                                       observation)[0])
+        if self._frame_lost(state, best_ll):
+            particles, weights, best, best_ll = self._search_again(moved, motion, observation,
+                                                                   shift, rng, state)
+        particles, weights, best, best_ll = self._recover(particles, weights, best, best_ll,
+                                                          motion, observation, rng, state)
+        self._summarise(state, particles, weights, best, best_ll, motion, observation,
+                        mask_centre, rng)
+
+    def _predict(self, state: TrackState, motion, shift, rng):
+        """The particles moved by the motion model — for the hierarchical strategy, a
+        ``move`` applied group by group in the search instead — the last best kept as a
+        candidate, and all shifted where the masks say the body went. (particles, move)."""
+        particles, move = state.particles, None
+        if state.done == 0:
+            return particles, move
+        if self.settings.strategy == "hierarchical":
+            def move(x):
+                return motion.step(rng, x)
+        else:
+            particles = motion.step(rng, particles)
+        particles[0] = state.previous_best
+        if shift is not None:
+            particles = particles.copy()
+            particles[:, self._translation] += shift
+        return particles, move
+
+    def _frame_lost(self, state: TrackState, best_ll: float) -> bool:
+        """Whether the best log-likelihood fell RECOVERY_DROP below its running median."""
+        history = state.history
+        return len(history) >= 5 and best_ll < np.median(history[-20:]) - RECOVERY_DROP
+
+    def _search_again(self, moved, motion, observation, shift, rng, state: TrackState):
+        """The frame searched again from the last good estimate (moved by ``shift``) with
+        three times the motion noise and twice the layers; a recovery.
+        (particles, weights, best, best log-likelihood)."""
+        last_good = state.last_good.copy()
+        if shift is not None:
+            last_good[self._translation] += shift
+        start = motion.start(last_good, self.settings.n_particles, rng, spread=3.0)
+        if motion.state_size > len(last_good):  # keep the velocities
+            start[:, len(last_good):] = moved[:, len(last_good):]
+        particles, weights, best = self._search(start, motion, observation, rng,
+                                                noise_scale=3.0, layer_scale=2)
+        best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
+                                                       observation)[0])
+        state.recoveries.append(int(observation.t))
+        return particles, weights, best, best_ll
+
+    def _recover(self, particles, weights, best, best_ll, motion, observation, rng,
+                 state: TrackState):
+        """An arm searched afresh (the hierarchical strategy's default), and every
+        ``heading_check`` frames the heading revisited. (particles, weights, best, best
+        log-likelihood)."""
+        s = self.settings
+        recover = s.recover_arms if s.recover_arms is not None else s.strategy == "hierarchical"
+        if recover:
+            particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
+                                                         observation, rng, state)
+        if s.heading_check and self._heading is not None \
+                and state.done % s.heading_check == 0:
+            particles, turned = self._check_heading(particles, best, motion, observation, rng,
+                                                    state)
+            if turned is not best:
+                best = turned
+                weights = np.full(len(particles), 1.0 / len(particles))
+                best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
+                                                               observation)[0])
+        return particles, weights, best, best_ll
+
+    def _summarise(self, state: TrackState, particles, weights, best, best_ll: float, motion,
+                   observation, mask_centre, rng) -> None:
+        """The frame's outputs (weighted mean, best, log-likelihood of the mean, ESS, each
+        joint's spread in mm), and the state carried to the next frame, resampled."""
+        state.history.append(best_ll)
+        poses = motion.pose(particles)
+        mean = weights @ poses
+        joints = self.skeleton.joint_positions(poses)
+        centre = np.einsum("n,njc->jc", weights, joints)
+        spread = np.sqrt(np.einsum("n,nj->j", weights,
+                                   np.sum((joints - centre) ** 2, axis=-1))) * 1000.0
+        out = state.outputs
+        out["states"].append(mean)
+        out["best"].append(motion.pose(best[None])[0])
+        out["log_likelihood"].append(
+            float(self.likelihood.log_likelihood(mean[None], observation)[0]))
+        out["ess"].append(float(1.0 / (weights @ weights)))
+        out["spread"].append(spread)
+        state.last_good, state.previous_best, state.centre = mean, best, mask_centre
+        state.particles = particles[resample(weights, "systematic", rng)]
+        state.done += 1
+
     def track(self, session, initial_state: np.ndarray | None = None,
               frames: range | None = None, progress: bool = True,
               resume: TrackState | None = None,
@@ -428,70 +530,7 @@ class Tracker:
             iterator = tqdm(iterator, desc=f"tracking ({s.strategy})", unit="frame",
                             initial=state.done, total=len(frames))
         for t in iterator:
-            observation = observe(session, t, keypoints=s.keypoints)
-            particles = state.particles
-            mask_centre = self._centre(session, observation)
-            shift = None if mask_centre is None or state.centre is None \
-                else mask_centre - state.centre
-            move = None
-            if state.done > 0:
-                if s.strategy == "hierarchical":
-                    def move(x):
-                        return motion.step(rng, x)
-                else:
-                    particles = motion.step(rng, particles)
-                particles[0] = state.previous_best  # last frame's best, kept as a candidate
-                if shift is not None:  # where the masks say the body went
-                    particles = particles.copy()
-                    particles[:, self._translation] += shift
-            moved = particles
-            particles, weights, best = self._search(moved, motion, observation, rng, move=move)
-            best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
-                                                           observation)[0])
-            history = state.history
-            if len(history) >= 5 and best_ll < np.median(history[-20:]) - RECOVERY_DROP:
-                last_good = state.last_good.copy()
-                if shift is not None:
-                    last_good[self._translation] += shift
-                start = motion.start(last_good, s.n_particles, rng, spread=3.0)
-                if motion.state_size > len(last_good):  # keep the velocities
-                    start[:, len(last_good):] = moved[:, len(last_good):]
-                particles, weights, best = self._search(start, motion, observation, rng,
-                                                        noise_scale=3.0, layer_scale=2)
-                best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
-                                                               observation)[0])
-                state.recoveries.append(int(t))
-            recover = s.recover_arms if s.recover_arms is not None \
-                else s.strategy == "hierarchical"
-            if recover:
-                particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
-                                                             observation, rng, state)
-            if s.heading_check and self._heading is not None \
-                    and state.done % s.heading_check == 0:
-                particles, turned = self._check_heading(particles, best, motion, observation,
-                                                        rng, state)
-                if turned is not best:
-                    best = turned
-                    weights = np.full(len(particles), 1.0 / len(particles))
-                    best_ll = float(self.likelihood.log_likelihood(
-                        motion.pose(best[None]), observation)[0])
-            history.append(best_ll)
-            poses = motion.pose(particles)
-            mean = weights @ poses
-            joints = self.skeleton.joint_positions(poses)
-            centre = np.einsum("n,njc->jc", weights, joints)
-            spread = np.sqrt(np.einsum("n,nj->j", weights,
-                                       np.sum((joints - centre) ** 2, axis=-1))) * 1000.0
-            out = state.outputs
-            out["states"].append(mean)
-            out["best"].append(motion.pose(best[None])[0])
-            out["log_likelihood"].append(
-                float(self.likelihood.log_likelihood(mean[None], observation)[0]))
-            out["ess"].append(float(1.0 / (weights @ weights)))
-            out["spread"].append(spread)
-            state.last_good, state.previous_best, state.centre = mean, best, mask_centre
-            state.particles = particles[resample(weights, "systematic", rng)]
-            state.done += 1
+            self._track_frame(session, int(t), motion, state, rng)
             if on_frame is not None:
                 on_frame(state)
         out = state.outputs
