@@ -293,9 +293,9 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         if starts > 1:
             report(f"start {start + 1} of {starts}")
         rng = np.random.default_rng(seed + START_SEED_STEP * start)
-        found.append(_initialise_once(session, model, frames, observations, rings, centre,
-                                      height, hull, beta, rng, report, n_particles, n_layers,
-                                      rounds, search_level, refine_level))
+        search = _StartSearch(session, model, frames, observations, rings, centre, hull, rng,
+                              report, n_particles, n_layers, search_level, refine_level)
+        found.append(search.run(beta, height, rounds))
     scores = [score for _, score in found]
     best = int(np.argmax(scores))
     if starts > 1:
@@ -318,94 +318,122 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     return result
 
 
-def _initialise_once(session, model, frames: list[int], observations: dict, rings,
-                     centre: np.ndarray, height: float | None, hull: float | None,
-                     beta: np.ndarray, rng, report, n_particles: int, n_layers: int,
-                     rounds: int, search_level: int,
-                     refine_level: int) -> tuple[InitialisationResult, float]:
-    """One search of :func:`initialise` from where the masks put the subject (``centre``),
-    how tall they show it (``height``, None if unknown; ``hull``: the same, read from the
-    masks' hull) and the shape ``beta`` of that height; and its score."""
-    estimate_shape = rings is not None
+class _StartSearch:
+    """One search of :func:`initialise`, stage by stage, from where the masks put the
+    subject (``centre``), how tall they show it (``height``, None if unknown; ``hull``: the
+    same, read from the masks' hull) and the shape ``beta`` of that height: the first
+    pose (:meth:`first_pose`), the height against the posed model's (:meth:`fit_height`),
+    the other frames' poses, the shape under its prior alternating with the poses
+    (:meth:`fit_shape`), and the subject's score."""
 
-    def likelihood_for(shape, level=search_level):
-        chain = rings.at(shape) if rings is not None else None
-        return tracking_likelihood(model, shape, session.cameras, level, chain=chain)
+    def __init__(self, session, model, frames: list[int], observations: dict, rings,
+                 centre: np.ndarray, hull: float | None, rng, report, n_particles: int,
+                 n_layers: int, search_level: int, refine_level: int) -> None:
+        self.session, self.model, self.frames = session, model, frames
+        self.observations, self.rings, self.centre, self.hull = observations, rings, centre, hull
+        self.rng, self.report = rng, report
+        self.n_particles, self.n_layers = n_particles, n_layers
+        self.search_level, self.refine_level = search_level, refine_level
+        self.first = frames[0]
 
-    first = frames[0]
-    likelihood = likelihood_for(beta)
-    state = standing_at(likelihood.skeleton, centre)
-    report("located the subject by its masks")
+    def run(self, beta: np.ndarray, height: float | None,
+            rounds: int) -> tuple[InitialisationResult, float]:
+        """The subject found, and its score."""
+        states = self.first_pose(beta)
+        if height is not None:
+            beta = self.fit_height(beta, states)
+        likelihood = self.likelihood_for(beta, self.refine_level)
+        for t in self.frames[1:]:
+            states[t] = self.fit_pose(likelihood, t, states[self.first])
+        if self.rings is not None:
+            for _ in range(rounds):
+                beta = self.fit_shape(beta, states)
+        total = subject_score(self.session, self.model, beta, states, self.observations,
+                              self.rings.n_components if self.rings is not None else 0)
+        return (InitialisationResult(self.model.name, beta, self.model.measurements(beta),
+                                     states[self.first], states), total)
 
-    def fit_pose(like, observation, state) -> np.ndarray:
-        return refine_pose(like, observation, state, rng, n_particles, n_layers)
+    def likelihood_for(self, shape: np.ndarray, level: int | None = None):
+        chain = self.rings.at(shape) if self.rings is not None else None
+        return tracking_likelihood(self.model, shape, self.session.cameras,
+                                   self.search_level if level is None else level, chain=chain)
 
-    fine = likelihood_for(beta, refine_level)
-    first_state, n_rivals = _first_pose(likelihood, fine, observations[first], state, rng,
-                                        n_particles, n_layers)
-    likelihood, states = fine, {first: first_state}
-    report(f"found the first pose ({n_rivals} facings compared)")
-    seen = mask_heights(session, observations[first], centre) \
-        if height is not None and hull is None else {}
+    def fit_pose(self, likelihood, t: int, state: np.ndarray) -> np.ndarray:
+        return refine_pose(likelihood, self.observations[t], state, self.rng,
+                           self.n_particles, self.n_layers)
 
-    def posed_excess(beta) -> tuple[float, float] | None:
+    def first_pose(self, beta: np.ndarray) -> dict:
+        """{first frame: the pose found there, standing where the masks put it}."""
+        likelihood = self.likelihood_for(beta)
+        state = standing_at(likelihood.skeleton, self.centre)
+        self.report("located the subject by its masks")
+        fine = self.likelihood_for(beta, self.refine_level)
+        first_state, n_rivals = _first_pose(likelihood, fine, self.observations[self.first],
+                                            state, self.rng, self.n_particles, self.n_layers)
+        self.report(f"found the first pose ({n_rivals} facings compared)")
+        return {self.first: first_state}
+
+    def fit_height(self, beta: np.ndarray, states: dict) -> np.ndarray:
+        """The shape whose posed silhouettes reach as high as the masks (HEIGHT_ROUNDS
+        rounds, the first pose fitted again each time)."""
+        first, observation = self.first, self.observations[self.first]
+        seen = mask_heights(self.session, observation, self.centre) if self.hull is None \
+            else {}
+        for _ in range(HEIGHT_ROUNDS):
+            compared = self._posed_excess(beta, states[first], seen)
+            if compared is None:
+                break
+            excess, posed_top = compared
+            stature = self.model.measurements(beta)["height"]
+            beta = shape_for_height(self.model, stature * (1.0 + excess / posed_top))
+            likelihood = self.likelihood_for(beta, self.refine_level)
+            states[first] = self.fit_pose(likelihood, first, states[first])
+            self.report(f"height {self.model.measurements(beta)['height']:.3f} m for the "
+                        f"posture found (the masks' tops were {1000 * excess:+.0f} mm from "
+                        f"the model's)")
+        return beta
+
+    def _posed_excess(self, beta, state, seen: dict) -> tuple[float, float] | None:
         """How much higher the masks reach than the posed model, seen alike (m), and the
         model's height so seen; None when nothing compares."""
-        if hull is not None:
-            top = posed_hull_top(session, model, beta, states[first], centre)
-            return None if top is None else (hull - top, top)
-        model_heights = posed_silhouette_height(session, model, beta, states[first], centre,
-                                                list(seen))
+        if self.hull is not None:
+            top = posed_hull_top(self.session, self.model, beta, state, self.centre)
+            return None if top is None else (self.hull - top, top)
+        model_heights = posed_silhouette_height(self.session, self.model, beta, state,
+                                                self.centre, list(seen))
         common = [c for c in model_heights if c in seen]
         if not common:
             return None
         return (float(np.median([seen[c] - model_heights[c] for c in common])),
                 float(np.median([model_heights[c] for c in common])))
 
-    if height is not None:  # the masks' height against the posed model's, seen alike
-        for _ in range(HEIGHT_ROUNDS):
-            compared = posed_excess(beta)
-            if compared is None:
-                break
-            excess, posed_top = compared
-            stature = model.measurements(beta)["height"]
-            beta = shape_for_height(model, stature * (1.0 + excess / posed_top))
-            likelihood = likelihood_for(beta, refine_level)
-            states[first] = fit_pose(likelihood, observations[first], states[first])
-            report(f"height {model.measurements(beta)['height']:.3f} m for the posture found "
-                   f"(the masks' tops were {1000 * excess:+.0f} mm from the model's)")
-    for t in frames[1:]:
-        states[t] = fit_pose(likelihood, observations[t], states[first])
+    def fit_shape(self, beta: np.ndarray, states: dict) -> np.ndarray:
+        """One round: the first shape components annealed on every frame's pose under
+        the shape prior, then every pose fitted again on the shape found."""
+        k = self.rings.n_components
+        base = beta.copy()
 
-    if estimate_shape:  # 4. shape under its prior, alternating with the poses
-        k = rings.n_components
-        for _ in range(rounds):
-            base = beta.copy()
+        def shape_score(candidates):
+            out = np.empty(len(candidates))
+            for i, c in enumerate(candidates):
+                shape = base.copy()
+                shape[:k] = c
+                like = self.likelihood_for(shape, self.refine_level)
+                out[i] = sum(standing_score(like, states[t][None], self.observations[t])[0]
+                             for t in self.frames) - 0.5 * float(c @ c)
+            return out
 
-            def shape_score(candidates, base=base):
-                out = np.empty(len(candidates))
-                for i, c in enumerate(candidates):
-                    shape = base.copy()
-                    shape[:k] = c
-                    like = likelihood_for(shape, refine_level)
-                    out[i] = sum(standing_score(like, states[t][None], observations[t])[0]
-                                 for t in frames) - 0.5 * float(c @ c)
-                return out
-
-            start = beta[:k] + rng.normal(0.0, SHAPE_SPREAD, (SHAPE_PARTICLES, k))
-            start[0] = beta[:k]
-            found = anneal(shape_score, start, SHAPE_NOISE, SHAPE_LAYERS, 0.5, rng=rng,
-                           variance_decay=0.6)
-            beta = beta.copy()
-            beta[:k] = found.best
-            likelihood = likelihood_for(beta, refine_level)
-            for t in frames:
-                states[t] = fit_pose(likelihood, observations[t], states[t])
-            report("refined the shape and the poses")
-    total = subject_score(session, model, beta, states, observations,
-                          rings.n_components if estimate_shape else 0)
-    return (InitialisationResult(model.name, beta, model.measurements(beta), states[first],
-                                 states), total)
+        start = beta[:k] + self.rng.normal(0.0, SHAPE_SPREAD, (SHAPE_PARTICLES, k))
+        start[0] = beta[:k]
+        found = anneal(shape_score, start, SHAPE_NOISE, SHAPE_LAYERS, 0.5, rng=self.rng,
+                       variance_decay=0.6)
+        beta = beta.copy()
+        beta[:k] = found.best
+        likelihood = self.likelihood_for(beta, self.refine_level)
+        for t in self.frames:
+            states[t] = self.fit_pose(likelihood, t, states[t])
+        self.report("refined the shape and the poses")
+        return beta
 
 
 def standing_at(skeleton, centre: np.ndarray) -> np.ndarray:
