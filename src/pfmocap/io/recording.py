@@ -322,9 +322,7 @@ def import_recording(recording: str | os.PathLike, out: str | os.PathLike,
                      overwrite: bool = False) -> Path:
     """Write the session folder ``out`` for a recording (see the module's docstring);
     returns its path."""
-    import tomli_w
-
-    from pfmocap.io.calibration import read_calibration, write_calibration_toml
+    from pfmocap.io.calibration import read_calibration
 
     found = find_recording(recording)
     out = Path(out)
@@ -340,32 +338,8 @@ def import_recording(recording: str | os.PathLike, out: str | os.PathLike,
                              "session files (letters, digits, '_', '-', '.' only)")
     pairs = match_cameras(found.sources, rig, str(calibration))
     infos = {s.name: probe_source(s) for s in found.sources}
-    counts = {name: info.n_frames for name, info in infos.items()}
-    start, stop = frames
-    if stop is None:
-        if len(set(counts.values())) > 1:
-            raise InputError(f"{found.root}: the cameras have different frame counts ("
-                             + ", ".join(f"{n} {c}" for n, c in counts.items())
-                             + "): are they synchronised? give --frames A:B within all")
-        stop = min(counts.values())
-    short = {n: c for n, c in counts.items() if c < stop}
-    if short:
-        raise InputError(f"{found.root}: --frames {start}:{stop} runs past the end of "
-                         + ", ".join(f"{n} ({c} frames)" for n, c in short.items()))
-    if start >= stop:
-        raise InputError(f"{found.root}: --frames {start}:{stop} is empty")
-    rates = {info.fps for info in infos.values() if info.fps}
-    if fps is None:
-        if not rates:
-            raise InputError(f"{found.root}: image folders carry no frame rate; give --fps")
-        if max(rates) - min(rates) > 0.01 * max(rates):
-            raise InputError(f"{found.root}: the videos' frame rates differ ("
-                             + ", ".join(f"{n} {i.fps:g}" for n, i in infos.items())
-                             + "); give --fps")
-        fps = float(np.median(sorted(rates)))
-    if not np.isfinite(fps) or fps <= 0:
-        raise InputError(f"--fps must be a positive number, got {fps}")
-
+    start, stop = _frame_range(found.root, infos, frames)
+    fps = _frame_rate(found.root, infos, fps)
     change = world_frame_change(CameraRig([camera for _, camera in pairs]))
     cameras, notes = [], list(change.notes)
     for source, camera in pairs:
@@ -375,42 +349,92 @@ def import_recording(recording: str | os.PathLike, out: str | os.PathLike,
         fitted = change_world(fitted, change)
         cameras.append(Camera(source.name, fitted.size, fitted.K, fitted.distortion, fitted.R,
                               fitted.t))
-    numbers_by_camera = {s.name: infos[s.name].numbers for s in found.sources}
-    if any(numbers[start:stop] != list(range(numbers[start], numbers[start] + stop - start))
-           for numbers in numbers_by_camera.values()):
-        raise InputError(f"{found.root}: the image numbers have gaps within --frames "
-                         f"{start}:{stop}")
-    first = {n: numbers[start] for n, numbers in numbers_by_camera.items()}
-    if len(set(first.values())) > 1:
-        raise InputError(f"{found.root}: the cameras' image numbers start differently ("
-                         + ", ".join(f"{n} {f}" for n, f in first.items()) + ")")
+    first = _first_image_number(found.root, infos, start, stop)
     if out.exists():
         if not overwrite:
             raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
         if not (out / "session.toml").is_file():
             raise InputError(f"{out} exists and is not a session: not overwritten")
+    imported = {"recording": str(found.root.resolve()), "layout": found.layout,
+                "calibration": str(Path(calibration).resolve()),
+                "sources": {s.name: str(s.path.resolve()) for s in found.sources},
+                "calibration_cameras": {s.name: c.name for s, c in pairs},
+                "world_rotation": change.rotation.tolist(), "world_scale": change.scale,
+                "notes": notes}
+    return _write_session(out, found.sources, CameraRig(cameras), fps, first, stop - start,
+                          imported)
+
+
+def _frame_range(root: Path, infos: dict, frames: tuple[int, int | None]) -> tuple[int, int]:
+    """The frames (start, stop) to import, within every camera's."""
+    counts = {name: info.n_frames for name, info in infos.items()}
+    start, stop = frames
+    if stop is None:
+        if len(set(counts.values())) > 1:
+            raise InputError(f"{root}: the cameras have different frame counts ("
+                             + ", ".join(f"{n} {c}" for n, c in counts.items())
+                             + "): are they synchronised? give --frames A:B within all")
+        stop = min(counts.values())
+    short = {n: c for n, c in counts.items() if c < stop}
+    if short:
+        raise InputError(f"{root}: --frames {start}:{stop} runs past the end of "
+                         + ", ".join(f"{n} ({c} frames)" for n, c in short.items()))
+    if start >= stop:
+        raise InputError(f"{root}: --frames {start}:{stop} is empty")
+    return start, stop
+
+
+def _frame_rate(root: Path, infos: dict, fps: float | None) -> float:
+    """``fps``, or the videos' common frame rate."""
+    rates = {info.fps for info in infos.values() if info.fps}
+    if fps is None:
+        if not rates:
+            raise InputError(f"{root}: image folders carry no frame rate; give --fps")
+        if max(rates) - min(rates) > 0.01 * max(rates):
+            raise InputError(f"{root}: the videos' frame rates differ ("
+                             + ", ".join(f"{n} {i.fps:g}" for n, i in infos.items())
+                             + "); give --fps")
+        fps = float(np.median(sorted(rates)))
+    if not np.isfinite(fps) or fps <= 0:
+        raise InputError(f"--fps must be a positive number, got {fps}")
+    return fps
+
+
+def _first_image_number(root: Path, infos: dict, start: int, stop: int) -> int:
+    """The number of the first imported image, the same in every camera, without gaps."""
+    numbers_by_camera = {name: info.numbers for name, info in infos.items()}
+    if any(numbers[start:stop] != list(range(numbers[start], numbers[start] + stop - start))
+           for numbers in numbers_by_camera.values()):
+        raise InputError(f"{root}: the image numbers have gaps within --frames "
+                         f"{start}:{stop}")
+    first = {n: numbers[start] for n, numbers in numbers_by_camera.items()}
+    if len(set(first.values())) > 1:
+        raise InputError(f"{root}: the cameras' image numbers start differently ("
+                         + ", ".join(f"{n} {f}" for n, f in first.items()) + ")")
+    return int(next(iter(first.values())))
+
+
+def _write_session(out: Path, sources, rig: CameraRig, fps: float, first_frame: int,
+                   n_frames: int, imported: dict) -> Path:
+    """The session folder, written as OUT.partial (the sources linked, the calibration,
+    session.toml) and renamed ``out`` when whole."""
+    import tomli_w
+
+    from pfmocap.io.calibration import write_calibration_toml
+
     partial = out.with_name(out.name + ".partial")
     if partial.exists():
         shutil.rmtree(partial)
     (partial / "frames").mkdir(parents=True)
     how = {}
-    for source in found.sources:
+    for source in sources:
         suffix = source.path.suffix.lower() if source.is_video else ""
         how[source.name] = _link(source.path, partial / "frames" / f"{source.name}{suffix}")
-    write_calibration_toml(CameraRig(cameras), partial / "calibration.toml",
-                           metadata={"source": str(Path(calibration).resolve())})
-    document = {
-        "fps": float(fps), "first_frame": int(next(iter(first.values()))),
-        "n_frames": int(stop - start), "cameras": [c.name for c in cameras], "subject": {},
-        "import": {
-            "recording": str(found.root.resolve()), "layout": found.layout,
-            "calibration": str(Path(calibration).resolve()),
-            "sources": {s.name: str(s.path.resolve()) for s in found.sources},
-            "calibration_cameras": {s.name: c.name for s, c in pairs},
-            "frames": how, "world_rotation": change.rotation.tolist(),
-            "world_scale": change.scale, "notes": notes,
-        },
-    }
+    write_calibration_toml(rig, partial / "calibration.toml",
+                           metadata={"source": imported["calibration"]})
+    document = {"fps": float(fps), "first_frame": first_frame, "n_frames": int(n_frames),
+                "cameras": [c.name for c in rig], "subject": {},
+                "import": {**imported, "frames": how}}
     with open(partial / "session.toml", "wb") as stream:
         tomli_w.dump(document, stream)
     if out.exists():
