@@ -206,60 +206,16 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
     report = MaskReport(method, len(frames), names)
     start = time.perf_counter()
     bar = tqdm(total=len(frames), desc=f"masks ({method})", unit="frame", disable=not progress)
-    segmenters = []
-    if method != "background":
-        from pfmocap.vision.segmenter import PersonSegmenter
-
-        segmenters = [PersonSegmenter() for _ in names]
-    plates = _plates(session, method, bar if progress else None)
-    grid = voxel_grid(session.cameras)
-    partial = folder.with_name("masks.partial")
-    if partial.exists():
-        shutil.rmtree(partial)
-    for name in names:
-        (partial / name).mkdir(parents=True)
+    maker = _MaskMaker(session, method, frames, folder.with_name("masks.partial"),
+                       bar if progress else None)
     totals = {n: 0.0 for n in names}
     for key in ("dropped_parts", "resegmented", "empty"):
         setattr(report, key, {n: 0 for n in names})
     threads = max(1, min(len(names), os.cpu_count() or 1))
-
-    keypoints = empty_points(len(frames), len(names)) if segmenters else None
-    row_of = {t: row for row, t in enumerate(frames)}
-
-    def first_look(c: int, t: int):
-        picture = session.frame(t, c)
-        mask, landmarks = _mask_of(method, picture, plates[c],
-                                   segmenters[c] if segmenters else None)
-        if keypoints is not None:
-            keypoints[row_of[t], c] = as_keypoints(landmarks)
-        return picture, mask, reduce_mask(mask, grid.shapes[c])
-
-    def agree(c: int, t: int, picture, mask, reduced, hull) -> tuple[np.ndarray, int, int]:
-        resegmented = 0
-        overlap = (reduced & hull).sum() / max(reduced.sum(), 1)
-        if segmenters and hull.any() and overlap < HULL_LOST:
-            # the segmenter follows someone else: look again inside the hull
-            segmenters[c].reset()
-            probability, landmarks = segmenters[c].segment(picture,
-                                                           roi=_box_of(hull, mask.shape))
-            mask = _fused(method, probability, picture, plates[c])
-            keypoints[row_of[t], c] = as_keypoints(landmarks)
-            resegmented = 1
-        dropped = 0
-        if hull.any():
-            mask, dropped = keep_agreed(mask, hull, reduced if not resegmented else None)
-        path = partial / names[c] / f"{session.first_frame + t:06d}.png"
-        if not cv2.imwrite(str(path), mask.astype(np.uint8) * 255):
-            raise InputError(f"{path.parent}: cannot write the mask of frame {t}")
-        return mask, dropped, resegmented
-
     with ThreadPoolExecutor(threads) as pool:  # cameras side by side: OpenCV and LiteRT
         for t in frames:                       # let go of the GIL
-            cameras, times = range(len(names)), [t] * len(names)
-            pictures, masks, reduced = zip(*pool.map(first_look, cameras, times), strict=True)
-            hulls = hull_silhouettes(grid, occupied(grid, list(reduced)))
-            agreed = list(pool.map(agree, cameras, times, pictures, masks, reduced, hulls))
-            for name, (mask, dropped, resegmented) in zip(names, agreed, strict=True):
+            for name, (mask, dropped, resegmented) in zip(names, maker.frame(pool, t),
+                                                          strict=True):
                 report.dropped_parts[name] += dropped
                 report.resegmented[name] += resegmented
                 report.empty[name] += int(not mask.any())
@@ -268,23 +224,83 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
     bar.close()
     hopeless = [n for n in names if report.empty[n] == len(frames)]
     if hopeless:
-        shutil.rmtree(partial)
+        shutil.rmtree(maker.partial)
         raise InputError(f"{session.path}: no person found in any of the {len(frames)} frames "
                          f"of camera{'s' if len(hopeless) > 1 else ''} {', '.join(hopeless)} "
                          f"by the {method} method; nothing written (is the subject in view? "
                          "try another --method)")
     if folder.exists():
         shutil.rmtree(folder)
-    partial.rename(folder)
-    if keypoints is not None:  # the segmenter's landmarks, free with its masks
-        SessionKeypoints(keypoints, np.array(list(frames)), names).write(
+    maker.partial.rename(folder)
+    if maker.keypoints is not None:  # the segmenter's landmarks, free with its masks
+        SessionKeypoints(maker.keypoints, np.array(list(frames)), names).write(
             Path(session.path) / KEYPOINTS_FILE)
         session.forget_keypoints()
     report.seconds = time.perf_counter() - start
     report.area = {n: totals[n] / max(len(frames), 1) for n in names}
-    report.plate_known = {n: p[2] for n, p in zip(names, plates, strict=True)
+    report.plate_known = {n: p[2] for n, p in zip(names, maker.plates, strict=True)
                           if p[2] is not None}
     return report
+
+
+class _MaskMaker:
+    """A session's masks frame by frame, into ``partial``: each camera's first look (its
+    mask, and the segmenter's landmarks), the coarse visual hull of them all, then each
+    mask kept to what the hull agrees with (a camera whose segmenter follows someone else
+    looks again inside the hull)."""
+
+    def __init__(self, session, method: str, frames: range, partial: Path, bar) -> None:
+        self.session, self.method, self.partial = session, method, partial
+        self.names = session.cameras.names
+        self.segmenters = []
+        if method != "background":
+            from pfmocap.vision.segmenter import PersonSegmenter
+
+            self.segmenters = [PersonSegmenter() for _ in self.names]
+        self.plates = _plates(session, method, bar)
+        self.grid = voxel_grid(session.cameras)
+        if partial.exists():
+            shutil.rmtree(partial)
+        for name in self.names:
+            (partial / name).mkdir(parents=True)
+        self.keypoints = empty_points(len(frames), len(self.names)) if self.segmenters \
+            else None
+        self.row_of = {t: row for row, t in enumerate(frames)}
+
+    def frame(self, pool, t: int) -> list[tuple[np.ndarray, int, int]]:
+        """Frame ``t``'s masks written, cameras side by side in ``pool``: per camera
+        (mask, parts dropped, whether segmented again)."""
+        cameras, times = range(len(self.names)), [t] * len(self.names)
+        pictures, masks, reduced = zip(*pool.map(self.first_look, cameras, times), strict=True)
+        hulls = hull_silhouettes(self.grid, occupied(self.grid, list(reduced)))
+        return list(pool.map(self.agree, cameras, times, pictures, masks, reduced, hulls))
+
+    def first_look(self, c: int, t: int):
+        picture = self.session.frame(t, c)
+        mask, landmarks = _mask_of(self.method, picture, self.plates[c],
+                                   self.segmenters[c] if self.segmenters else None)
+        if self.keypoints is not None:
+            self.keypoints[self.row_of[t], c] = as_keypoints(landmarks)
+        return picture, mask, reduce_mask(mask, self.grid.shapes[c])
+
+    def agree(self, c: int, t: int, picture, mask, reduced, hull) -> tuple[np.ndarray, int, int]:
+        resegmented = 0
+        overlap = (reduced & hull).sum() / max(reduced.sum(), 1)
+        if self.segmenters and hull.any() and overlap < HULL_LOST:
+            # the segmenter follows someone else: look again inside the hull
+            self.segmenters[c].reset()
+            probability, landmarks = self.segmenters[c].segment(picture,
+                                                                roi=_box_of(hull, mask.shape))
+            mask = _fused(self.method, probability, picture, self.plates[c])
+            self.keypoints[self.row_of[t], c] = as_keypoints(landmarks)
+            resegmented = 1
+        dropped = 0
+        if hull.any():
+            mask, dropped = keep_agreed(mask, hull, reduced if not resegmented else None)
+        path = self.partial / self.names[c] / f"{self.session.first_frame + t:06d}.png"
+        if not cv2.imwrite(str(path), mask.astype(np.uint8) * 255):
+            raise InputError(f"{path.parent}: cannot write the mask of frame {t}")
+        return mask, dropped, resegmented
 
 
 def _fused(method: str, probability: np.ndarray, picture: np.ndarray, plate) -> np.ndarray:
