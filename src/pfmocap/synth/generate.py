@@ -46,7 +46,7 @@ from pfmocap.io.bvh import read_bvh
 from pfmocap.io.calibration import write_calibration_toml
 from pfmocap.io.files import write_npz
 from pfmocap.io.session import write_session_toml
-from pfmocap.synth.noise import noisy_image, noisy_mask, perturbed_camera, preset
+from pfmocap.synth.noise import NoisePreset, noisy_image, noisy_mask, perturbed_camera, preset
 from pfmocap.synth.render import (
     JOINT_CLOTHES,
     PART_COLOURS,
@@ -277,17 +277,7 @@ def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = 
             if folder != "background":
                 (partial / folder / camera.name).mkdir(parents=True, exist_ok=True)
     (partial / "background").mkdir(exist_ok=True)
-    plates = []
-    camera_xy = np.array([c.centre[:2] for c in cameras])
-    room_centre = camera_xy.mean(axis=0)
-    half_size = max(6.0, float(np.abs(camera_xy - room_centre).max()) + 1.5)  # cameras inside
-    for c, camera in enumerate(cameras):
-        plate = room_background(camera, np.random.default_rng([seed, 101, c]), room_centre,
-                                half_size)
-        plates.append(plate)
-        picture = np.clip(plate * 255 + 0.5, 0, 255).astype(np.uint8)
-        cv2.imwrite(str(partial / "background" / f"{camera.name}.png"),
-                    noisy_image(picture, noise_preset, np.random.default_rng([seed, 102, c])))
+    plates = _write_plates(partial / "background", cameras, noise_preset, seed)
     dropping = int(np.random.default_rng([seed, 103]).integers(len(cameras))) \
         if noise_preset.drop_rate > 0 else -1
     previous: dict[int, np.ndarray] = {}
@@ -327,7 +317,35 @@ def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = 
                            "retarget_residual_mm": round(float(residual_mm), 2),
                            "notes": "data-driven body, all shape components, loose clothing "
                                     "(-1…+2 cm); truth.npz has its joints"})
-    write_npz(partial / "truth.npz", joint_names=np.array(model.skeleton.joint_names),
+    _write_truth(partial / "truth.npz", model, beta, states, fps, cameras)
+    if out.exists():
+        shutil.rmtree(out)
+    partial.rename(out)
+    return out
+
+
+def _write_plates(folder: Path, cameras: CameraRig, noise: NoisePreset,
+                  seed: int) -> list[np.ndarray]:
+    """Each camera's empty room (float RGB in [0, 1]), its noisy picture written to
+    ``folder``/CAMERA.png as the session's background plate."""
+    plates = []
+    camera_xy = np.array([c.centre[:2] for c in cameras])
+    room_centre = camera_xy.mean(axis=0)
+    half_size = max(6.0, float(np.abs(camera_xy - room_centre).max()) + 1.5)  # cameras inside
+    for c, camera in enumerate(cameras):
+        plate = room_background(camera, np.random.default_rng([seed, 101, c]), room_centre,
+                                half_size)
+        plates.append(plate)
+        picture = np.clip(plate * 255 + 0.5, 0, 255).astype(np.uint8)
+        cv2.imwrite(str(folder / f"{camera.name}.png"),
+                    noisy_image(picture, noise, np.random.default_rng([seed, 102, c])))
+    return plates
+
+
+def _write_truth(path: Path, model, beta: np.ndarray, states: np.ndarray, fps: float,
+                 cameras: CameraRig) -> None:
+    """truth.npz: the joints, states and shape rendered, and the exact cameras."""
+    write_npz(path, joint_names=np.array(model.skeleton.joint_names),
               positions=model.joints(beta, states), states=states, shape=beta,
               model=np.array("pca"), fps=np.array(fps),
               camera_names=np.array(cameras.names), camera_K=np.array([c.K for c in cameras]),
@@ -335,7 +353,3 @@ def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = 
               camera_t=np.array([c.t for c in cameras]),
               camera_distortion=np.array([c.distortion for c in cameras]),
               camera_size=np.array([c.size for c in cameras]))
-    if out.exists():
-        shutil.rmtree(out)
-    partial.rename(out)
-    return out
