@@ -28,41 +28,13 @@ def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarr
     rest_joints = model.rest_joints(beta) @ M.T
     vertices = (model.rest_vertices(beta) @ M.T).astype(np.float32)
     faces = np.asarray(model.faces, dtype=np.uint32)
-    weights, joints = model.skin_weights, model.skin_joints
-    order = np.argsort(-weights, axis=1)[:, :4]
-    w4 = np.take_along_axis(weights, order, axis=1)
-    j4 = np.take_along_axis(joints, order, axis=1).astype(np.uint16)
-    w4 = (w4 / w4.sum(axis=1, keepdims=True)).astype(np.float32)
-    j4[w4 == 0] = 0
+    w4, j4 = _four_weights(model.skin_weights, model.skin_joints)
     states = np.atleast_2d(states)
-    local = skeleton.local_rotations(states)
-    in_gltf = np.einsum("ab,tjbc,dc->tjad", M, local, M)
-    quaternions = Rotation.from_matrix(in_gltf.reshape(-1, 3, 3)).as_quat().reshape(
-        len(states), skeleton.n_joints, 4).astype(np.float32)  # x, y, z, w
-    root = (skeleton.joint_positions(states)[:, 0] @ M.T).astype(np.float32)
+    quaternions, root = _joint_motion(skeleton, states)
     times = (np.arange(len(states)) / fps).astype(np.float32)
 
-    blob = bytearray()
-    views, accessors = [], []
-
-    def add(array: np.ndarray, kind: str, component: int, target: int | None = None,
-            bounds: bool = False) -> int:
-        while len(blob) % 4:
-            blob.append(0)
-        data = np.ascontiguousarray(array).tobytes()
-        views.append(gl.BufferView(buffer=0, byteOffset=len(blob), byteLength=len(data),
-                                   target=target))
-        blob.extend(data)
-        accessor = gl.Accessor(bufferView=len(views) - 1, componentType=component,
-                               count=len(array), type=kind)
-        if bounds:
-            accessor.min = np.asarray(array).min(axis=0).tolist() if kind != "SCALAR" else \
-                [float(np.min(array))]
-            accessor.max = np.asarray(array).max(axis=0).tolist() if kind != "SCALAR" else \
-                [float(np.max(array))]
-        accessors.append(accessor)
-        return len(accessors) - 1
-
+    buffer = _Buffer()
+    add = buffer.add
     position = add(vertices, gl.VEC3, gl.FLOAT, gl.ARRAY_BUFFER, bounds=True)
     joint_ids = add(j4, gl.VEC4, gl.UNSIGNED_SHORT, gl.ARRAY_BUFFER)
     weight_ids = add(w4, gl.VEC4, gl.FLOAT, gl.ARRAY_BUFFER)
@@ -101,9 +73,64 @@ def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarr
         skins=[gl.Skin(joints=list(range(skeleton.n_joints)), inverseBindMatrices=inverse_binds,
                        skeleton=0)],
         animations=[gl.Animation(name="motion", samplers=samplers, channels=channels)],
-        accessors=accessors, bufferViews=views, buffers=[gl.Buffer(byteLength=len(blob))])
-    document.set_binary_blob(bytes(blob))
+        accessors=buffer.accessors, bufferViews=buffer.views,
+        buffers=[gl.Buffer(byteLength=len(buffer.blob))])
+    document.set_binary_blob(bytes(buffer.blob))
     path = Path(path)
     with atomic_output(path) as temporary:
         document.save_binary(str(temporary))
     return path
+
+
+def _four_weights(weights: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each vertex's four heaviest skin weights, renormalised (float32), and their joints
+    (uint16; 0 where the weight is 0), as glTF's WEIGHTS_0 and JOINTS_0."""
+    order = np.argsort(-weights, axis=1)[:, :4]
+    w4 = np.take_along_axis(weights, order, axis=1)
+    j4 = np.take_along_axis(joints, order, axis=1).astype(np.uint16)
+    w4 = (w4 / w4.sum(axis=1, keepdims=True)).astype(np.float32)
+    j4[w4 == 0] = 0
+    return w4, j4
+
+
+def _joint_motion(skeleton, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per frame, every joint's local rotation as a glTF quaternion (x, y, z, w), y up
+    (T, J, 4), and the root's position (T, 3), float32."""
+    M = Z_UP_TO_Y_UP
+    local = skeleton.local_rotations(states)
+    in_gltf = np.einsum("ab,tjbc,dc->tjad", M, local, M)
+    quaternions = Rotation.from_matrix(in_gltf.reshape(-1, 3, 3)).as_quat().reshape(
+        len(states), skeleton.n_joints, 4).astype(np.float32)
+    root = (skeleton.joint_positions(states)[:, 0] @ M.T).astype(np.float32)
+    return quaternions, root
+
+
+class _Buffer:
+    """The .glb's one binary buffer, with its buffer views and accessors."""
+
+    def __init__(self) -> None:
+        self.blob = bytearray()
+        self.views: list = []
+        self.accessors: list = []
+
+    def add(self, array: np.ndarray, kind: str, component: int, target: int | None = None,
+            bounds: bool = False) -> int:
+        """``array`` appended (4-byte aligned) as a view and its accessor; the accessor's
+        index (with its min and max where ``bounds``)."""
+        import pygltflib as gl
+
+        while len(self.blob) % 4:
+            self.blob.append(0)
+        data = np.ascontiguousarray(array).tobytes()
+        self.views.append(gl.BufferView(buffer=0, byteOffset=len(self.blob),
+                                        byteLength=len(data), target=target))
+        self.blob.extend(data)
+        accessor = gl.Accessor(bufferView=len(self.views) - 1, componentType=component,
+                               count=len(array), type=kind)
+        if bounds:
+            accessor.min = np.asarray(array).min(axis=0).tolist() if kind != "SCALAR" else \
+                [float(np.min(array))]
+            accessor.max = np.asarray(array).max(axis=0).tolist() if kind != "SCALAR" else \
+                [float(np.max(array))]
+        self.accessors.append(accessor)
+        return len(self.accessors) - 1
