@@ -249,16 +249,7 @@ def calibrate_extrinsics(detections: Mapping[str, Mapping[int, Detection]],
     if refine_intrinsics is not None and refine_intrinsics not in FREE_DISTORTION:
         raise InputError(f"unknown lens model {refine_intrinsics!r}; choose one of "
                          f"{', '.join(FREE_DISTORTION)}")
-    poses: dict[str, dict[int, np.ndarray]] = {}
-    errors: dict[str, dict[int, float]] = {}
-    for name in names:
-        poses[name], errors[name] = {}, {}
-        for frame, detection in detections[name].items():
-            if len(detection) < max(board.min_corners, 4):
-                continue
-            T, rms = board_pose(detection, board, intrinsics[name])
-            if rms <= max_view_error:
-                poses[name][frame], errors[name][frame] = T, rms
+    poses, errors = _board_poses(detections, intrinsics, board, max_view_error)
     counts = {n: len(poses[n]) for n in names}
     shared = shared_views(poses, names)
     lonely = [n for i, n in enumerate(names) if shared[i].sum() == 0]
@@ -290,27 +281,11 @@ def calibrate_extrinsics(detections: Mapping[str, Mapping[int, Detection]],
     observations = [(index[n], frame_index[f], detections[n][f])
                     for n in names for f in poses[n] if f in frame_index]
     free = None if refine_intrinsics is None else FREE_DISTORTION[refine_intrinsics]
-    x0 = None
-    rejected: list[tuple[str, int, float]] = []
-    while True:
-        problem = _Problem(start, index[reference], frames, observations, board, free)
-        if x0 is None:
-            x0 = problem.pack([chained[n] for n in names], board_poses)
-        solution = least_squares(problem.residuals, x0, jac_sparsity=problem.sparsity(),
-                                 x_scale="jac", loss=loss, f_scale=loss_scale, method="trf",
-                                 max_nfev=max_evaluations, ftol=1e-6)
-        x0 = solution.x
-        squared = np.sum(solution.fun.reshape(-1, 2) ** 2, axis=1)
-        view = problem.cam * len(frames) + problem.frame
-        views = np.unique(view)
-        view_rms = np.array([np.sqrt(squared[view == v].mean()) for v in views])
-        limit = max(outlier_factor * float(np.median(view_rms)), 1.0)
-        bad = {int(v) for v, e in zip(views, view_rms, strict=True) if e > limit}
-        if not bad:
-            break
-        rejected += [(names[v // len(frames)], frames[v % len(frames)], float(e))
-                     for v, e in zip(views, view_rms, strict=True) if int(v) in bad]
-        observations = [o for o in observations if o[0] * len(frames) + o[1] not in bad]
+    x0 = _Problem(start, index[reference], frames, observations, board, free).pack(
+        [chained[n] for n in names], board_poses)
+    problem, solution, observations, rejected = _adjust(
+        start, index[reference], frames, observations, board, free, x0,
+        dict(loss=loss, f_scale=loss_scale, max_nfev=max_evaluations), outlier_factor)
     cameras = problem.cameras_of(solution.x)
     board_poses = problem.board_poses_of(solution.x)
     residuals = solution.fun.reshape(-1, 2)
@@ -329,6 +304,49 @@ def calibrate_extrinsics(detections: Mapping[str, Mapping[int, Detection]],
     return ExtrinsicCalibration(cameras, rms, n_views,
                                 {f: current_to_world @ board_poses[frame_index[f]]
                                  for f in frames}, shared, rejected)
+
+
+def _board_poses(detections, intrinsics, board: Board, max_view_error: float):
+    """Per camera, the board's pose (4×4) in each frame where the camera sees enough of it,
+    by PnP, and that view's RMS (px); views over ``max_view_error`` left out."""
+    poses: dict[str, dict[int, np.ndarray]] = {}
+    errors: dict[str, dict[int, float]] = {}
+    for name in intrinsics:
+        poses[name], errors[name] = {}, {}
+        for frame, detection in detections[name].items():
+            if len(detection) < max(board.min_corners, 4):
+                continue
+            T, rms = board_pose(detection, board, intrinsics[name])
+            if rms <= max_view_error:
+                poses[name][frame], errors[name][frame] = T, rms
+    return poses, errors
+
+
+def _adjust(start: list[Camera], reference: int, frames: list[int], observations: list,
+            board: Board, free, x0: np.ndarray, options: dict, outlier_factor: float):
+    """The bundle adjustment from ``x0``, again without the views whose RMS exceeds
+    ``outlier_factor`` × the median view's (and 1 px) until none does: the problem, its
+    solution, the observations kept and the views rejected (camera, frame, RMS)."""
+    names = [camera.name for camera in start]
+    rejected: list[tuple[str, int, float]] = []
+    while True:
+        problem = _Problem(start, reference, frames, observations, board, free)
+        solution = least_squares(problem.residuals, x0, jac_sparsity=problem.sparsity(),
+                                 x_scale="jac", loss=options["loss"],
+                                 f_scale=options["f_scale"], method="trf",
+                                 max_nfev=options["max_nfev"], ftol=1e-6)
+        x0 = solution.x
+        squared = np.sum(solution.fun.reshape(-1, 2) ** 2, axis=1)
+        view = problem.cam * len(frames) + problem.frame
+        views = np.unique(view)
+        view_rms = np.array([np.sqrt(squared[view == v].mean()) for v in views])
+        limit = max(outlier_factor * float(np.median(view_rms)), 1.0)
+        bad = {int(v) for v, e in zip(views, view_rms, strict=True) if e > limit}
+        if not bad:
+            return problem, solution, observations, rejected
+        rejected += [(names[v // len(frames)], frames[v % len(frames)], float(e))
+                     for v, e in zip(views, view_rms, strict=True) if int(v) in bad]
+        observations = [o for o in observations if o[0] * len(frames) + o[1] not in bad]
 
 
 def _split(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
