@@ -276,6 +276,57 @@ def _project_quads(S, n_quads, width, height):
         S[U + 17, q], S[U + 18, q], S[U + 19, q], S[U + 20, q] = q0x, q0y, q3x, q3y
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST_MATH)
+def _edge_samples(lookup, S, q, inside_image, width, height):
+    """Along quadrilateral ``q``'s two long sides: the squared edge distances summed, and
+    the samples taken (those inside the picture; every one where ``inside_image``)."""
+    ssd, samples = np.int64(0), np.int64(0)
+    for side in range(2):
+        r = SAMPLING_ROW + 1 + 5 * side
+        x0, y0, ux, uy = S[r, q], S[r + 1, q], S[r + 2, q], S[r + 3, q]
+        steps = int(S[r + 4, q])
+        if inside_image:  # no bounds to test
+            for k in range(steps + 1):
+                ssd += lookup[int(y0 + k * uy), int(x0 + k * ux)] & EDGE_BITS
+            samples += steps + 1
+            continue
+        for k in range(steps + 1):
+            x = int(x0 + k * ux)
+            y = int(y0 + k * uy)
+            if 0 <= x < width and 0 <= y < height:
+                ssd += lookup[y, x] & EDGE_BITS
+                samples += 1
+    return ssd, samples
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy", fastmath=_FAST_MATH)
+def _mask_samples(lookup, S, q, inside_image, width, height):
+    """Over quadrilateral ``q``'s sampling grid: the samples on the mask, and the samples
+    taken (those inside the picture; every one where ``inside_image``)."""
+    U = SAMPLING_ROW
+    n1, n2 = int(S[U + 11, q]), int(S[U + 12, q])
+    a1x, a1y, a2x, a2y = S[U + 13, q], S[U + 14, q], S[U + 15, q], S[U + 16, q]
+    q0x, q0y, q3x, q3y = S[U + 17, q], S[U + 18, q], S[U + 19, q], S[U + 20, q]
+    covered, samples = np.int64(0), np.int64(0)
+    for i in range(n1 + 1):
+        e1x, e1y = q0x + i * a1x, q0y + i * a1y
+        e2x, e2y = q3x + i * a2x, q3y + i * a2y
+        dx, dy = (e2x - e1x) / n2, (e2y - e1y) / n2
+        e1x, e1y = e1x + 0.5, e1y + 0.5
+        if inside_image:
+            for k in range(n2):
+                covered += lookup[int(e1y + k * dy), int(e1x + k * dx)] >> MASK_SHIFT
+            samples += n2
+        else:
+            for k in range(n2):
+                x = int(e1x + k * dx)
+                y = int(e1y + k * dy)
+                if 0 <= x < width and 0 <= y < height:
+                    samples += 1
+                    covered += lookup[y, x] >> MASK_SHIFT
+    return covered, samples
+
+
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST_MATH)
 def _bodytrack_kernel(states, kinematics, part_joints, constants, maps, out, first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``.
@@ -323,46 +374,12 @@ def _bodytrack_kernel(states, kinematics, part_joints, constants, maps, out, fir
                 if status == 0.0:
                     continue  # a part at or behind the camera: no samples
                 inside_image = status == 2.0
-                ssd = np.int64(0)
-                for side in range(2):
-                    r = U + 1 + 5 * side
-                    x0, y0, ux, uy = S[r, q], S[r + 1, q], S[r + 2, q], S[r + 3, q]
-                    steps = int(S[r + 4, q])
-                    if inside_image:  # no bounds to test
-                        for k in range(steps + 1):
-                            ssd += lookup[int(y0 + k * uy), int(x0 + k * ux)] & EDGE_BITS
-                        edge_samples += steps + 1
-                        continue
-                    for k in range(steps + 1):
-                        x = int(x0 + k * ux)
-                        y = int(y0 + k * uy)
-                        if 0 <= x < width and 0 <= y < height:
-                            ssd += lookup[y, x] & EDGE_BITS
-                            edge_samples += 1
+                ssd, samples = _edge_samples(lookup, S, q, inside_image, width, height)
                 edge_error += ssd / (255.0 * 255.0)
-                n1, n2 = int(S[U + 11, q]), int(S[U + 12, q])
-                a1x, a1y, a2x, a2y = S[U + 13, q], S[U + 14, q], S[U + 15, q], S[U + 16, q]
-                q0x, q0y, q3x, q3y = S[U + 17, q], S[U + 18, q], S[U + 19, q], S[U + 20, q]
-                covered = np.int64(0)  # samples on the mask
-                for i in range(n1 + 1):
-                    e1x, e1y = q0x + i * a1x, q0y + i * a1y
-                    e2x, e2y = q3x + i * a2x, q3y + i * a2y
-                    dx, dy = (e2x - e1x) / n2, (e2y - e1y) / n2
-                    e1x, e1y = e1x + 0.5, e1y + 0.5
-                    if inside_image:
-                        for k in range(n2):
-                            covered += lookup[int(e1y + k * dy), int(e1x + k * dx)] >> MASK_SHIFT
-                        inside_samples += n2
-                        inside_error += n2
-                    else:
-                        for k in range(n2):
-                            x = int(e1x + k * dx)
-                            y = int(e1y + k * dy)
-                            if 0 <= x < width and 0 <= y < height:
-                                inside_samples += 1
-                                inside_error += 1
-                                covered += lookup[y, x] >> MASK_SHIFT
-                inside_error -= covered
+                edge_samples += samples
+                covered, samples = _mask_samples(lookup, S, q, inside_image, width, height)
+                inside_samples += samples
+                inside_error += samples - covered
         out[n] = -(edge_error / max(edge_samples, 1) + inside_error / max(inside_samples, 1))
 
 
