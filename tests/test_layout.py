@@ -68,3 +68,14 @@ def test_every_sub_package_names_its_public_nouns(package):
     assert set(face.__all__) <= set(dir(face))
     with pytest.raises(AttributeError):
         face.no_such_noun  # noqa: B018
+
+
+def test_no_function_is_longer_than_80_lines():
+    long = []
+    for name, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > 80:
+                    long.append(f"{name}.{node.name}: {lines} lines")
+    assert not long, "\n".join(long)
