@@ -29,10 +29,10 @@ import pfmocap.likelihood.silhouette_edge as silhouette_edge
 from pfmocap.body import load_body_model
 from pfmocap.io.recording import import_recording, parse_frame_range
 from pfmocap.io.session import load_session
+from pfmocap.likelihood import TRACKING_LEVEL
 from pfmocap.masks import make_masks
 from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
 from pfmocap.tracking.init import REFINE_LEVEL, initialise
-from pfmocap.tracking.tracker import TRACKING_LEVEL
 from pfmocap.vision.observation import observe
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -466,7 +466,8 @@ def _run_init(args) -> int:
 
 
 def _add_track(commands) -> None:
-    from pfmocap.tracking.tracker import STRATEGIES, TRACKING_LEVEL, TrackerSettings
+    from pfmocap.likelihood.protocol import TRACKING_LEVEL
+    from pfmocap.tracking.tracker import STRATEGIES, TrackerSettings
 
     track = commands.add_parser("track", help="track the subject through a session",
                                 description="Track the subject's motion with a particle "

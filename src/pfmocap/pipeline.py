@@ -26,7 +26,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pfmocap.errors import InputError
-from pfmocap.tracking.tracker import TRACKING_LEVEL, TrackerSettings
+from pfmocap.likelihood.protocol import TRACKING_LEVEL
+from pfmocap.tracking.tracker import TrackerSettings
 
 CHECKPOINT_EVERY = 10  # frames between the checkpoints of track
 PathLike = str | os.PathLike

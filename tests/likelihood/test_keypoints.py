@@ -208,7 +208,7 @@ def test_the_kernel_equals_the_plain_version_on_a_distorted_rig():
 
 def test_with_keypoints_on_the_silhouette_likelihood_is_the_sum(synthetic_session):
     from pfmocap.body import load_body_model
-    from pfmocap.tracking.tracker import tracking_likelihood
+    from pfmocap.likelihood import tracking_likelihood
     from pfmocap.vision.observation import observe
 
     session = synthetic_session(frames=slice(0, 12), fps=30, noise="clean")
@@ -223,3 +223,25 @@ def test_with_keypoints_on_the_silhouette_likelihood_is_the_sum(synthetic_sessio
     expected = (likelihood.image.log_likelihood(states, observation)
                 + likelihood.term.log_likelihood(states, observation.keypoints))
     np.testing.assert_allclose(likelihood.log_likelihood(states, observation), expected)
+
+
+def test_the_likelihood_entry_point_makes_each_kind():
+    """pfmocap.likelihood.Likelihood: the silhouette+edge likelihood (with the keypoints'
+    term, or without), bodytrack's on its primitive model, and a clear error otherwise;
+    each offers the pose-likelihood interface."""
+    from pfmocap.body import load_body_model
+    from pfmocap.geometry.rigs import ring_rig
+    from pfmocap.likelihood import Likelihood, SilhouetteEdgeLikelihood, WithKeypoints
+
+    cameras = ring_rig(4)
+    pca = load_body_model("pca")
+    with_keypoints = Likelihood(pca, pca.default_shape(), cameras, level=3)
+    assert isinstance(with_keypoints, WithKeypoints)
+    assert with_keypoints.kind == "silhouette+edge+keypoints" and with_keypoints.level == 3
+    assert with_keypoints.at_level(1).level == 1
+    plain = Likelihood(pca, pca.default_shape(), cameras, keypoints=False)
+    assert isinstance(plain, SilhouetteEdgeLikelihood) and plain.level == 2
+    with pytest.raises(InputError, match="bodytrack primitive model"):
+        Likelihood(pca, pca.default_shape(), cameras, "bodytrack")
+    with pytest.raises(InputError, match="unknown likelihood 'nope'"):
+        Likelihood(pca, pca.default_shape(), cameras, "nope")

@@ -252,9 +252,9 @@ def test_a_track_from_another_frame_finds_the_pose_there(session, tmp_path, caps
 
 
 def test_the_starts_are_compared_at_full_resolution(session):
+    from pfmocap.likelihood import tracking_likelihood
     from pfmocap.tracking import init as init_module
     from pfmocap.tracking.floor import FloorContact
-    from pfmocap.tracking.tracker import tracking_likelihood
 
     model = load_body_model("pca")
     truth = session.truth

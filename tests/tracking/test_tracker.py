@@ -123,12 +123,15 @@ def test_the_coupling_stage_anneals_root_spine_and_hips_together(setup):
     session, model, likelihood = setup
     batches = []
 
-    class Recording:
-        cameras = likelihood.cameras
+    class Recording:  # a pose likelihood (likelihood.protocol) that keeps what it scored
+        cameras, level = likelihood.cameras, 0
 
         def log_likelihood(self, poses, observation):
             batches.append(np.array(poses))
             return likelihood.log_likelihood(poses, observation)
+
+        def at_level(self, level):
+            return self
 
     settings = TrackerSettings(n_particles=40, n_layers=2, coupling_layers=2, explore=0.0,
                                recover_arms=False)
@@ -156,11 +159,16 @@ def test_the_coupling_stage_anneals_root_spine_and_hips_together(setup):
 class FlatLikelihood:
     """Every pose alike: what moves the particles is the motion model alone."""
 
+    kind, level = "flat", 0
+
     def __init__(self, cameras) -> None:
         self.cameras = cameras
 
     def log_likelihood(self, poses, observation):
         return np.zeros(len(poses))
+
+    def at_level(self, level):
+        return self
 
 
 def test_the_root_follows_the_masks_centroid(synthetic_session):

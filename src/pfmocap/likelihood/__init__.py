@@ -8,6 +8,8 @@ term added to any of them.
 from pfmocap._faces import lazy_face
 
 __all__, __getattr__, __dir__ = lazy_face(__name__, {
+    "protocol": ("KINDS", "TRACKING_LEVEL", "Likelihood", "PoseLikelihood",
+                 "tracking_likelihood"),
     "silhouette_edge": ("SilhouetteEdgeLikelihood", "SilhouetteEdgeSettings"),
     "mesh": ("MeshLikelihood",),
     "bodytrack": ("BodytrackLikelihood",),

@@ -414,6 +414,16 @@ class BodytrackLikelihood:
         Ks, dists, Rs, ts, eyes = CameraRig(cameras).arrays()
         self._constants = quad_constants(Ks, dists, Rs, ts, eyes, self.geometry)
 
+    level = 0  # bodytrack's likelihood compares at full resolution only
+
+    @property
+    def skeleton(self):
+        return self._skeleton
+
+    def at_level(self, level: int) -> BodytrackLikelihood:
+        """Itself: bodytrack's likelihood has one resolution."""
+        return self
+
     def maps(self, observation: Observation) -> tuple[np.ndarray, np.ndarray]:
         """The frame's edge maps and 0/1 masks (C, H, W), computed once per observation."""
         return self._maps(observation)[:2]

@@ -534,6 +534,11 @@ class SilhouetteEdgeLikelihood:
         self._links = np.ascontiguousarray(links[~shared])  # quadrilaterals between
         self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
 
+    @property
+    def level(self) -> int:
+        """The pyramid level compared at, at the reference scale."""
+        return self.settings.level
+
     def at_level(self, level: int) -> SilhouetteEdgeLikelihood:
         """The same likelihood (model, shape, ring chain, weights, extra levels) at pyramid
         ``level``."""

@@ -1,11 +1,6 @@
 """Tracking: motion models, the particle-filter tracker and automatic initialisation."""
 
-from pfmocap.tracking.tracker import (
-    TRACKING_LEVEL,
-    Tracker,
-    TrackerSettings,
-    TrackResult,
-    tracking_likelihood,
-)
+from pfmocap.likelihood.protocol import TRACKING_LEVEL, tracking_likelihood
+from pfmocap.tracking.tracker import Tracker, TrackerSettings, TrackResult
 
 __all__ = ["TRACKING_LEVEL", "TrackResult", "Tracker", "TrackerSettings", "tracking_likelihood"]

@@ -43,13 +43,13 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.io.files import atomic_output
+from pfmocap.likelihood.protocol import tracking_likelihood
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import facing_alike, heading_dof, turned_round
 from pfmocap.tracking.polish import polish_subject
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
-from pfmocap.tracking.tracker import tracking_likelihood
 from pfmocap.vision.hull import hull_top
 from pfmocap.vision.observation import observe
 

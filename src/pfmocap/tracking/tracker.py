@@ -51,8 +51,7 @@ import numpy as np
 
 from pfmocap.errors import InputError
 from pfmocap.io.files import write_npz
-from pfmocap.likelihood.keypoints import WithKeypoints
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
+from pfmocap.likelihood.protocol import PoseLikelihood
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
@@ -79,23 +78,6 @@ RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median 
 #: the front-to-back check: the reflected pose's refinement (evaluations, in steps of this
 #: many × the motion model's σ), and how much better it must score to be taken
 HEADING_EVALUATIONS, HEADING_STEP, HEADING_MARGIN = 400, 2.0, 2.0
-#: pyramid level of the tracking likelihood at the reference scale (to which each camera
-#: adds its own halvings: likelihood.silhouette_edge.extra_levels): at level 3 (82 × 62 px)
-#: poses 20 mm from the truth outscore it; at level 2 the truth stays the best found
-#: (design notes)
-TRACKING_LEVEL = 2
-
-
-def tracking_likelihood(model, shape: np.ndarray, cameras, level: int = TRACKING_LEVEL,
-                        chain=None, keypoints: bool = True):
-    """The silhouette+edge likelihood the tracker and the initialiser's refinements use,
-    plus the 2D keypoints' term where an observation has keypoints (``keypoints``; off:
-    silhouettes and edges alone; :mod:`pfmocap.likelihood.keypoints`)."""
-    image = SilhouetteEdgeLikelihood(model, shape, cameras, SilhouetteEdgeSettings(level=level),
-                                     chain=chain)
-    return WithKeypoints(image) if keypoints else image
-
-
 @dataclass(frozen=True)
 class TrackerSettings:
     strategy: str = "hierarchical"
@@ -205,7 +187,7 @@ class TrackState:
 class Tracker:
     """Track a body of shape ``beta`` through a session with ``likelihood``."""
 
-    def __init__(self, model, beta: np.ndarray, likelihood,
+    def __init__(self, model, beta: np.ndarray, likelihood: PoseLikelihood,
                  settings: TrackerSettings = TrackerSettings()) -> None:
         if settings.strategy not in STRATEGIES:
             raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, got "
@@ -235,12 +217,10 @@ class Tracker:
             raise InputError(f"explore is a share of the particles in [0, 1), got "
                              f"{settings.explore}")
         self.exploration = LimbExploration(self.skeleton)
-        self._cameras = getattr(likelihood, "cameras", None)  # for the masks' visual hull
+        self._cameras = likelihood.cameras  # for the masks' visual hull
         #: the refinement's likelihood: this one at refine_level where it has levels (never
         #: coarser than the search's)
-        at_level = getattr(likelihood, "at_level", None)
-        self.fine_likelihood = likelihood if at_level is None else at_level(
-            min(settings.refine_level, likelihood.settings.level))
+        self.fine_likelihood = likelihood.at_level(min(settings.refine_level, likelihood.level))
         free = [block for joint, block in zip(self.skeleton.joints, self.skeleton.layout.slices,
                                               strict=True) if joint.kind == "free"]
         self._translation = slice(free[0].start, free[0].start + 3) if free else None
