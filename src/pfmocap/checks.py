@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pfmocap.body import skeletons
 from pfmocap.errors import InputError
 from pfmocap.vision.raster import intersection_over_union, rasterise
 
@@ -279,8 +280,7 @@ def keypoint_reprojection(saved, session) -> dict | None:
 
 
 #: the limbs' joints of the triangulation check's headline figure
-LIMB_JOINTS = ("l_elbow", "r_elbow", "l_wrist", "r_wrist", "l_knee", "r_knee", "l_ankle",
-               "r_ankle")
+LIMB_JOINTS = skeletons.LIMB_JOINTS
 
 
 def keypoint_triangulation(saved, session, min_views: int = 3) -> dict | None:

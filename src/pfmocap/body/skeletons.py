@@ -114,6 +114,20 @@ HUMANEVA_JOINTS = ("pelvis", "thorax", "head", "l_shoulder", "l_elbow", "l_wrist
                    "r_hip", "r_knee", "r_ankle")
 
 
+#: The standard skeleton's joints in the groups that the tracker, the initialiser, the
+#: exploration, the collision check and the checks without truth work on: the torso
+#: with the head, and each limb from its root (clavicle, hip) down.
+TORSO = ("pelvis", "spine", "thorax", "neck", "head")
+LEFT_ARM = ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist")
+RIGHT_ARM = ("r_clavicle", "r_shoulder", "r_elbow", "r_wrist")
+LEFT_LEG = ("l_hip", "l_knee", "l_ankle", "l_toe")
+RIGHT_LEG = ("r_hip", "r_knee", "r_ankle", "r_toe")
+LIMBS = (LEFT_ARM, RIGHT_ARM, LEFT_LEG, RIGHT_LEG)
+#: the limbs' middle and end joints (elbows, wrists, knees, ankles)
+LIMB_JOINTS = ("l_elbow", "r_elbow", "l_wrist", "r_wrist", "l_knee", "r_knee", "l_ankle",
+               "r_ankle")
+
+
 # bodytrack's constant frame changes (BodyGeometry.h of PARSEC bodytrack), row-major
 _X180 = (1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0)
 _Y180 = (-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0)

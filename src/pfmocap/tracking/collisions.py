@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
+from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG
 from pfmocap.errors import InputError
 
 TORSO_WIDTH = 0.25  # half-axis side to side, × shoulder width: well inside the body (a
@@ -23,9 +24,9 @@ TORSO_WIDTH = 0.25  # half-axis side to side, × shoulder width: well inside the
 TORSO_DEPTH = 0.6  # half-axis front to back, × the side-to-side one
 LEG_GAP = 0.5  # closest allowed thigh–thigh or shin–shin distance, × hip width
 PENALTY = 100.0  # log-likelihood taken off a colliding pose
-ARMS = (("l_shoulder", "l_elbow"), ("l_elbow", "l_wrist"),
-        ("r_shoulder", "r_elbow"), ("r_elbow", "r_wrist"))
-LEGS = ((("l_hip", "l_knee"), ("r_hip", "r_knee")), (("l_knee", "l_ankle"), ("r_knee", "r_ankle")))
+#: the arms' upper and lower segments, and the legs' thighs and shins side by side
+ARMS = tuple(arm[k:k + 2] for arm in (LEFT_ARM, RIGHT_ARM) for k in (1, 2))
+LEGS = tuple((LEFT_LEG[k:k + 2], RIGHT_LEG[k:k + 2]) for k in (0, 1))
 
 
 class SelfIntersection:

@@ -39,16 +39,15 @@ from __future__ import annotations
 import numpy as np
 
 from pfmocap.body.retarget import JointPositionFit
+from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG
 from pfmocap.tracking.collisions import segment_distance
 from pfmocap.tracking.search import LocalSearch
 from pfmocap.vision.hull import hull_consistent
 from pfmocap.vision.keypoints import JOINT_LANDMARKS, triangulate_landmarks
 
 #: the limbs redrawn (clavicle, wrist, ankle and toe stay), with the joints of their chain
-EXPLORED_LIMBS = ((("l_shoulder", "l_elbow"), ("l_shoulder", "l_elbow", "l_wrist")),
-                  (("r_shoulder", "r_elbow"), ("r_shoulder", "r_elbow", "r_wrist")),
-                  (("l_hip", "l_knee"), ("l_hip", "l_knee", "l_ankle")),
-                  (("r_hip", "r_knee"), ("r_hip", "r_knee", "r_ankle")))
+EXPLORED_LIMBS = tuple((chain[:2], chain[:3]) for chain in (LEFT_ARM[1:], RIGHT_ARM[1:],
+                                                            LEFT_LEG, RIGHT_LEG))
 CANDIDATES = 24  # draws per exploring particle
 SEGMENT_FRACTIONS = (0.5, 1.0)  # the points tested along each segment
 ELBOW_DIRECTIONS = 400  # the recovery's elbow directions drawn round the shoulder,

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pfmocap.body.skeletons import TORSO
 from pfmocap.errors import InputError
 from pfmocap.io.files import atomic_output
 from pfmocap.likelihood.protocol import tracking_likelihood
@@ -53,7 +54,6 @@ from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_sprea
 from pfmocap.vision.hull import hull_top
 from pfmocap.vision.observation import observe
 
-TORSO = ("pelvis", "spine", "thorax", "neck", "head")
 ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search

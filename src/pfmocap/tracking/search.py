@@ -12,12 +12,11 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pfmocap.body import skeletons
 from pfmocap.smc.annealing import anneal
 
 #: the limbs searched one at a time, arms first, each from the clavicle or hip down
-LIMBS = (("l_clavicle", "l_shoulder", "l_elbow", "l_wrist"),
-         ("r_clavicle", "r_shoulder", "r_elbow", "r_wrist"),
-         ("l_hip", "l_knee", "l_ankle", "l_toe"), ("r_hip", "r_knee", "r_ankle", "r_toe"))
+LIMBS = skeletons.LIMBS
 LIMB_EXPLORE = 0.3  # the share of a coarse limb search's particles drawn within the limits
 
 

@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG, TORSO
 from pfmocap.errors import InputError
 from pfmocap.io.files import write_npz
 from pfmocap.likelihood.protocol import PoseLikelihood
@@ -65,14 +66,11 @@ from pfmocap.tracking.refine import refine_pose
 from pfmocap.vision.observation import observe
 
 STRATEGIES = ("sir", "annealed", "hierarchical")
-GROUPS = (("pelvis", "spine", "thorax", "neck", "head"),
-          ("l_clavicle", "l_shoulder", "l_elbow", "l_wrist", "r_clavicle", "r_shoulder",
-           "r_elbow", "r_wrist"),
-          ("l_hip", "l_knee", "l_ankle", "l_toe", "r_hip", "r_knee", "r_ankle", "r_toe"))
+GROUPS = (TORSO, LEFT_ARM + RIGHT_ARM, LEFT_LEG + RIGHT_LEG)
 #: the joints whose DOFs partitioned sampling splits between its groups although the
 #: silhouettes tie them (the pelvis shifted and the spine and hips bent back), annealed
 #: together at the end of each frame (design notes)
-COUPLED = ("pelvis", "spine", "thorax", "l_hip", "r_hip")
+COUPLED = (*TORSO[:3], LEFT_LEG[0], RIGHT_LEG[0])  # pelvis, spine, thorax and the hips
 COUPLING_SCALE = 0.5  # × the motion model's σ, for that last annealing
 RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median is a loss
 #: the front-to-back check: the reflected pose's refinement (evaluations, in steps of this
