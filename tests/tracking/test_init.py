@@ -118,15 +118,14 @@ def test_the_best_scoring_start_is_kept(session, monkeypatch):
 
     seeds, scores = [], {5: -30.0, 1005: -20.0, 2005: -25.0}
 
-    def search(session, model, frames, observations, rings, centre, height, hull, beta, rng,
-               *rest):
-        drawn = rng.random()  # which seed the generator was made from
+    def search(self, beta, height, rounds):
+        drawn = self.rng.random()  # which seed the generator was made from
         seed = next(s for s in scores if np.random.default_rng(s).random() == drawn)
         seeds.append(seed)
         result = init_module.InitialisationResult("pca", np.full(3, seed), {}, np.zeros(2))
         return result, scores[seed]
 
-    monkeypatch.setattr(init_module, "_initialise_once", search)
+    monkeypatch.setattr(init_module._StartSearch, "run", search)
     model = load_body_model("pca")
     result = initialise(session, model, seed=5, starts=3, n_shape=0, progress=False)
     assert seeds == [5, 1005, 2005] and result.shape[0] == 1005 and result.seconds > 0
