@@ -50,6 +50,7 @@ from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import facing_alike, heading_dof, turned_round
 from pfmocap.tracking.polish import polish_subject
+from pfmocap.tracking.posterior import PosePosterior
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.vision.hull import hull_top
 from pfmocap.vision.observation import observe
@@ -586,10 +587,8 @@ def subject_score(session, model, beta: np.ndarray, states: dict, observations: 
 def standing_score(likelihood, states: np.ndarray, observation) -> np.ndarray:
     """The log-likelihood of poses (N, D), standing on the floor when ON_FLOOR (the score
     every search of the initialiser climbs)."""
-    out = likelihood.log_likelihood(states, observation)
-    if ON_FLOOR:
-        out = out + FloorContact(likelihood.chain, likelihood.skeleton).log_prior(states)
-    return out
+    floor = FloorContact(likelihood.chain, likelihood.skeleton) if ON_FLOOR else None
+    return PosePosterior(likelihood, floor=floor).score(states, observation)
 
 
 def _spread(dofs: np.ndarray, translation: float, root_rotation: float,

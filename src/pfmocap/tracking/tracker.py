@@ -62,6 +62,7 @@ from pfmocap.tracking.exploration import LimbExploration
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import front_to_back, heading_dof
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
+from pfmocap.tracking.posterior import PosePosterior
 from pfmocap.tracking.refine import refine_pose
 from pfmocap.vision.observation import observe
 
@@ -211,6 +212,7 @@ class Tracker:
             else None
         self.floor = FloorContact(model.ring_chain(self.beta), self.skeleton, standing=False) \
             if settings.floor else None
+        self.posterior = PosePosterior(likelihood, self.collisions, self.floor)
         if not 0.0 <= settings.explore < 1.0:
             raise InputError(f"explore is a share of the particles in [0, 1), got "
                              f"{settings.explore}")
@@ -235,11 +237,7 @@ class Tracker:
             return None
 
     def _score(self, poses: np.ndarray, observation, likelihood=None) -> np.ndarray:
-        ll = (self.likelihood if likelihood is None else likelihood).log_likelihood(
-            poses, observation)
-        if self.collisions is not None:
-            ll = ll + self.collisions.penalty(poses)
-        return ll if self.floor is None else ll + self.floor.log_prior(poses)
+        return self.posterior.score(poses, observation, likelihood)
 
     def _recover_arm(self, particles, best, best_ll, motion, observation, rng, state):
         """:meth:`LimbExploration.recover_arm` on this frame's arm (left and right by
