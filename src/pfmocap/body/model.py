@@ -109,6 +109,12 @@ class BodyModel(ABC):
         """Joint positions (N, J, 3) of shape β in states (N, D)."""
         return self.skeleton_for(self.check_shape(beta)).joint_positions(states)
 
+    @abstractmethod
+    def ring_chain(self, beta: np.ndarray):
+        """The surface of shape β as a chain of convex rings along the skeleton's segments
+        (:class:`pfmocap.body.rings.RingChain`), which the silhouette likelihood projects
+        thousands of times a frame."""
+
     def tracking_proxy(self) -> BodyModel | SurfaceProxy:
         """A surface cheap enough to project thousands of times a frame, with ``faces`` and
         ``vertices(beta, states)``, whose silhouettes agree with this model's. Small models

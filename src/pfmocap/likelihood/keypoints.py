@@ -37,15 +37,17 @@ BEHIND_LOSS = float(np.log1p(100.0))  # a joint at or behind a camera: as if 10 
 
 @dataclass(frozen=True)
 class KeypointSettings:
-    weight: float = 1.0
+    """The keypoint term's weight, its Cauchy scale σ at a joint's depth (larger at the
+    hips), the detections it trusts, and where it compares them."""
+
+    weight: float = 1.0  # of the whole term, against the image likelihood's
     sigma: float = 0.05  # m, at the joint's depth
-    hip_sigma: float = 0.08  # m
-    min_visibility: float = 0.5
+    hip_sigma: float = 0.08  # m: the hips' landmarks sit above and outside the joints
+    min_visibility: float = 0.5  # detections less visible than this are left out
     #: compare the detections with where the detector puts a joint's landmark, not the joint
     landmark_offsets: bool = True
     #: the heels' and toe tips' landmarks too (:data:`pfmocap.vision.keypoints.FOOT_SITES`;
-    #: only with ``landmark_offsets``: they are offsets from the toe joints). Off: on the
-    #: wide takes they moved MPJPE +0.3 to +3.1 mm (four), and the demo's mask IoU −0.008
+    #: only with ``landmark_offsets``: they are offsets from the toe joints)
     feet: bool = False
 
 

@@ -97,10 +97,13 @@ def extra_levels(cameras, point: np.ndarray | None = None) -> tuple[int, ...]:
 
 @dataclass(frozen=True)
 class SilhouetteEdgeSettings:
+    """The silhouette+edge likelihood's comparison (the module's docstring has the terms):
+    where, how each term weighs, and how sharply the score falls off."""
+
     #: pyramid level of the comparison at the reference scale (656 × 490 → 82 × 62)
     level: int = 3
-    silhouette_weight: float = 1.0
-    edge_weight: float = 0.5
+    silhouette_weight: float = 1.0  # weight of the silhouette mismatch term
+    edge_weight: float = 0.5  # weight of the edge (chamfer) term
     edge_cap_px: float = 4.0  # chamfer distances saturate here (level pixels)
     sharpness: float = 20.0  # λ
     #: halvings each camera adds to ``level`` (:func:`extra_levels`); None: none where the

@@ -79,17 +79,18 @@ RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median 
 HEADING_EVALUATIONS, HEADING_STEP, HEADING_MARGIN = 400, 2.0, 2.0
 @dataclass(frozen=True)
 class TrackerSettings:
-    strategy: str = "hierarchical"
-    #: 5-s benchmark: 800 × 5 realistic 131_01 62.7 → 51.8 mm against 600 (README)
-    n_particles: int = 800
-    n_layers: int = 5
+    """How the tracker searches each frame (the module's docstring has the method; the
+    design notes what each default measured)."""
+
+    strategy: str = "hierarchical"  # one of STRATEGIES
+    n_particles: int = 800  # particles of the cloud
+    n_layers: int = 5  # annealing layers a group of DOFs (the annealed strategy: in all)
     motion: str = "random_walk"  # or "constant_velocity"
     motion_scale: float = 0.5  # × the RATES of tracking.motion
-    limits: str = "reflect"
-    survival_rate: float = 0.5
+    limits: str = "reflect"  # how the motion model keeps joint limits: tracking.motion
+    survival_rate: float = 0.5  # the annealing's target share of surviving particles
     self_intersection: bool = False  # penalise limbs through the body (tracking.collisions)
-    #: penalise body points below the floor, z = 0 (tracking.floor); off: no gain measured
-    floor: bool = False
+    floor: bool = False  # penalise body points below the floor, z = 0 (tracking.floor)
     explore: float = 0.1  # share of particles with one limb redrawn inside the masks' hull
     #: search one arm a frame among poses sticking out of the body; None: for the
     #: hierarchical strategy only (with sir and annealed it took wrong arms: design notes)
@@ -101,8 +102,7 @@ class TrackerSettings:
     follow_centroid: bool = True
     #: likelihood evaluations of each frame's last refinement (0: none), at pyramid level
     #: ``refine_level`` where the likelihood has levels (or the search's own, if finer),
-    #: in steps of ``refine_step`` × the motion model's σ (2-s clean: walk 020 23.3 → 14.9
-    #: mm, 01_01 27.6 → 19.1; design notes)
+    #: in steps of ``refine_step`` × the motion model's σ
     refine_evaluations: int = 3000
     refine_level: int = 1
     refine_step: float = 1.0
