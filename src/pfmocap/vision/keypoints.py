@@ -183,9 +183,9 @@ def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISA
     detection LONE_DISAGREEMENT or more from their point is unseen. (On a synthetic session
     of CMU 131_01 the detector put a left wrist, with visibility 0.9, 50 px up the forearm
     in one camera for 45 frames, seen by no other; the tracker followed it. The guesses
-    of the other three, at visibility 0.02–0.3, agreed where the wrist was; on the
-    benchmark's sessions the rule unseeed 43 such detections of 433, all more than 25 px
-    from the true joint, and 2 of 196 within it.)"""
+    of the other three, at visibility 0.02–0.3, agreed where the wrist was; the rule left
+    out 43 of that session's 433 lone detections, all more than 25 px from the true
+    joint, and on 131_03 2 of 196, both within 25 px.)"""
     if seen is None or len(cameras) < min_views:
         return seen
     from pfmocap.geometry.triangulation import triangulate_many
