@@ -34,3 +34,17 @@ def test_user_errors_print_a_message_not_a_traceback(capsys, monkeypatch):
     err = capsys.readouterr().err
     assert err.strip() == "pfmocap: error: session folder /nowhere does not exist"
     assert "Traceback" not in err
+
+
+def test_a_reader_that_stops_listening_ends_the_command_quietly():
+    """`pfmocap eval … | head`: the pipe closes under the command, which stops with status
+    0 and no traceback."""
+    code = ("import sys\nfrom pfmocap import cli\n"
+            "def flood(args):\n    for _ in range(200000):\n        print('x' * 80)\n"
+            "cli._run_eval = flood\nsys.exit(cli.main(['eval', 'result', 'session']))\n")
+    process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE)
+    assert process.stdout.readline().startswith(b"x")
+    process.stdout.close()
+    errors = process.stderr.read()
+    assert process.wait(timeout=60) == 0 and b"Traceback" not in errors, errors

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -626,6 +627,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PfmocapError as error:
         print(f"pfmocap: error: {error}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # the reader stopped listening (`pfmocap eval … | head`)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no error at exit
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
