@@ -4,7 +4,9 @@
 
 with log p(x) the self-intersection penalty (:mod:`pfmocap.tracking.collisions`) and the
 floor's log-prior (:mod:`pfmocap.tracking.floor`) where they are on. The tracker scores
-its particles and refinements by it, the initialiser its candidate poses and shapes.
+its particles and refinements by it, the initialiser its candidate poses and shapes; with
+a motion model it is a state-space model that :mod:`pfmocap.smc`'s filters run
+(:class:`PoseModel`).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from pfmocap.likelihood.protocol import PoseLikelihood
+from pfmocap.smc.model import StateSpaceModel
 
 
 class PosePosterior:
@@ -31,3 +34,33 @@ class PosePosterior:
         if self.collisions is not None:
             out = out + self.collisions.penalty(poses)
         return out if self.floor is None else out + self.floor.log_prior(poses)
+
+
+class PoseModel(StateSpaceModel):
+    """The tracker's state-space model as an :class:`pfmocap.smc.StateSpaceModel`, so that
+    smc's filters run on it: particles start round ``first_pose`` (``spread`` × the motion
+    model's σ), move by the ``motion`` model (:mod:`pfmocap.tracking.motion`), and are
+    weighted by the ``posterior``'s score of their poses given each frame's observation
+    (the observations are :class:`pfmocap.vision.observation.Observation`)."""
+
+    def __init__(self, motion, posterior: PosePosterior, first_pose: np.ndarray,
+                 spread: float = 0.5) -> None:
+        self.motion, self.posterior = motion, posterior
+        self.first_pose, self.spread = np.asarray(first_pose, dtype=float), spread
+
+    def initial(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return self.motion.start(self.first_pose, n, rng, spread=self.spread)
+
+    def transition(self, rng: np.random.Generator, t: int, x_prev: np.ndarray) -> np.ndarray:
+        return self.motion.step(rng, x_prev)
+
+    def log_likelihood(self, t: int, x: np.ndarray, y) -> np.ndarray:
+        return self.posterior.score(self.motion.pose(x), y)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The states' bounds (the joint limits; velocities free), for smc's annealing."""
+        d = self.motion.skeleton.layout.size
+        lower = np.full(self.motion.state_size, -np.inf)
+        upper = np.full(self.motion.state_size, np.inf)
+        lower[:d], upper[:d] = self.motion.lower, self.motion.upper
+        return lower, upper
