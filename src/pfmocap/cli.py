@@ -531,7 +531,8 @@ def _run_track(args) -> int:
                                refine_evaluations=args.refine, keypoints=args.keypoints,
                                heading_check=args.heading_check)
     pipeline.check_track_settings(settings, args.level)
-    frames = _session_frames(args.frames, load_session(args.session).n_frames)
+    frames = None if args.frames is None else _session_frames(
+        args.frames, load_session(args.session).n_frames)  # None: the pipeline's, all
     run = pipeline.track(args.session, args.out, args.subject, settings, args.level, frames,
                          args.leave_out, args.smooth, args.overwrite, not args.quiet)
     print(f"wrote {run.path}: {run.frames} frames in {run.seconds:.1f} s "

@@ -340,10 +340,9 @@ class _StartSearch:
     def run(self, beta: np.ndarray, height: float | None,
             rounds: int) -> tuple[InitialisationResult, float]:
         """The subject found, and its score."""
-        states = self.first_pose(beta)
+        states, likelihood = self.first_pose(beta)
         if height is not None:
-            beta = self.fit_height(beta, states)
-        likelihood = self.likelihood_for(beta, self.refine_level)
+            beta, likelihood = self.fit_height(beta, states, likelihood)
         for t in self.frames[1:]:
             states[t] = self.fit_pose(likelihood, t, states[self.first])
         if self.rings is not None:
@@ -363,8 +362,9 @@ class _StartSearch:
         return refine_pose(likelihood, self.observations[t], state, self.rng,
                            self.n_particles, self.n_layers)
 
-    def first_pose(self, beta: np.ndarray) -> dict:
-        """{first frame: the pose found there, standing where the masks put it}."""
+    def first_pose(self, beta: np.ndarray) -> tuple[dict, object]:
+        """{first frame: the pose found there, standing where the masks put it}, and the
+        likelihood at the refinement's level it was found on."""
         likelihood = self.likelihood_for(beta)
         state = standing_at(likelihood.skeleton, self.centre)
         self.report("located the subject by its masks")
@@ -372,11 +372,12 @@ class _StartSearch:
         first_state, n_rivals = _first_pose(likelihood, fine, self.observations[self.first],
                                             state, self.rng, self.n_particles, self.n_layers)
         self.report(f"found the first pose ({n_rivals} facings compared)")
-        return {self.first: first_state}
+        return {self.first: first_state}, fine
 
-    def fit_height(self, beta: np.ndarray, states: dict) -> np.ndarray:
+    def fit_height(self, beta: np.ndarray, states: dict, likelihood):
         """The shape whose posed silhouettes reach as high as the masks (HEIGHT_ROUNDS
-        rounds, the first pose fitted again each time)."""
+        rounds, the first pose fitted again each time), and the likelihood of its shape
+        (``likelihood`` where nothing changed)."""
         first, observation = self.first, self.observations[self.first]
         seen = mask_heights(self.session, observation, self.centre) if self.hull is None \
             else {}
@@ -392,7 +393,7 @@ class _StartSearch:
             self.report(f"height {self.model.measurements(beta)['height']:.3f} m for the "
                         f"posture found (the masks' tops were {1000 * excess:+.0f} mm from "
                         f"the model's)")
-        return beta
+        return beta, likelihood
 
     def _posed_excess(self, beta, state, seen: dict) -> tuple[float, float] | None:
         """How much higher the masks reach than the posed model, seen alike (m), and the

@@ -214,18 +214,19 @@ def _lone_disagreeing(joints: np.ndarray, lone: np.ndarray, cameras, max_error: 
     """(K, C): which of the ``lone`` confident detections (K, C) of ``joints`` (K, C, 3)
     lie LONE_DISAGREEMENT or more from where ``min_views`` or more of the other cameras'
     detections, of any visibility, agree the joint is."""
-    from pfmocap.geometry.triangulation import triangulate, view_errors
+    from pfmocap.geometry.triangulation import triangulate_many, view_errors
 
     out = np.zeros_like(lone)
-    for k, c in zip(*np.nonzero(lone), strict=True):
-        others = [i for i in range(len(cameras))
-                  if i != c and np.isfinite(joints[k, i, :2]).all()]
-        if len(others) < min_views:
-            continue
-        point, agree = triangulate([cameras[i] for i in others],
-                                   joints[k, others, :2].astype(float), min_views=min_views,
-                                   max_error=max_error)
-        if agree.sum() >= min_views:
+    ks, cs = np.nonzero(lone)
+    if ks.size == 0:
+        return out
+    others = joints[ks, :, :2].astype(float)  # (M, C, 2): each case's other cameras
+    others[np.arange(ks.size), cs] = np.nan
+    points, agree = triangulate_many(cameras, others, min_views=min_views,
+                                     max_error=max_error)
+    for k, c, point, judged in zip(ks, cs, points, agree.sum(axis=1) >= min_views,
+                                   strict=True):
+        if judged:
             error = view_errors([cameras[c]], point, joints[k, c:c + 1, :2].astype(float))[0]
             out[k, c] = error >= LONE_DISAGREEMENT
     return out
