@@ -136,7 +136,7 @@ def test_a_lone_confident_detection_is_judged_by_the_other_cameras_guesses():
     low-visibility guesses agree on a point, a detection 0.25 m or more from it is unseen;
     one near it is kept, and guesses that disagree judge nothing."""
     from pfmocap.geometry.rigs import ring_rig
-    from pfmocap.vision.keypoints import LONE_DISAGREEMENT, agreeing_keypoints
+    from pfmocap.vision.keypoints import LONE_DISAGREEMENT, SEEN, agreeing_keypoints
 
     cameras = ring_rig(4)
     wrist = JOINT_LANDMARKS["l_wrist"]
@@ -148,7 +148,8 @@ def test_a_lone_confident_detection_is_judged_by_the_other_cameras_guesses():
     astray[0, wrist, 1] -= 60.0
     judged = agreeing_keypoints(astray, cameras)
     assert judged[0, wrist, 2] == 0.0
-    judged[0, wrist, 2] = astray[0, wrist, 2]
+    assert (judged[[1, 2, 3], wrist, 2] == SEEN).all()  # then nobody sees it: the guesses
+    judged[:, wrist, 2] = astray[:, wrist, 2]
     np.testing.assert_array_equal(judged, astray)  # nothing else changed
     assert LONE_DISAGREEMENT > 0.1
     near = lone.copy()
@@ -161,3 +162,34 @@ def test_a_lone_confident_detection_is_judged_by_the_other_cameras_guesses():
     missing = astray.copy()  # guesses in only two other cameras (the third found nobody)
     missing[3, wrist, :2] = np.nan
     np.testing.assert_array_equal(agreeing_keypoints(missing, cameras), missing)
+
+
+def test_where_no_camera_sees_a_joint_three_agreeing_guesses_stand_in():
+    """A wrist no camera sees (visibility < 0.5 everywhere): the guesses of three or more
+    cameras that agree count as seen, at visibility SEEN; the one astray among four is
+    left as it was, and scattered guesses, guesses in two cameras only, or a joint one
+    camera sees change nothing."""
+    from pfmocap.geometry.rigs import ring_rig
+    from pfmocap.vision.keypoints import SEEN, agreeing_keypoints
+
+    cameras = ring_rig(4)
+    wrist = JOINT_LANDMARKS["l_wrist"]
+    hidden = _standing_keypoints(cameras)
+    hidden[:, wrist, 2] = [0.1, 0.02, 0.3, 0.2]
+    judged = agreeing_keypoints(hidden, cameras)
+    np.testing.assert_array_equal(judged[:, wrist, 2], SEEN)
+    judged[:, wrist, 2] = hidden[:, wrist, 2]
+    np.testing.assert_array_equal(judged, hidden)  # nothing else changed
+    one_astray = hidden.copy()
+    one_astray[3, wrist, :2] += 90.0  # ~0.5 m off
+    judged = agreeing_keypoints(one_astray, cameras)
+    np.testing.assert_array_equal(judged[:, wrist, 2], np.float32([SEEN, SEEN, SEEN, 0.2]))
+    scattered = one_astray.copy()
+    scattered[1, wrist, :2] -= 90.0
+    np.testing.assert_array_equal(agreeing_keypoints(scattered, cameras), scattered)
+    two = hidden.copy()
+    two[[0, 1], wrist, :2] = np.nan  # found nobody there
+    np.testing.assert_array_equal(agreeing_keypoints(two, cameras), two)
+    one_sees = hidden.copy()
+    one_sees[0, wrist, 2] = 0.9  # where it agrees with the guesses, kept, as they are
+    np.testing.assert_array_equal(agreeing_keypoints(one_sees, cameras), one_sees)

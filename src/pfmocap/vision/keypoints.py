@@ -185,7 +185,12 @@ def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISA
     in one camera for 45 frames, seen by no other; the tracker followed it. The guesses
     of the other three, at visibility 0.02–0.3, agreed where the wrist was; the rule left
     out 43 of that session's 433 lone detections, all more than 25 px from the true
-    joint, and on 131_03 2 of 196, both within 25 px.)"""
+    joint, and on 131_03 2 of 196, both within 25 px.) Where then no camera sees a joint,
+    the guesses of ``min_views`` or more cameras that agree (within ``max_error``) count as
+    seen, at visibility SEEN: the same session's left wrist, in front of the body and
+    seen by nobody for 34 frames, had its guesses agree 91 mm (median) from it while the
+    tracker, without them, was 300 mm off (the other twenty benchmark takes and the demo
+    footage have no joint that no camera sees)."""
     if seen is None or len(cameras) < min_views:
         return seen
     from pfmocap.geometry.triangulation import triangulate_many
@@ -199,13 +204,36 @@ def agreeing_keypoints(seen: np.ndarray | None, cameras, max_error: float = DISA
     dropped = visible & ~kept & judged[:, None]  # (K, C)
     lone = _lone_disagreeing(joints, visible & ~judged[:, None], cameras, max_error,
                              min_views)
-    if not dropped.any() and not lone.any():
+    astray = dropped.sum(axis=0) > 0.5 * (visible & judged[:, None]).sum(axis=0)  # (C,)
+    unseen = dropped | lone | (visible & astray[None])
+    guesses = ~visible & ~astray[None] & np.isfinite(joints[..., :2]).all(axis=-1)
+    guessed = _agreeing_guesses(joints, visible & ~unseen, guesses, cameras, max_error,
+                                min_views)
+    if not unseen.any() and not guessed.any():
         return seen
     out = seen.copy()
     for c in range(len(cameras)):
-        out[c, np.array(landmarks)[dropped[:, c] | lone[:, c]], 2] = 0.0
-        if dropped[:, c].sum() > 0.5 * (visible[:, c] & judged).sum():
+        out[c, np.array(landmarks)[unseen[:, c]], 2] = 0.0
+        out[c, np.array(landmarks)[guessed[:, c]], 2] = SEEN
+        if astray[c]:
             out[c, :, 2] = 0.0
+    return out
+
+
+def _agreeing_guesses(joints: np.ndarray, seen: np.ndarray, guesses: np.ndarray, cameras,
+                      max_error: float, min_views: int) -> np.ndarray:
+    """(K, C): of the joints (K, C, 3) that no camera sees (``seen`` (K, C) none), the
+    ``guesses`` (K, C) of ``min_views`` or more cameras that agree within ``max_error``."""
+    from pfmocap.geometry.triangulation import triangulate_many
+
+    out = np.zeros_like(seen)
+    nobody = np.flatnonzero(~seen.any(axis=1) & (guesses.sum(axis=1) >= min_views))
+    if nobody.size == 0:
+        return out
+    pixels = np.where(guesses[nobody, :, None], joints[nobody, :, :2], np.nan).astype(float)
+    _, kept = triangulate_many(cameras, pixels, min_views=min_views, max_error=max_error)
+    agreed = kept.sum(axis=1) >= min_views
+    out[nobody[agreed]] = kept[agreed]
     return out
 
 
