@@ -79,3 +79,16 @@ def test_no_function_is_longer_than_80_lines():
                 if lines > 80:
                     long.append(f"{name}.{node.name}: {lines} lines")
     assert not long, "\n".join(long)
+
+
+def test_no_two_sub_packages_import_each_other():
+    """Arrows between rooms run one way (io reads into bodies, bodies never read io)."""
+    modules = _modules()
+    rooms: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        room = name.split(".")[1] if "." in name else name
+        rooms.setdefault(room, set()).update(
+            m.split(".")[1] for m in _imports(name, path, modules) if "." in m)
+    both = sorted(f"{a} ⇄ {b}" for a in rooms for b in rooms[a]
+                  if a < b and a in rooms.get(b, set()))
+    assert not both, "\n".join(both)

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
+from pfmocap.body.primitive import read_body_shape
 from pfmocap.body.skeletons import bodytrack, from_bodytrack_pose, to_bodytrack_pose
 from pfmocap.errors import InputError
-from pfmocap.io.bodytrack import read_body_shape, read_pose_values
+from pfmocap.io.bodytrack import read_pose_values
 
 LENGTHS = np.array([578.6, 98.8, 424.8, 449.1, 0, 113.0, 393.6, 464.7, 0, 241.3, 205.7, 220.3,
                     0, 176.9, 243.3, 247.9, 0, 268.0])

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from pfmocap.body.primitive import read_body_shape
 from pfmocap.body.skeletons import from_bodytrack_pose
 from pfmocap.errors import InputError
 from pfmocap.io.bodytrack import (
-    read_body_shape,
     read_pose_parameters,
     read_pose_values,
     read_poses,

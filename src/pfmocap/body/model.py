@@ -21,7 +21,7 @@ import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.errors import InputError
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 
 MESH_FORMATS = (".obj", ".ply", ".glb")
 

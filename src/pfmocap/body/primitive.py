@@ -6,19 +6,25 @@ the top radius at z = length (negative for the arms, as in the reference), and
 its cross-section is the circle of that radius scaled by (x-scale, y-scale).
 
 β (58,) = the 10 parts' (bottom radius, top radius, x-scale, y-scale), then the
-18 lengths — radii and lengths in metres; ``BodyShapeParameters.txt`` in mm.
+18 lengths — radii and lengths in metres; the model's own file, bodytrack's
+``BodyShapeParameters.txt``, holds the same in millimetres (:func:`read_body_shape`).
 """
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
 from pfmocap.body.model import BodyModel, GaussianShapePrior, ellipse_perimeter
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.body.skeletons import bodytrack
-from pfmocap.io.bodytrack import PART_NAMES, read_body_shape
+from pfmocap.errors import InputError
+from pfmocap.files import read_number_rows
+
+PART_NAMES = ("torso", "l_thigh", "l_shin", "r_thigh", "r_shin", "l_upper_arm", "l_forearm",
+              "r_upper_arm", "r_forearm", "head")
 
 #: (joint the part hangs from, index of its length, sign of its axis), in part order.
 PART_PLACEMENT = (("pelvis", 0, 1.0), ("l_hip", 2, 1.0), ("l_knee", 3, 1.0), ("r_hip", 6, 1.0),
@@ -26,6 +32,24 @@ PART_PLACEMENT = (("pelvis", 0, 1.0), ("l_hip", 2, 1.0), ("l_knee", 3, 1.0), ("r
                   ("r_shoulder", 14, -1.0), ("r_elbow", 15, -1.0), ("head", 17, 1.0))
 N_SHAPE = 58
 PRIOR_RELATIVE_SD = 0.1  # a subject's parts within about ±10 % of the file's
+
+
+@dataclass(frozen=True)
+class BodytrackShape:
+    """The primitive body of bodytrack: ``parts`` (10, 4) and ``lengths`` (18,), millimetres."""
+
+    parts: np.ndarray
+    lengths: np.ndarray
+
+
+def read_body_shape(path: str | os.PathLike) -> BodytrackShape:
+    """Read ``BodyShapeParameters.txt``: 40 part parameters, then 18 lengths."""
+    path, rows = read_number_rows(path, "bodytrack body shape")
+    values = np.array([v for row in rows for v in row])
+    if values.size != 58:
+        raise InputError(f"{path}: expected 58 numbers (10 parts × 4, then 18 lengths), "
+                         f"found {values.size}")
+    return BodytrackShape(parts=values[:40].reshape(10, 4), lengths=values[40:])
 
 
 def split_shape(beta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -148,4 +172,5 @@ class PrimitiveBodyModel(BodyModel):
         }
 
 
-__all__ = ["PART_NAMES", "PART_PLACEMENT", "PrimitiveBodyModel"]
+__all__ = ["PART_NAMES", "PART_PLACEMENT", "BodytrackShape", "PrimitiveBodyModel",
+           "read_body_shape"]

@@ -18,13 +18,28 @@ elevation minus the skeleton's rest elevation (:func:`foot_pitch_corrections`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.errors import InputError
 from pfmocap.geometry.rotations import matrix_to_euler, matrix_to_expmap, reparameterise_expmap
-from pfmocap.io.bvh import BvhClip
+
+
+class MocapClip(Protocol):
+    """What retargeting reads of a motion-capture clip (:class:`pfmocap.io.bvh.BvhClip` is
+    one): its joints' names, frames and world positions (metres, z up)."""
+
+    joint_names: list[str]
+    source: str
+
+    @property
+    def n_frames(self) -> int: ...
+
+    def joint_index(self, name: str) -> int: ...
+
+    def positions(self, frames=None) -> np.ndarray: ...
 
 _LIMBS = {"clavicle": "Shoulder", "shoulder": "UpperArm", "elbow": "LowerArm", "wrist": "Hand",
           "hip": "UpperLeg", "knee": "LowerLeg", "ankle": "Foot", "toe": "Toes"}
@@ -79,7 +94,7 @@ class RetargetResult:
         return {names[j]: float(v) for j, v in enumerate(self.residuals_mm.mean(axis=0))}
 
 
-def choose_joint_map(skeleton: Skeleton, clip: BvhClip) -> dict[str, str]:
+def choose_joint_map(skeleton: Skeleton, clip: MocapClip) -> dict[str, str]:
     """The built-in map whose clip names all exist in ``clip``; else a clear error."""
     available = set(clip.joint_names)
     best_name, best_missing = "", None
@@ -97,7 +112,7 @@ def choose_joint_map(skeleton: Skeleton, clip: BvhClip) -> dict[str, str]:
         f"pass joint_map= with the clip's names for {', '.join(skeleton.joint_names)}")
 
 
-def fit_skeleton(skeleton: Skeleton, clip: BvhClip, joint_map: dict[str, str],
+def fit_skeleton(skeleton: Skeleton, clip: MocapClip, joint_map: dict[str, str],
                  n_samples: int = 50) -> Skeleton:
     """``skeleton`` with the clip subject's proportions, measured on the clip's frames.
 
@@ -141,7 +156,7 @@ def _elevation(vectors: np.ndarray) -> np.ndarray:
     return np.arctan2(vectors[..., 2], np.linalg.norm(vectors[..., :2], axis=-1))
 
 
-def foot_pitch_corrections(skeleton: Skeleton, clip: BvhClip, joint_map: dict[str, str],
+def foot_pitch_corrections(skeleton: Skeleton, clip: MocapClip, joint_map: dict[str, str],
                            n_samples: int = 200) -> dict[str, float]:
     """Per side, the turn (rad, + raises the toe) that gives the clip's planted foot the
     skeleton's rest elevation of ankle→toe.
@@ -314,7 +329,7 @@ def _ancestor_dofs(skeleton: Skeleton, joint: int) -> np.ndarray:
     return np.array(sorted(indices), dtype=int)
 
 
-def retarget_clip(clip: BvhClip, skeleton: Skeleton, joint_map: dict[str, str] | None = None,
+def retarget_clip(clip: MocapClip, skeleton: Skeleton, joint_map: dict[str, str] | None = None,
                   frames: slice | np.ndarray | None = None, max_iter: int = 20,
                   restart_mm: float = 50.0, n_restarts: int = 8,
                   feet: bool = True) -> RetargetResult:

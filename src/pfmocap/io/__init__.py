@@ -1,6 +1,7 @@
 """Reading and writing files: sessions, calibrations, motion capture, results, exports.
 
-Every writer goes through :func:`atomic_output` (a temporary name, renamed when whole).
+Every writer goes through :func:`pfmocap.files.atomic_output` (a temporary name, renamed
+when whole).
 """
 
 from pfmocap._faces import lazy_face
@@ -13,5 +14,4 @@ __all__, __getattr__, __dir__ = lazy_face(__name__, {
     "bvh": ("BvhClip", "read_bvh", "write_bvh"),
     "results": ("SavedResult", "read_result", "write_result"),
     "exports": ("FORMATS", "export"),
-    "files": ("atomic_output",),
 })

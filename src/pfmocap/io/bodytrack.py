@@ -1,8 +1,8 @@
-"""Files of the PARSEC bodytrack benchmark: body shape, pose limits, poses.
+"""Files of the PARSEC bodytrack benchmark: pose limits and poses (its body shape file is
+the primitive model's own: :func:`pfmocap.body.primitive.read_body_shape`).
 
-Formats (see ``../shared/data/README.md``): ``BodyShapeParameters.txt`` holds
-10 parts × (bottom radius, top radius, x-scale, y-scale) then 18 lengths, in
-millimetres; ``PoseParameters.txt`` 31 noise σ, 31 minima, 31 maxima;
+Formats (see ``../shared/data/README.md``): ``PoseParameters.txt`` 31 noise σ, 31
+minima, 31 maxima;
 ``InitialPose.txt`` and ``poses.txt`` one pose of 31 values per line (angles
 in radians, translation in millimetres).
 """
@@ -16,18 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.files import read_number_rows
 
 N_POSE_VALUES = 31
-PART_NAMES = ("torso", "l_thigh", "l_shin", "r_thigh", "r_shin", "l_upper_arm", "l_forearm",
-              "r_upper_arm", "r_forearm", "head")
-
-
-@dataclass(frozen=True)
-class BodytrackShape:
-    """The primitive body of bodytrack: ``parts`` (10, 4) and ``lengths`` (18,), millimetres."""
-
-    parts: np.ndarray
-    lengths: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -39,35 +30,9 @@ class BodytrackPoseParameters:
     upper: np.ndarray
 
 
-def _numbers(path: str | os.PathLike, what: str) -> tuple[Path, list[list[float]]]:
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise InputError(f"cannot read the bodytrack {what} file {path}: {error.strerror}") \
-            from None
-    rows = []
-    for number, line in enumerate(text.splitlines(), 1):
-        try:
-            rows.append([float(v) for v in line.split()])
-        except ValueError:
-            raise InputError(f"{path}, line {number}: a value that is not a number") from None
-    return path, rows
-
-
-def read_body_shape(path: str | os.PathLike) -> BodytrackShape:
-    """Read ``BodyShapeParameters.txt``: 40 part parameters, then 18 lengths."""
-    path, rows = _numbers(path, "body shape")
-    values = np.array([v for row in rows for v in row])
-    if values.size != 58:
-        raise InputError(f"{path}: expected 58 numbers (10 parts × 4, then 18 lengths), "
-                         f"found {values.size}")
-    return BodytrackShape(parts=values[:40].reshape(10, 4), lengths=values[40:])
-
-
 def read_pose_parameters(path: str | os.PathLike) -> BodytrackPoseParameters:
     """Read ``PoseParameters.txt``: 31 σ, 31 minima, 31 maxima."""
-    path, rows = _numbers(path, "pose parameters")
+    path, rows = read_number_rows(path, "bodytrack pose parameters")
     values = np.array([v for row in rows for v in row])
     if values.size != 3 * N_POSE_VALUES:
         raise InputError(f"{path}: expected 93 numbers (31 σ, 31 minima, 31 maxima), "
@@ -79,7 +44,7 @@ def read_pose_parameters(path: str | os.PathLike) -> BodytrackPoseParameters:
 def read_pose_values(path: str | os.PathLike) -> np.ndarray:
     """``InitialPose.txt`` or a ``poses.txt`` as written: (T, 31), one pose per non-empty
     line, in bodytrack's order and units (radians, millimetres)."""
-    path, rows = _numbers(path, "pose")
+    path, rows = read_number_rows(path, "bodytrack pose")
     poses = [row for row in rows if row]
     for number, row in enumerate(poses, 1):
         if len(row) != N_POSE_VALUES:
@@ -101,7 +66,7 @@ def write_poses(path: str | os.PathLike, states: np.ndarray) -> Path:
     """Write states (T, 31) of the bodytrack skeleton as a ``poses.txt`` in bodytrack's own
     order and units, one pose a line, atomically."""
     from pfmocap.body.skeletons import to_bodytrack_pose
-    from pfmocap.io.files import atomic_output
+    from pfmocap.files import atomic_output
 
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     if states.ndim != 2 or states.shape[1] != N_POSE_VALUES:

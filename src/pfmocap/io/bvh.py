@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.files import atomic_output
 from pfmocap.geometry.rotations import elementary_rotation
-from pfmocap.io.files import atomic_output
 
 _CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 #: Candidate units (metres per file unit) for ``scale=None``, with their names.

@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.files import atomic_output
 from pfmocap.geometry.camera import Camera, CameraRig
 from pfmocap.io.calibration_fields import (
     array_field,
@@ -38,7 +39,6 @@ from pfmocap.io.calibration_fields import (
     matrix_to_rodrigues,
     rodrigues_to_matrix,
 )
-from pfmocap.io.files import atomic_output
 
 MILLIMETRE_DISTANCE = 50.0  # a median camera distance above this (in file units) means mm
 

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.body.skeleton import Skeleton
+from pfmocap.files import atomic_output, write_npz
 from pfmocap.geometry.rotations import Z_UP_TO_Y_UP, matrix_to_euler
 from pfmocap.io.bvh import BvhClip, write_bvh
-from pfmocap.io.files import atomic_output, write_npz
 
 FORMATS = ("bvh", "c3d", "trc", "mot", "json", "npz", "glb")
 

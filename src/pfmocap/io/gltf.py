@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from pfmocap.files import atomic_output
 from pfmocap.geometry.rotations import Z_UP_TO_Y_UP
-from pfmocap.io.files import atomic_output
 
 
 def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarray,

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.io.files import write_npz
+from pfmocap.files import write_npz
 
 ARRAYS = ("frames", "states", "best", "joints", "log_likelihood", "ess", "spread_mm")
 

@@ -31,9 +31,9 @@ import cv2
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.files import atomic_output
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.io.calibration import read_bodytrack_calibration, read_calibration_toml
-from pfmocap.io.files import atomic_output
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 
 
 def _data_uri(path: Path) -> str:

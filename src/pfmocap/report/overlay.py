@@ -9,7 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 from pfmocap.vision.raster import rasterise
 
 FOUND, TRUE = (0, 255, 255), (255, 200, 0)  # BGR: yellow for the result, cyan for the truth

@@ -23,7 +23,7 @@ def render_pictures(saved, session, out: Path, stills: int, video: bool) -> list
     written."""
     from pfmocap.body import load_body_model
     from pfmocap.evaluate import joint_errors_mm
-    from pfmocap.io.files import atomic_output
+    from pfmocap.files import atomic_output
     from pfmocap.report.html import motion_figure
     from pfmocap.report.overlay import FOUND, TRUE, overlay_frame, write_mp4, write_png
     from pfmocap.report.plots import plot_diagnostics

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 
 
 def _figure():

@@ -40,11 +40,11 @@ from pfmocap.body.pca import PcaBodyModel
 from pfmocap.body.resample import resample_states
 from pfmocap.body.retarget import retarget_clip
 from pfmocap.errors import InputError
+from pfmocap.files import write_npz
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.geometry.rigs import RIG_LAYOUTS, layout_sizes, named_rig
 from pfmocap.io.bvh import read_bvh
 from pfmocap.io.calibration import write_calibration_toml
-from pfmocap.io.files import write_npz
 from pfmocap.io.session import write_session_toml
 from pfmocap.synth.noise import NoisePreset, noisy_image, noisy_mask, perturbed_camera, preset
 from pfmocap.synth.render import (

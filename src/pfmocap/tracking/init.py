@@ -43,7 +43,7 @@ import numpy as np
 
 from pfmocap.body.skeletons import TORSO
 from pfmocap.errors import InputError
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 from pfmocap.likelihood.protocol import tracking_likelihood
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres

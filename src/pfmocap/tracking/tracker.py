@@ -51,7 +51,7 @@ import numpy as np
 
 from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG, TORSO
 from pfmocap.errors import InputError
-from pfmocap.io.files import write_npz
+from pfmocap.files import write_npz
 from pfmocap.likelihood.protocol import PoseLikelihood
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample

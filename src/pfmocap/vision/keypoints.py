@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 
 N_LANDMARKS = 33
 FILE_NAME = "keypoints.npz"

@@ -1,6 +1,6 @@
 import pytest
 
-from pfmocap.io.files import atomic_output
+from pfmocap.files import atomic_output
 
 
 def test_the_file_appears_only_when_complete(tmp_path):
@@ -46,7 +46,7 @@ def test_npz_files_are_byte_identical_and_load(tmp_path):
 
     import numpy as np
 
-    from pfmocap.io.files import write_npz
+    from pfmocap.files import write_npz
 
     arrays = {"positions": np.arange(12.0).reshape(2, 2, 3), "names": np.array(["a", "bc"])}
     first = write_npz(tmp_path / "a.npz", **arrays).read_bytes()

@@ -1,4 +1,6 @@
-"""Writing outputs safely: a file appears under its name only once it is complete."""
+"""Files, on the ground floor (every room may use them): outputs written safely — a file
+appears under its name only once it is complete — and text tables of numbers read with
+errors that name the file and line."""
 
 from __future__ import annotations
 
@@ -7,6 +9,8 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+
+from pfmocap.errors import InputError
 
 
 @contextmanager
@@ -52,3 +56,21 @@ def write_npz(path: str | os.PathLike, **arrays) -> Path:
                 with archive.open(info, "w", force_zip64=True) as stream:
                     np.lib.format.write_array(stream, np.asanyarray(value), allow_pickle=False)
     return path
+
+
+def read_number_rows(path: str | os.PathLike, what: str) -> tuple[Path, list[list[float]]]:
+    """A text file of numbers: (its path, one list of the numbers a line); ``what`` the
+    file is (for the errors: "the bodytrack pose file …")."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        reason = getattr(error, "strerror", None) or "not a text file"
+        raise InputError(f"cannot read the {what} file {path}: {reason}") from None
+    rows = []
+    for number, line in enumerate(text.splitlines(), 1):
+        try:
+            rows.append([float(v) for v in line.split()])
+        except ValueError:
+            raise InputError(f"{path}, line {number}: a value that is not a number") from None
+    return path, rows
