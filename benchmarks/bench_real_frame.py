@@ -4,7 +4,8 @@ Initialises the primitive model (its given shape), or with ``--model pca`` the
 data-driven body (shape estimated too), from no initial pose on ``sequenceB_1`` and
 prints, per camera, the IoU of its silhouette with the FG masks next to that of the
 reference implementation's pose (``reference_output/``, primitive model), and the
-mean joint distance between the two poses (the joints both skeletons have); writes an
+mean joint distance between the two poses (over :data:`PLACED_ALIKE`, the joints both
+skeletons put at the same point of the body, and over all of the same name); writes an
 overlay of both on the four pictures (yellow: found, cyan: reference). With
 ``--keypoints``, MediaPipe's 2D keypoints of the frame are found first (in memory: the
 sequence's folder is read-only) and the initialisation uses them too.
@@ -30,6 +31,12 @@ from pfmocap.vision.keypoints import detect_keypoints
 from pfmocap.vision.raster import intersection_over_union, rasterise
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bodytrack"
+#: the joints that bodytrack's skeleton and pfmocap's standard one place at the same point
+#: of the body: the limbs' and the pelvis and neck. bodytrack's thorax is at its pelvis,
+#: and its head and clavicles at the base of its neck (the standard skeleton's thorax is
+#: in the chest, 36 cm up, its head at the skull's base, 10 cm above its neck).
+PLACED_ALIKE = ("pelvis", "neck", "l_shoulder", "l_elbow", "l_wrist", "r_shoulder", "r_elbow",
+                "r_wrist", "l_hip", "l_knee", "l_ankle", "r_hip", "r_knee", "r_ankle")
 
 
 def silhouettes(model, beta, state, cameras):
@@ -78,12 +85,15 @@ def main() -> None:
     common = [n for n in primitive.skeleton.joint_names if n in names]
     per_joint = {n: np.linalg.norm(found_joints[names.index(n)] - reference_joints[
         primitive.skeleton.joint_names.index(n)]) for n in common}
-    distance = np.mean(list(per_joint.values()))
+    alike = [n for n in common if n in PLACED_ALIKE]
+    distance = np.mean([per_joint[n] for n in alike])
     cue = "silhouettes, edges and 2D keypoints" if args.keypoints else "silhouettes and edges"
     print(f"\n{args.model} model on {cue}: found in {seconds:.1f} s "
           f"({args.particles} particles × {args.layers} layers); "
-          f"mean distance of {len(common)} joints to the reference pose {distance * 1000:.0f} mm"
-          f"; height {found.measurements.get('height', float('nan')):.3f} m")
+          f"mean distance of the {len(alike)} joints both skeletons place alike to the "
+          f"reference pose {distance * 1000:.0f} mm (of all {len(common)} of the same name "
+          f"{np.mean(list(per_joint.values())) * 1000:.0f} mm); height "
+          f"{found.measurements.get('height', float('nan')):.3f} m")
     print("per joint (mm): " + ", ".join(f"{n} {d * 1000:.0f}" for n, d in
                                          sorted(per_joint.items(), key=lambda kv: -kv[1])))
     tiles = []

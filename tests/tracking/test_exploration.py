@@ -149,3 +149,85 @@ def test_an_arm_lost_at_the_start_is_found_within_ten_frames(synthetic_session):
     result = tracker.track(session, start, frames=range(10), progress=False)
     errors = np.linalg.norm(result.joints[:, wrist] - truth["positions"][:10, wrist], axis=1)
     assert result.recoveries and errors[-3:].max() < 0.08, errors
+
+
+def _foot_keypoints(session, skeleton, state, t):
+    """Exact keypoints (C, 33, 3) of frame ``t``'s true joints and feet's landmarks."""
+    from pfmocap.vision.keypoints import FOOT_SITES, landmark_positions
+    from tests.vision.exact_keypoints import exact_keypoints
+
+    names = list(FOOT_SITES)
+    transforms, joints = skeleton.forward_kinematics(state[None])
+    seen = exact_keypoints(session.cameras, session.truth["positions"][t][None],
+                           skeleton.joint_names)[0]
+    sites = landmark_positions(skeleton, transforms, joints, names)[0]
+    for c, camera in enumerate(session.cameras):
+        for name, pixel in zip(names, camera.project(sites), strict=True):
+            seen[c, FOOT_SITES[name][1]] = (*pixel, 1.0)
+    return seen
+
+
+def test_the_keypoints_turn_a_foot_the_right_way(raised_arm):
+    """A left foot pointing down (ankle at a limit) where the true one stands flat: the
+    ankle angles reaching the heel and toe tip that the cameras agree on bring the toe
+    within 3 cm of the truth; the true foot, or no keypoints, gives no candidate."""
+    session, model = raised_arm
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    state = truth["states"][1]
+    seen = _foot_keypoints(session, skeleton, state, 1)
+    exploration = LimbExploration(skeleton)
+    ankle = skeleton.dof_indices(["l_ankle"])
+    pointed = state.copy()
+    pointed[ankle] = skeleton.layout.upper[ankle]
+    toe = skeleton.joint_names.index("l_toe")
+    before = np.linalg.norm(skeleton.joint_positions(pointed[None])[0, toe]
+                            - truth["positions"][1, toe])
+    candidate = exploration.keypoint_foot(pointed, "l", session.cameras, seen)
+    assert candidate is not None
+    np.testing.assert_array_equal(np.flatnonzero(candidate != pointed), ankle)
+    after = np.linalg.norm(skeleton.joint_positions(candidate[None])[0, toe]
+                           - truth["positions"][1, toe])
+    assert before > 0.1 and after < 0.03, (before, after)
+    assert exploration.keypoint_foot(state, "l", session.cameras, seen) is None
+    assert exploration.keypoint_foot(pointed, "l", session.cameras, None) is None
+    two = seen.copy()
+    two[2:, :, 2] = 0.0  # two cameras cannot say where the foot is
+    assert exploration.keypoint_foot(pointed, "l", session.cameras, two) is None
+
+
+def test_the_tracker_takes_a_foot_the_keypoints_show(raised_arm, tmp_path):
+    """Started with the left foot pointing down, on exact keypoints (feet's landmarks
+    too), the tracker turns it within a frame and counts a recovery; with
+    ``recover_feet`` off it does not."""
+    import shutil
+
+    from pfmocap.io.session import load_session
+    from pfmocap.tracking import Tracker, TrackerSettings
+    from pfmocap.vision.keypoints import SessionKeypoints
+
+    session, model = raised_arm
+    copy = tmp_path / "session"
+    shutil.copytree(session.path, copy)
+    truth = session.truth
+    skeleton = model.skeleton_for(truth["shape"])
+    points = np.stack([_foot_keypoints(session, skeleton, truth["states"][t], t)
+                       for t in range(3)])
+    SessionKeypoints(points, np.arange(3), session.cameras.names).write(
+        copy / "keypoints.npz")
+    session = load_session(copy)
+    ankle = skeleton.dof_indices(["l_ankle"])
+    start = truth["states"][0].copy()
+    start[ankle] = skeleton.layout.upper[ankle]
+    toe = skeleton.joint_names.index("l_toe")
+    errors = {}
+    for feet in (True, False):
+        settings = TrackerSettings(n_particles=60, n_layers=2, refine_evaluations=0,
+                                   heading_check=0, recover_arms=False, recover_feet=feet)
+        tracker = Tracker(model, truth["shape"], tracking_likelihood(
+            model, truth["shape"], session.cameras), settings)
+        result = tracker.track(session, start, frames=range(2), progress=False)
+        best = skeleton.joint_positions(result.best)[:, toe]
+        errors[feet] = np.linalg.norm(best - truth["positions"][:2, toe], axis=1)
+        assert (0 in result.recoveries) is feet
+    assert errors[True][0] < 0.04 and errors[False][0] > 0.08, errors

@@ -32,6 +32,17 @@ elbow and wrist that two or more cameras agree on (triangulated), when the curre
 elbow or wrist is KEYPOINT_LOST or more from them — also an arm in front of the body,
 which the hull cannot tell from the torso. On CMU 131_01 (60 Hz, keypoints) a wrist
 lost for 12 frames came back after 2 with it.
+
+The feet have a keypoint candidate too (:meth:`LimbExploration.keypoint_foot`): where
+three or more cameras agree on a foot's heel and toe tip and the foot's own landmarks
+(:func:`pfmocap.vision.keypoints.landmark_positions`) lie FOOT_LOST or more from them,
+the ankle angles that bring them nearest, from a FOOT_GRID × FOOT_GRID grid over the
+ankle's limits (no random draw: where the candidate is not taken, the tracker's random
+stream is as without it). The tracker takes it only where it scores FOOT_MARGIN above
+the current foot: the heels' and toe tips' landmarks are too loose for the likelihood
+(they cost 1–3 mm on four wide takes there), but they say where to look. On the wide
+benchmark's run, a left foot pointing down where the true one pointed forward (its toe
+170–220 mm off for 11 frames) scored 0.3–1.2 below the candidate.
 """
 
 from __future__ import annotations
@@ -43,7 +54,12 @@ from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG
 from pfmocap.tracking.collisions import segment_distance
 from pfmocap.tracking.search import LocalSearch
 from pfmocap.vision.hull import hull_consistent
-from pfmocap.vision.keypoints import JOINT_LANDMARKS, triangulate_landmarks
+from pfmocap.vision.keypoints import (
+    FOOT_SITES,
+    JOINT_LANDMARKS,
+    landmark_positions,
+    triangulate_landmarks,
+)
 
 #: the limbs redrawn (clavicle, wrist, ankle and toe stay), with the joints of their chain
 EXPLORED_LIMBS = tuple((chain[:2], chain[:3]) for chain in (LEFT_ARM[1:], RIGHT_ARM[1:],
@@ -59,6 +75,9 @@ RECOVERY_SCORED = 40  # of those inside the hull and off the body, at most this 
 OFF_BODY = 0.25  # m from the spine: a wrist this far sticks out of the body
 KEYPOINT_AGREEMENT = 0.05  # m at their depth: keypoints of an arm's joints that agree
 KEYPOINT_LOST = 0.10  # m: an elbow or wrist this far from where they agree is lost
+FOOT_LOST = 0.08  # m: a foot whose heel or toe tip is this far from where they agree
+FOOT_GRID = 41  # ankle angles tried along each of its two axes
+FOOT_MARGIN = 0.3  # how much better (log-likelihood) the candidate foot must score
 
 
 def _on_sphere(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -153,6 +172,36 @@ class LimbExploration:
         for j in chain[1:]:
             targets[0, j] = found[names[j]]
         return self._fit.solve_batch(pose[None], targets, IK_ITERATIONS, dofs)
+
+    def keypoint_foot(self, pose: np.ndarray, side: str, cameras,
+                      keypoints: np.ndarray | None) -> np.ndarray | None:
+        """The pose with the ``side`` ("l" or "r") foot's ankle angles bringing its heel and
+        toe tip nearest where three or more cameras' ``keypoints`` agree on them (within
+        KEYPOINT_AGREEMENT), from a grid over the ankle's limits; None without both, or
+        where both are within FOOT_LOST of the foot's own already."""
+        sites = [f"{side}_heel", f"{side}_toe_tip"]
+        ankle = f"{side}_ankle"
+        if keypoints is None or not {ankle, f"{side}_toe"} <= set(self.skeleton.joint_names):
+            return None
+        found = triangulate_landmarks(keypoints, cameras, 3, KEYPOINT_AGREEMENT,
+                                      {name: FOOT_SITES[name][1] for name in sites})
+        if len(found) < 2:
+            return None
+        target = np.stack([found[name] for name in sites])
+        transforms, joints = self.skeleton.forward_kinematics(pose[None])
+        if np.linalg.norm(landmark_positions(self.skeleton, transforms, joints, sites)[0]
+                          - target, axis=-1).max() < FOOT_LOST:
+            return None
+        dofs = self._bounded_dofs([ankle])
+        layout = self.skeleton.layout
+        axes = [np.linspace(layout.lower[d], layout.upper[d], FOOT_GRID) for d in dofs]
+        candidates = np.repeat(pose[None], FOOT_GRID ** len(dofs), axis=0)
+        candidates[:, dofs] = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(
+            -1, len(dofs))
+        transforms, joints = self.skeleton.forward_kinematics(candidates)
+        misses = np.linalg.norm(landmark_positions(self.skeleton, transforms, joints, sites)
+                                - target, axis=-1).max(axis=1)
+        return candidates[int(np.argmin(misses))]
 
     def _arm_candidates(self, pose, dofs, chain, rng, cameras, masks) -> np.ndarray:
         """Poses (K, D) of the arm placed where the visual hull has room for it, sticking

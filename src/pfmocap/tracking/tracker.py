@@ -58,7 +58,7 @@ from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.collisions import SelfIntersection
-from pfmocap.tracking.exploration import LimbExploration
+from pfmocap.tracking.exploration import FOOT_MARGIN, LimbExploration
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import front_to_back, heading_dof
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
@@ -95,6 +95,9 @@ class TrackerSettings:
     #: search one arm a frame among poses sticking out of the body; None: for the
     #: hierarchical strategy only (with sir and annealed it took wrong arms: design notes)
     recover_arms: bool | None = None
+    #: where three cameras' keypoints agree on a foot's heel and toe tip, far from the
+    #: foot's, try the ankle angles that reach them (tracking.exploration.keypoint_foot)
+    recover_feet: bool = True
     #: layers of a last annealing, hierarchical only, over COUPLED together (0: none)
     coupling_layers: int = 3
     #: move every particle's root by how far the masks' centroid moved since the last
@@ -241,16 +244,35 @@ class Tracker:
 
     def _recover_arm(self, particles, best, best_ll, motion, observation, rng, state):
         """:meth:`LimbExploration.recover_arm` on this frame's arm (left and right by
-        turns); an arm found moves in every particle (with the motion model's noise,
-        velocities zeroed) and counts as a recovery."""
-        d = self.skeleton.layout.size
+        turns); an arm found moves in every particle (:meth:`_move_limb`)."""
         pose = motion.pose(best[None])[0]
         found = self.exploration.recover_arm(
             pose, state.done % 2, lambda x: self._score(x, observation), rng, self._cameras,
             observation.masks, keypoints=observation.keypoints)
         if found is None:
             return particles, best, best_ll
-        new_pose, _ = found
+        return self._move_limb(found[0], pose, particles, best, motion, observation, rng,
+                               state)
+
+    def _recover_foot(self, side, particles, best, best_ll, motion, observation, rng, state):
+        """:meth:`LimbExploration.keypoint_foot` of the ``side`` foot, taken where it
+        scores FOOT_MARGIN above the current foot (:meth:`_move_limb`)."""
+        pose = motion.pose(best[None])[0]
+        candidate = self.exploration.keypoint_foot(pose, side, self._cameras,
+                                                   observation.keypoints)
+        if candidate is None:
+            return particles, best, best_ll
+        current, found = self._score(np.stack([pose, candidate]), observation)
+        if found <= current + FOOT_MARGIN:
+            return particles, best, best_ll
+        return self._move_limb(candidate, pose, particles, best, motion, observation, rng,
+                               state)
+
+    def _move_limb(self, new_pose, pose, particles, best, motion, observation, rng, state):
+        """The DOFs where ``new_pose`` differs from ``pose`` set in every particle (with the
+        motion model's noise, velocities zeroed) and in the best; a recovery.
+        (particles, best, best log-likelihood)."""
+        d = self.skeleton.layout.size
         changed = np.flatnonzero(new_pose != pose)
         particles, best = particles.copy(), best.copy()
         layout = self.skeleton.layout
@@ -446,6 +468,10 @@ class Tracker:
         if recover:
             particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
                                                          observation, rng, state)
+        if s.recover_feet and observation.keypoints is not None:
+            for side in ("l", "r"):
+                particles, best, best_ll = self._recover_foot(side, particles, best, best_ll,
+                                                              motion, observation, rng, state)
         if s.heading_check and self._heading is not None \
                 and state.done % s.heading_check == 0:
             particles, turned = self._check_heading(particles, best, motion, observation, rng,
