@@ -27,8 +27,11 @@ being searched) drawn afresh inside the visual hull of the masks
 elsewhere can be found again; with ``recover_arms`` (the hierarchical strategy's
 default) one arm a frame is also searched among hull-consistent arms sticking out of
 the body and moved, in every particle, where that beats the current arm (counted as
-a recovery). With ``self_intersection``, poses that put a limb through the torso or
-one leg through the other are penalised (:mod:`pfmocap.tracking.collisions`).
+a recovery); with ``recover_feet``, a foot whose heel and toe tip three cameras' 2D
+keypoints put elsewhere gets the ankle angles that reach them where they score better
+(:meth:`pfmocap.tracking.exploration.LimbExploration.keypoint_foot`). With
+``self_intersection``, poses that put a limb through the torso or one leg through the
+other are penalised (:mod:`pfmocap.tracking.collisions`).
 A wrong heading is revisited: every ``heading_check`` frames the best pose turned front to
 back, limbs where the other side's were (:func:`pfmocap.tracking.heading.front_to_back`,
 the pose silhouettes confuse with it), is refined and scored, and the whole cloud moves
