@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -60,12 +60,13 @@ from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
 from pfmocap.tracking.centroids import triangulate_mask_centres
+from pfmocap.tracking.collectors import Collector, TrackedFrame, default_collectors
 from pfmocap.tracking.collisions import SelfIntersection
 from pfmocap.tracking.exploration import FOOT_MARGIN, LimbExploration
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import front_to_back, heading_dof
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
-from pfmocap.tracking.posterior import PosePosterior
+from pfmocap.tracking.posterior import PoseModel, PosePosterior
 from pfmocap.tracking.refine import refine_pose
 from pfmocap.vision.observation import observe
 
@@ -136,19 +137,19 @@ class TrackResult:
     spread_mm: np.ndarray
     recoveries: list[int] = field(default_factory=list)
     settings: dict = field(default_factory=dict)
+    #: per frame, what the tracker's other collectors kept (tracking.collectors), by name
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
     #: after :func:`pfmocap.tracking.smoothing.smooth_result`: the means before smoothing
     filtered_states: np.ndarray | None = None
     filtered_joints: np.ndarray | None = None
 
 
-OUTPUTS = ("states", "best", "log_likelihood", "ess", "spread")
-
-
 @dataclass
 class TrackState:
     """Where a run of the tracker is: frames done, the particles, the last best and mean
-    poses, the best log-likelihoods so far, the per-frame outputs, the recoveries, and
-    the random generator — everything to carry on after an interruption."""
+    poses, the best log-likelihoods so far, the per-frame outputs (each collector's, by
+    name), the recoveries, and the random generator — everything to carry on after an
+    interruption."""
 
     done: int
     particles: np.ndarray
@@ -156,7 +157,7 @@ class TrackState:
     last_good: np.ndarray
     rng: np.random.Generator
     history: list = field(default_factory=list)
-    outputs: dict = field(default_factory=lambda: {k: [] for k in OUTPUTS})
+    outputs: dict = field(default_factory=dict)
     recoveries: list = field(default_factory=list)
     #: the masks' centroid at the last frame (tracking.centroids), if known
     centre: np.ndarray | None = None
@@ -181,7 +182,8 @@ class TrackState:
         with np.load(path, allow_pickle=False) as data:
             rng = np.random.default_rng()
             rng.bit_generator.state = json.loads(str(data["rng"]))
-            outputs = {k: list(data[f"output_{k}"]) for k in OUTPUTS}
+            outputs = {k.removeprefix("output_"): list(data[k]) for k in data.files
+                       if k.startswith("output_")}
             centre = data["centre"].copy() if "centre" in data.files else None
             return cls(int(data["done"]), data["particles"].copy(),
                        data["previous_best"].copy(), data["last_good"].copy(), rng,
@@ -190,10 +192,12 @@ class TrackState:
 
 
 class Tracker:
-    """Track a body of shape ``beta`` through a session with ``likelihood``."""
+    """Track a body of shape ``beta`` through a session with ``likelihood``; each frame
+    kept by :func:`pfmocap.tracking.collectors.default_collectors` and ``collectors``."""
 
     def __init__(self, model, beta: np.ndarray, likelihood: PoseLikelihood,
-                 settings: TrackerSettings = TrackerSettings()) -> None:
+                 settings: TrackerSettings = TrackerSettings(),
+                 collectors: Sequence[Collector] = ()) -> None:
         if settings.strategy not in STRATEGIES:
             raise InputError(f"strategy must be one of {', '.join(STRATEGIES)}, got "
                              f"{settings.strategy!r}")
@@ -223,6 +227,10 @@ class Tracker:
             raise InputError(f"explore is a share of the particles in [0, 1), got "
                              f"{settings.explore}")
         self.exploration = LimbExploration(self.skeleton)
+        self.collectors = default_collectors(self.skeleton, likelihood) + list(collectors)
+        names = [c.name for c in self.collectors]
+        if len(set(names)) != len(names):
+            raise InputError(f"two collectors of the same name among {names}")
         self._cameras = likelihood.cameras  # for the masks' visual hull
         #: the refinement's likelihood: this one at refine_level where it has levels (never
         #: coarser than the search's)
@@ -309,37 +317,35 @@ class Tracker:
         state.count_recovery(observation.t)
         return particles, particles[0].copy()
 
-    def _motion(self, fps: float):
+    def state_space_model(self, fps: float, first_pose: np.ndarray) -> PoseModel:
+        """The tracker's motion model at ``fps`` and its posterior as an
+        :class:`pfmocap.smc.StateSpaceModel` (particles round ``first_pose``), which every
+        frame's moves and scores go through."""
         kinds = {"random_walk": RandomWalk, "constant_velocity": ConstantVelocity}
         if self.settings.motion not in kinds:
             raise InputError(f"motion must be one of {', '.join(kinds)}, got "
                              f"{self.settings.motion!r}")
-        return kinds[self.settings.motion](self.skeleton, fps, self.settings.motion_scale,
-                                           self.settings.limits)
+        motion = kinds[self.settings.motion](self.skeleton, fps, self.settings.motion_scale,
+                                             self.settings.limits)
+        return PoseModel(motion, self.posterior, first_pose, spread=0.5)
 
-    def _bounds(self, motion) -> tuple[np.ndarray, np.ndarray]:
-        d = self.skeleton.layout.size
-        lower = np.full(motion.state_size, -np.inf)
-        upper = np.full(motion.state_size, np.inf)
-        lower[:d], upper[:d] = self.skeleton.layout.lower, self.skeleton.layout.upper
-        return lower, upper
-
-    def _search(self, particles, motion, observation, rng, noise_scale: float = 1.0,
+    def _search(self, particles, model: PoseModel, observation, rng, noise_scale: float = 1.0,
                 layer_scale: int = 1, move=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Weighted particles after this frame's search: (particles, weights, best).
         ``move``, for the hierarchical strategy, applies the motion model group by group."""
         s = self.settings
         d = self.skeleton.layout.size
+        motion = model.motion
 
         def log_likelihood(x):
-            return self._score(motion.pose(x), observation)
+            return model.log_likelihood(observation.t, x, observation)
 
         if s.strategy == "sir":
             ll = log_likelihood(particles)
             weights = Weights.from_log(ll - ll.max(), where=f" at frame {observation.t}").W
             return self._refine(particles, weights, particles[int(np.argmax(ll))], motion,
                                 observation, rng)
-        bounds = self._bounds(motion)
+        bounds = model.bounds()
         sigma = np.zeros(motion.state_size)
         groups = [np.arange(d)] if s.strategy == "annealed" else self.groups
         # (DOFs, layers, scale of σ, moved and explored first?) for each annealing
@@ -396,43 +402,46 @@ class Tracker:
             raise InputError(f"the initial state must have {self.skeleton.layout.size} values, "
                              f"got shape {initial_state.shape}")
         rng = np.random.default_rng(self.settings.seed)
-        motion = self._motion(fps)
-        particles = motion.start(initial_state, self.settings.n_particles, rng, spread=0.5)
-        particles[0] = motion.start(initial_state, 1, rng, spread=0.0)[0]
+        model = self.state_space_model(fps, initial_state)
+        particles = model.initial(rng, self.settings.n_particles)
+        particles[0] = model.motion.start(initial_state, 1, rng, spread=0.0)[0]
         return TrackState(done=0, particles=particles, previous_best=particles[0].copy(),
                           last_good=initial_state.copy(), rng=rng)
 
-    def _track_frame(self, session, t: int, motion, state: TrackState, rng) -> None:
-        """One frame, in named steps: predict, search, recover (a lost frame, an arm, the
-        heading), summarise."""
+    def _track_frame(self, session, t: int, model: PoseModel, state: TrackState,
+                     rng) -> None:
+        """One frame, in named steps: predict, search, recover (a lost frame, an arm, a
+        foot, the heading), summarise."""
         observation = observe(session, t, keypoints=self.settings.keypoints)
         mask_centre = self._centre(session, observation)
         shift = None if mask_centre is None or state.centre is None \
             else mask_centre - state.centre
-        moved, move = self._predict(state, motion, shift, rng)
-        particles, weights, best = self._search(moved, motion, observation, rng, move=move)
+        motion = model.motion
+        moved, move = self._predict(state, model, shift, rng)
+        particles, weights, best = self._search(moved, model, observation, rng, move=move)
         best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                        observation)[0])
         if self._frame_lost(state, best_ll):
-            particles, weights, best, best_ll = self._search_again(moved, motion, observation,
+            particles, weights, best, best_ll = self._search_again(moved, model, observation,
                                                                    shift, rng, state)
         particles, weights, best, best_ll = self._recover(particles, weights, best, best_ll,
                                                           motion, observation, rng, state)
         self._summarise(state, particles, weights, best, best_ll, motion, observation,
                         mask_centre, rng)
 
-    def _predict(self, state: TrackState, motion, shift, rng):
+    def _predict(self, state: TrackState, model: PoseModel, shift, rng):
         """The particles moved by the motion model — for the hierarchical strategy, a
         ``move`` applied group by group in the search instead — the last best kept as a
         candidate, and all shifted where the masks say the body went. (particles, move)."""
         particles, move = state.particles, None
         if state.done == 0:
             return particles, move
+        t = state.done
         if self.settings.strategy == "hierarchical":
             def move(x):
-                return motion.step(rng, x)
+                return model.transition(rng, t, x)
         else:
-            particles = motion.step(rng, particles)
+            particles = model.transition(rng, t, particles)
         particles[0] = state.previous_best
         if shift is not None:
             particles = particles.copy()
@@ -444,17 +453,19 @@ class Tracker:
         history = state.history
         return len(history) >= 5 and best_ll < np.median(history[-20:]) - RECOVERY_DROP
 
-    def _search_again(self, moved, motion, observation, shift, rng, state: TrackState):
+    def _search_again(self, moved, model: PoseModel, observation, shift, rng,
+                      state: TrackState):
         """The frame searched again from the last good estimate (moved by ``shift``) with
         three times the motion noise and twice the layers; a recovery.
         (particles, weights, best, best log-likelihood)."""
         last_good = state.last_good.copy()
         if shift is not None:
             last_good[self._translation] += shift
+        motion = model.motion
         start = motion.start(last_good, self.settings.n_particles, rng, spread=3.0)
         if motion.state_size > len(last_good):  # keep the velocities
             start[:, len(last_good):] = moved[:, len(last_good):]
-        particles, weights, best = self._search(start, motion, observation, rng,
+        particles, weights, best = self._search(start, model, observation, rng,
                                                 noise_scale=3.0, layer_scale=2)
         best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                        observation)[0])
@@ -488,23 +499,14 @@ class Tracker:
 
     def _summarise(self, state: TrackState, particles, weights, best, best_ll: float, motion,
                    observation, mask_centre, rng) -> None:
-        """The frame's outputs (weighted mean, best, log-likelihood of the mean, ESS, each
-        joint's spread in mm), and the state carried to the next frame, resampled."""
+        """The frame's outputs (every collector's value of the weighted sample), and the
+        state carried to the next frame, resampled."""
         state.history.append(best_ll)
-        poses = motion.pose(particles)
-        mean = weights @ poses
-        joints = self.skeleton.joint_positions(poses)
-        centre = np.einsum("n,njc->jc", weights, joints)
-        spread = np.sqrt(np.einsum("n,nj->j", weights,
-                                   np.sum((joints - centre) ** 2, axis=-1))) * 1000.0
-        out = state.outputs
-        out["states"].append(mean)
-        out["best"].append(motion.pose(best[None])[0])
-        out["log_likelihood"].append(
-            float(self.likelihood.log_likelihood(mean[None], observation)[0]))
-        out["ess"].append(float(1.0 / (weights @ weights)))
-        out["spread"].append(spread)
-        state.last_good, state.previous_best, state.centre = mean, best, mask_centre
+        frame = TrackedFrame(int(observation.t), motion.pose(particles), weights,
+                             motion.pose(best[None])[0], observation)
+        for collector in self.collectors:
+            state.outputs.setdefault(collector.name, []).append(collector.collect(frame))
+        state.last_good, state.previous_best, state.centre = frame.mean, best, mask_centre
         state.particles = particles[resample(weights, "systematic", rng)]
         state.done += 1
 
@@ -519,12 +521,13 @@ class Tracker:
         frames = range(session.n_frames) if frames is None else frames
         if len(frames) == 0:
             raise InputError("no frame to track")
-        motion = self._motion(session.fps)
         if resume is None:
             if initial_state is None:
                 raise InputError("the tracker needs an initial state or a state to resume")
             resume = self.start(initial_state, session.fps)
         state, rng = resume, resume.rng
+        model = self.state_space_model(session.fps, state.last_good if initial_state is None
+                                       else initial_state)
         if state.done > len(frames):
             raise InputError(f"the saved state has {state.done} frames, more than the "
                              f"{len(frames)} asked for")
@@ -535,17 +538,16 @@ class Tracker:
             iterator = tqdm(iterator, desc=f"tracking ({s.strategy})", unit="frame",
                             initial=state.done, total=len(frames))
         for t in iterator:
-            self._track_frame(session, int(t), motion, state, rng)
+            self._track_frame(session, int(t), model, state, rng)
             if on_frame is not None:
                 on_frame(state)
-        out = state.outputs
-        states = np.array(out["states"])
-        return TrackResult(frames=np.array(list(frames)), states=states,
-                           best=np.array(out["best"]),
+        out = {name: np.array(values) for name, values in state.outputs.items()}
+        states = out.pop("states")
+        return TrackResult(frames=np.array(list(frames)), states=states, best=out.pop("best"),
                            joints=self.skeleton.joint_positions(states),
-                           log_likelihood=np.array(out["log_likelihood"]),
-                           ess=np.array(out["ess"]), spread_mm=np.array(out["spread"]),
-                           recoveries=list(state.recoveries), settings=self._settings())
+                           log_likelihood=out.pop("log_likelihood"), ess=out.pop("ess"),
+                           spread_mm=out.pop("spread"), recoveries=list(state.recoveries),
+                           settings=self._settings(), extra=out)
 
     def _settings(self) -> dict:
         """The tracker's settings, with its likelihood's (level, extra levels, weights) where
