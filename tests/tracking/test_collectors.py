@@ -3,9 +3,7 @@
 import numpy as np
 import pytest
 
-from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
 from pfmocap.tracking import Tracker, TrackerSettings
 from pfmocap.tracking.collectors import EffectiveSampleSize, JointSpread, TrackedFrame
 from pfmocap.tracking.tracker import TrackState
@@ -27,15 +25,6 @@ class SampledRoots:
 
     def collect(self, frame):
         return frame.poses[:3, :3].copy()
-
-
-@pytest.fixture(scope="module")
-def setup(synthetic_session):
-    session = synthetic_session(frames=slice(0, 40), fps=30, noise="clean", seed=1,
-                                shape_seed=5)
-    model = load_body_model("pca")
-    likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
-    return session, model, likelihood
 
 
 def test_the_default_collectors_by_hand():

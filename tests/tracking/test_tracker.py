@@ -6,19 +6,8 @@ import pytest
 from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
-from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood
 from pfmocap.tracking import Tracker, TrackerSettings
 from pfmocap.vision.observation import observe
-
-
-@pytest.fixture(scope="module")
-def setup(synthetic_session):
-    session = synthetic_session(frames=slice(0, 40), fps=30, noise="clean", seed=1,
-                                shape_seed=5)
-    model = load_body_model("pca")
-    likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
-    return session, model, likelihood
-
 
 REFINE = 480  # the last refinement's evaluations a frame (default 3,000: most of the time)
 
