@@ -15,3 +15,4 @@ def setup(synthetic_session):
     model = load_body_model("pca")
     likelihood = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras)
     return session, model, likelihood
+

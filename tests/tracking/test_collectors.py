@@ -6,7 +6,7 @@ import pytest
 from pfmocap.errors import InputError
 from pfmocap.tracking import Tracker, TrackerSettings
 from pfmocap.tracking.collectors import EffectiveSampleSize, JointSpread, TrackedFrame
-from pfmocap.tracking.tracker import TrackState
+from tests.tracking.resuming import stopped_then_resumed
 
 
 class LargestWeight:
@@ -59,20 +59,9 @@ def test_added_collectors_come_back_and_survive_a_checkpoint(setup, tmp_path):
                   & (whole.extra["largest_weight"] <= 1.0))
     np.testing.assert_array_equal(whole.states, plain.states)  # collecting changes nothing
 
-    class Stop(Exception):
-        pass
-
-    def save_then_stop(state):
-        state.save(tmp_path / "checkpoint.npz")
-        if state.done == 3:
-            raise Stop
-
     tracker = Tracker(model, truth["shape"], likelihood, settings, collectors=extra)
-    with pytest.raises(Stop):
-        tracker.track(session, truth["states"][0], frames=range(6), progress=False,
-                      on_frame=save_then_stop)
-    resumed = tracker.track(session, frames=range(6), progress=False,
-                            resume=TrackState.load(tmp_path / "checkpoint.npz"))
+    resumed = stopped_then_resumed(tracker, session, truth["states"][0], range(6), 3,
+                                   tmp_path / "checkpoint.npz")
     for name in ("largest_weight", "roots"):
         np.testing.assert_array_equal(resumed.extra[name], whole.extra[name])
     with pytest.raises(InputError, match="same name"):

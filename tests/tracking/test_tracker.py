@@ -8,6 +8,7 @@ from pfmocap.errors import InputError
 from pfmocap.evaluate import motion_errors
 from pfmocap.tracking import Tracker, TrackerSettings
 from pfmocap.vision.observation import observe
+from tests.tracking.resuming import stopped_then_resumed
 
 REFINE = 480  # the last refinement's evaluations a frame (default 3,000: most of the time)
 
@@ -55,27 +56,14 @@ def test_bad_settings_are_refused(setup):
 
 
 def test_an_interrupted_run_resumes_where_it_stopped(setup, tmp_path):
-    from pfmocap.tracking.tracker import TrackState
-
     session, model, likelihood = setup
     truth = session.truth
     settings = TrackerSettings(strategy="annealed", n_particles=60, n_layers=2, seed=3)
     whole = Tracker(model, truth["shape"], likelihood, settings).track(
         session, truth["states"][0], progress=False)
-
-    class Stop(Exception):
-        pass
-
-    def save_then_stop(state):
-        state.save(tmp_path / "checkpoint.npz")
-        if state.done == 4:
-            raise Stop
-
-    tracker = Tracker(model, truth["shape"], likelihood, settings)
-    with pytest.raises(Stop):
-        tracker.track(session, truth["states"][0], progress=False, on_frame=save_then_stop)
-    resumed = tracker.track(session, progress=False,
-                            resume=TrackState.load(tmp_path / "checkpoint.npz"))
+    resumed = stopped_then_resumed(Tracker(model, truth["shape"], likelihood, settings),
+                                   session, truth["states"][0], range(session.n_frames), 4,
+                                   tmp_path / "checkpoint.npz")
     np.testing.assert_array_equal(resumed.states, whole.states)
     np.testing.assert_array_equal(resumed.ess, whole.ess)
 
