@@ -29,6 +29,34 @@ def test_projection_equals_opencv(n_coefficients):
     np.testing.assert_allclose(batched.reshape(-1, 2), expected[:, 0], atol=1e-6)
 
 
+@pytest.mark.parametrize("n_coefficients", [5, 8])
+def test_the_kernels_projection_equals_opencv(n_coefficients):
+    """:func:`pixel_of`, through which the compiled likelihoods project, against OpenCV,
+    with the points' depths."""
+    import numba
+
+    from pfmocap.geometry.camera import camera_scalars, pixel_of
+
+    @numba.njit
+    def project_all(K, dist, R, t, points):
+        camera = camera_scalars(K, dist, R, t)
+        out = np.empty((len(points), 3))
+        for i in range(len(points)):
+            out[i, 0], out[i, 1], out[i, 2] = pixel_of(camera, points[i, 0], points[i, 1],
+                                                       points[i, 2])
+        return out
+
+    rng = np.random.default_rng(10 + n_coefficients)
+    dist = rng.normal(0, 0.05, n_coefficients)
+    camera = random_camera(rng, dist)
+    points = rng.normal(0, 0.6, (300, 3))
+    rvec, _ = cv2.Rodrigues(camera.R)
+    expected, _ = cv2.projectPoints(points, rvec, camera.t, camera.K, dist)
+    found = project_all(camera.K, camera.distortion, camera.R, camera.t, points)
+    np.testing.assert_allclose(found[:, :2], expected[:, 0], atol=1e-6)
+    np.testing.assert_allclose(found[:, 2], camera.to_camera(points)[:, 2])
+
+
 def test_undistortion_and_rays_invert_projection():
     rng = np.random.default_rng(3)
     dist = np.array([-0.2, 0.05, 0.001, -0.002, 0.01])

@@ -35,6 +35,34 @@ def distortion(u, v, k1, k2, p1, p2, k3, k4, k5, k6):
 distort_point = numba.njit(cache=True, inline="always", error_model="numpy")(distortion)
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def camera_scalars(K, dist, R, t, scale=1.0):
+    """One camera's parameters (K, the 8 distortion coefficients, R, t) and a pyramid
+    ``scale`` as a tuple of scalars, for :func:`pixel_of` in the compiled likelihoods
+    (loops reading arrays besides their scratch need alias checks, and do not
+    vectorise)."""
+    return (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2],
+            t[0], t[1], t[2], K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2], dist[0], dist[1],
+            dist[2], dist[3], dist[4], dist[5], dist[6], dist[7], scale)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def pixel_of(camera, x, y, z):
+    """(u, v, depth): the full-resolution pixel of world point (x, y, z) in ``camera``
+    (:func:`camera_scalars`), as :meth:`Camera.project`, and its depth; u and v mean
+    nothing at depth ≤ 0. Without branches, so that the kernels' loops vectorise. Every
+    compiled likelihood projects through it but bodytrack's reference, which keeps its
+    own fast-math twin. (numba's cache does not see a change here in its callers' files:
+    after one, remove src's ``__pycache__`` folders.)"""
+    (r00, r01, r02, r10, r11, r12, r20, r21, r22, t0, t1, t2, fx, skew, cx0, fy, cy0,
+     k1, k2, p1, p2, k3, k4, k5, k6, _) = camera
+    cx = r00 * x + r01 * y + r02 * z + t0
+    cy = r10 * x + r11 * y + r12 * z + t1
+    cz = r20 * x + r21 * y + r22 * z + t2
+    ud, wd = distort_point(cx / cz, cy / cz, k1, k2, p1, p2, k3, k4, k5, k6)
+    return fx * ud + skew * wd + cx0, fy * wd + cy0, cz
+
+
 @dataclass(frozen=True)
 class Camera:
     """One calibrated camera: image ``size`` (width, height) in pixels, intrinsics ``K``,

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.geometry.camera import CameraRig, distort_point
+from pfmocap.geometry.camera import CameraRig, camera_scalars, pixel_of
 from pfmocap.vision.keypoints import landmark_layout, landmark_positions, landmark_sites
 
 BEHIND_LOSS = float(np.log1p(100.0))  # a joint at or behind a camera: as if 10 σ off
@@ -133,26 +133,20 @@ def _keypoint_kernel(points, detected, Ks, dists, Rs, ts, sigma, weight, min_vis
     """out[n] = − weight Σ_c Σ_k v log(1 + (e/σ_k)²) (see the module's docstring)."""
     n_states, n_points = points.shape[0], points.shape[1]
     for c in range(detected.shape[0]):
-        K, d, R, t = Ks[c], dists[c], Rs[c], ts[c]
+        camera = camera_scalars(Ks[c], dists[c], Rs[c], ts[c])
+        fx = Ks[c, 0, 0]
         for k in range(n_points):
             visibility = detected[c, k, 2]
             if not visibility >= min_visibility:  # NaN too
                 continue
             u_seen, v_seen = detected[c, k, 0], detected[c, k, 1]
             for n in range(n_states):
-                x, y, z = points[n, k, 0], points[n, k, 1], points[n, k, 2]
-                cx = R[0, 0] * x + R[0, 1] * y + R[0, 2] * z + t[0]
-                cy = R[1, 0] * x + R[1, 1] * y + R[1, 2] * z + t[1]
-                cz = R[2, 0] * x + R[2, 1] * y + R[2, 2] * z + t[2]
+                u, v, cz = pixel_of(camera, points[n, k, 0], points[n, k, 1], points[n, k, 2])
                 if cz <= 1e-9:
                     loss = BEHIND_LOSS
                 else:
-                    du, dv = distort_point(cx / cz, cy / cz, d[0], d[1], d[2], d[3], d[4],
-                                           d[5], d[6], d[7])
-                    u = K[0, 0] * du + K[0, 1] * dv + K[0, 2]
-                    v = K[1, 1] * dv + K[1, 2]
                     depth = max(cz, 1e-3)
-                    error = np.sqrt((u - u_seen) ** 2 + (v - v_seen) ** 2) * depth / K[0, 0]
+                    error = np.sqrt((u - u_seen) ** 2 + (v - v_seen) ** 2) * depth / fx
                     loss = np.log1p((error / sigma[k]) ** 2)
                 out[n] -= weight * visibility * loss
 

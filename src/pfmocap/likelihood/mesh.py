@@ -18,10 +18,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from pfmocap.geometry.camera import CameraRig
+from pfmocap.geometry.camera import CameraRig, camera_scalars
 from pfmocap.likelihood.silhouette_edge import (
     SilhouetteEdgeSettings,
-    _camera_scalars,
     _level_pixel,
     camera_errors,
     extra_levels,
@@ -102,7 +101,7 @@ def _project(points, K, dist, R, t, scale):
     """Pixels (V, 2) of the pyramid level (``scale`` = 2^level) of world points (V, 3), as
     :meth:`pfmocap.geometry.camera.Camera.project` then
     :func:`pfmocap.likelihood.silhouette_edge.level_pixels` (NaN at or behind the camera)."""
-    camera = _camera_scalars(K, dist, R, t, scale)
+    camera = camera_scalars(K, dist, R, t, scale)
     out = np.empty((len(points), 2))
     for i in range(len(points)):
         out[i, 0], out[i, 1] = _level_pixel(camera, points[i, 0], points[i, 1], points[i, 2])

@@ -37,7 +37,7 @@ import numpy as np
 
 from pfmocap.body.rings import link_quads, outline_quads
 from pfmocap.errors import InputError
-from pfmocap.geometry.camera import CameraRig, distort_point
+from pfmocap.geometry.camera import CameraRig, camera_scalars, pixel_of
 from pfmocap.vision.bits import pack_rows, popcount, trailing_zeros
 from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid
 from pfmocap.vision.observation import Observation
@@ -280,27 +280,14 @@ _ROWS = _BOX + 4
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _level_pixel(camera, x, y, z):
-    """A world point to pixels of the pyramid level (``camera``: :func:`_camera_scalars`;
-    OpenCV's distortion model; NaN at or behind the camera), without branches: the loop
-    over frusta vectorises."""
-    (r00, r01, r02, r10, r11, r12, r20, r21, r22, t0, t1, t2, fx, skew, cx0, fy, cy0,
-     k1, k2, p1, p2, k3, k4, k5, k6, scale) = camera
-    cx = r00 * x + r01 * y + r02 * z + t0
-    cy = r10 * x + r11 * y + r12 * z + t1
-    cz = r20 * x + r21 * y + r22 * z + t2
-    ud, wd = distort_point(cx / cz, cy / cz, k1, k2, p1, p2, k3, k4, k5, k6)
-    behind = cz <= 1e-9
-    return (np.nan if behind else (fx * ud + skew * wd + cx0 + 0.5) / scale - 0.5,
-            np.nan if behind else (fy * wd + cy0 + 0.5) / scale - 0.5)
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _camera_scalars(K, dist, R, t, scale):
-    """One camera's parameters as scalars (loops reading arrays besides the scratch would
-    need alias checks, and do not vectorise)."""
-    return (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2],
-            t[0], t[1], t[2], K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2], dist[0], dist[1],
-            dist[2], dist[3], dist[4], dist[5], dist[6], dist[7], scale)
+    """A world point to pixels of the pyramid level (``camera``:
+    :func:`pfmocap.geometry.camera.camera_scalars`, its scale the level's; NaN at or
+    behind the camera), without branches: the loop over frusta vectorises."""
+    u, v, depth = pixel_of(camera, x, y, z)
+    scale = camera[25]
+    behind = depth <= 1e-9
+    return (np.nan if behind else (u + 0.5) / scale - 0.5,
+            np.nan if behind else (v + 0.5) / scale - 0.5)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -341,7 +328,7 @@ def _outline_pixels(S, points, n_frusta, n_points, shared, K, dist, R, t, eye, s
     :func:`pfmocap.body.rings.outline_quads`, the pairs ``shared`` taking their ring's
     chord along the mean of their directions), projected: S's pixel and box rows."""
     C = _CENTRES
-    camera = _camera_scalars(K, dist, R, t, scale)
+    camera = camera_scalars(K, dist, R, t, scale)
     ex, ey, ez = eye[0], eye[1], eye[2]  # scalars: the loops then read S and points alone
     for p in range(n_frusta):
         ax, ay, az = S[C + 3, p] - S[C, p], S[C + 4, p] - S[C + 1, p], S[C + 5, p] - S[C + 2, p]
