@@ -55,3 +55,59 @@ def test_npz_files_are_byte_identical_and_load(tmp_path):
     with np.load(tmp_path / "a.npz") as loaded:
         np.testing.assert_array_equal(loaded["positions"], arrays["positions"])
         assert list(loaded["names"]) == ["a", "bc"]
+
+
+def test_overwrite_replaces_only_a_folder_pfmocap_wrote(tmp_path):
+    """``check_replaceable``: an absent folder, or (with overwrite) one holding its kind's
+    manifest, may be written; an existing one without overwrite, a file, or a folder of
+    someone else's files is refused, and nothing is removed."""
+    from pfmocap.errors import InputError
+    from pfmocap.files import check_replaceable
+
+    marks = ("tracking.npz",)
+    assert check_replaceable(tmp_path / "new", "result", marks, False) == tmp_path / "new"
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "tracking.npz").write_bytes(b"")
+    with pytest.raises(InputError, match="already exists"):
+        check_replaceable(mine, "result", marks, False)
+    assert check_replaceable(mine, "result", marks, True) == mine
+    theirs = tmp_path / "home"
+    theirs.mkdir()
+    (theirs / "thesis.tex").write_text("years of work")
+    with pytest.raises(InputError, match="not a result folder pfmocap wrote"):
+        check_replaceable(theirs, "result", marks, True)
+    with pytest.raises(InputError, match="is a file"):
+        check_replaceable(theirs / "thesis.tex", "result", marks, True)
+    assert (theirs / "thesis.tex").read_text() == "years of work"
+
+
+def test_no_writer_overwrites_someone_elses_folder(tmp_path, synthetic_session, capsys):
+    """``--overwrite`` on a folder that is not pfmocap's: a result (written or tracked), a
+    synthetic session, an imported one and a demo all refuse before any work."""
+    from importlib import resources
+
+    import numpy as np
+
+    from pfmocap import cli
+    from pfmocap.errors import InputError
+    from pfmocap.io.results import write_result
+
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "notes.txt").write_text("keep me")
+    with pytest.raises(InputError, match="not a result folder"):
+        write_result(theirs, None, np.zeros(1), [], "pca", {}, overwrite=True)
+    session = synthetic_session(frames=slice(0, 8), fps=30, noise="clean")
+    data = resources.files("pfmocap") / "data"
+    for command, what in (
+            (["track", str(session.path), "--out", str(theirs), "--overwrite"], "result"),
+            (["synth", str(data / "131_01.bvh"), "--out", str(theirs), "--overwrite"],
+             "session"),
+            (["import", str(data / "pose2sim_demo"), "--out", str(theirs), "--overwrite"],
+             "session"),
+            (["demo", "--out", str(theirs), "--overwrite"], "demo")):
+        assert cli.main(command) == 1, command
+        assert f"is not a {what} folder pfmocap wrote" in capsys.readouterr().err, command
+        assert sorted(p.name for p in theirs.iterdir()) == ["notes.txt"]
+        assert (theirs / "notes.txt").read_text() == "keep me"

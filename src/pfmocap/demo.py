@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 
 from pfmocap import pipeline
+from pfmocap.files import atomic_output, check_replaceable
 
 CLIP = "131_01.bvh"
 
@@ -81,7 +82,7 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
                "total_seconds": round(time.perf_counter() - started, 1),
                "outputs": {"session": str(out / "session"), "result": str(out / "result"),
                            "exports": str(out / "exports"), "report": str(out / "report.html")}}
-    print(json.dumps(summary, indent=2))
+    _write_summary(out, summary)
     return summary
 
 
@@ -164,19 +165,28 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
                "total_seconds": round(time.perf_counter() - started, 1),
                "outputs": {"session": str(session), "result": str(result),
                            "exports": str(out / "exports"), "report": str(out / "report.html")}}
-    print(json.dumps(summary, indent=2))
+    _write_summary(out, summary)
     return summary
 
 
+def _write_summary(out: Path, summary: dict) -> None:
+    """Print the demo's summary and keep it as ``demo.json``, the folder's mark."""
+    text = json.dumps(summary, indent=2)
+    print(text)
+    with atomic_output(out / "demo.json") as temporary:
+        temporary.write_text(text + "\n")
+
+
+#: what marks a demo's folder (its summary, written last; a demo stopped half-way has its
+#: session at least)
+DEMO_MARKS = ("demo.json", "session/session.toml")
+
+
 def _fresh_folder(out: str | Path, overwrite: bool) -> Path:
-    """``out``, emptied if ``overwrite``; an existing one is refused otherwise."""
+    """``out``, emptied if ``overwrite`` and a demo's folder; refused otherwise."""
     import shutil
 
-    from pfmocap.errors import InputError
-
-    out = Path(out)
+    out = check_replaceable(out, "demo", DEMO_MARKS, overwrite)
     if out.exists():
-        if not overwrite:
-            raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
         shutil.rmtree(out)
     return out

@@ -1,6 +1,7 @@
 """Files, on the ground floor (every room may use them): outputs written safely — a file
-appears under its name only once it is complete — and text tables of numbers read with
-errors that name the file and line."""
+appears under its name only once it is complete, and ``--overwrite`` replaces only a
+folder pfmocap wrote — and text tables of numbers read with errors that name the file and
+line."""
 
 from __future__ import annotations
 
@@ -37,6 +38,26 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def check_replaceable(path: str | os.PathLike, what: str, marks: tuple[str, ...],
+                      overwrite: bool) -> Path:
+    """``path``, where an output folder (a ``what``) is to be written: absent, or — with
+    ``overwrite`` — a folder that pfmocap wrote, which holds one of ``marks`` (its
+    manifest: session.toml, tracking.npz, demo.json). Anything else there is refused with
+    an :class:`~pfmocap.errors.InputError` before any work, and nothing is removed."""
+    path = Path(path)
+    if not path.exists():
+        return path
+    if not overwrite:
+        raise InputError(f"{path} already exists (choose another --out, or --overwrite)")
+    if not path.is_dir():
+        raise InputError(f"{path} is a file, not a {what} folder: not overwritten")
+    if not any((path / mark).is_file() for mark in marks):
+        raise InputError(f"{path} exists and is not a {what} folder pfmocap wrote (it has no "
+                         f"{' or '.join(marks)}): not overwritten; remove it yourself or "
+                         "choose another --out")
+    return path
 
 
 def write_npz(path: str | os.PathLike, **arrays) -> Path:

@@ -26,6 +26,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pfmocap.errors import InputError
+from pfmocap.files import check_replaceable
+from pfmocap.io.results import RESULT_MARKS
 from pfmocap.likelihood.protocol import TRACKING_LEVEL
 from pfmocap.tracking.tracker import TrackerSettings
 
@@ -127,9 +129,7 @@ def track(session: PathLike, out: PathLike, subject=None,
 
         loaded = session_without(loaded, leave_out)
     frames = range(loaded.n_frames) if frames is None else frames
-    out = Path(out)
-    if out.exists() and not overwrite:
-        raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
+    out = check_replaceable(out, "result", RESULT_MARKS, overwrite)
     work = _WorkInProgress(out, {"session": str(Path(session).resolve()),
                                  "frames": [frames.start, frames.stop],
                                  "settings": asdict(settings), "level": level,

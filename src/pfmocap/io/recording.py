@@ -32,8 +32,9 @@ import cv2
 import numpy as np
 
 from pfmocap.errors import InputError
+from pfmocap.files import check_replaceable
 from pfmocap.geometry.camera import Camera, CameraRig
-from pfmocap.io.session import IMAGE_SUFFIXES, VIDEO_SUFFIXES, ImageSequence
+from pfmocap.io.session import IMAGE_SUFFIXES, SESSION_MARKS, VIDEO_SUFFIXES, ImageSequence
 
 #: image sizes may differ from the calibration's by this many pixels a side, the video's
 #: frame padded or cropped at its right and bottom to the codec's 16-pixel blocks
@@ -325,7 +326,7 @@ def import_recording(recording: str | os.PathLike, out: str | os.PathLike,
     from pfmocap.io.calibration import read_calibration
 
     found = find_recording(recording)
-    out = Path(out)
+    out = check_replaceable(out, "session", SESSION_MARKS, overwrite)
     calibration = Path(calibration) if calibration is not None else found.calibration
     if calibration is None:
         raise InputError(f"{found.root}: no calibration found in the recording; give one with "
@@ -350,11 +351,6 @@ def import_recording(recording: str | os.PathLike, out: str | os.PathLike,
         cameras.append(Camera(source.name, fitted.size, fitted.K, fitted.distortion, fitted.R,
                               fitted.t))
     first = _first_image_number(found.root, infos, start, stop)
-    if out.exists():
-        if not overwrite:
-            raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
-        if not (out / "session.toml").is_file():
-            raise InputError(f"{out} exists and is not a session: not overwritten")
     imported = {"recording": str(found.root.resolve()), "layout": found.layout,
                 "calibration": str(Path(calibration).resolve()),
                 "sources": {s.name: str(s.path.resolve()) for s in found.sources},

@@ -25,7 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.files import write_npz
+from pfmocap.files import check_replaceable, write_npz
+
+#: what marks a result folder pfmocap wrote (``--overwrite`` replaces nothing else)
+RESULT_MARKS = ("tracking.npz",)
 
 ARRAYS = ("frames", "states", "best", "joints", "log_likelihood", "ess", "spread_mm")
 
@@ -48,9 +51,7 @@ class SavedResult:
 def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names: list[str],
                  model: str, settings: dict, overwrite: bool = False) -> Path:
     """Write a :class:`pfmocap.tracking.TrackResult` as a result folder."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise InputError(f"{path} already exists (choose another --out, or --overwrite)")
+    path = check_replaceable(path, "result", RESULT_MARKS, overwrite)
     partial = path.with_name(path.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
     for leftover in ("checkpoint.npz", "run.json"):  # a finished run needs no checkpoint

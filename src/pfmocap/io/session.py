@@ -35,6 +35,9 @@ from pfmocap.files import atomic_output
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.io.calibration import read_bodytrack_calibration, read_calibration_toml
 
+#: what marks a session folder pfmocap wrote (``--overwrite`` replaces nothing else)
+SESSION_MARKS = ("session.toml",)
+
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv")
 TRUTH_KEYS = ("joint_names", "positions", "states", "shape")

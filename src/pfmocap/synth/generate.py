@@ -40,12 +40,12 @@ from pfmocap.body.pca import PcaBodyModel
 from pfmocap.body.resample import resample_states
 from pfmocap.body.retarget import retarget_clip
 from pfmocap.errors import InputError
-from pfmocap.files import write_npz
+from pfmocap.files import check_replaceable, write_npz
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.geometry.rigs import RIG_LAYOUTS, layout_sizes, named_rig
 from pfmocap.io.bvh import read_bvh
 from pfmocap.io.calibration import write_calibration_toml
-from pfmocap.io.session import write_session_toml
+from pfmocap.io.session import SESSION_MARKS, write_session_toml
 from pfmocap.synth.noise import NoisePreset, noisy_image, noisy_mask, perturbed_camera, preset
 from pfmocap.synth.render import (
     JOINT_CLOTHES,
@@ -260,8 +260,7 @@ def synthesise(clip_path: str | os.PathLike, out: str | os.PathLike, rig: str = 
         raise InputError(f"unknown rig {rig!r}; choose one of {', '.join(RIG_LAYOUTS)}")
     if fps <= 0:
         raise InputError(f"--fps must be positive, got {fps}")
-    if out.exists() and not overwrite:
-        raise InputError(f"{out} already exists (choose another --out, or --overwrite)")
+    check_replaceable(out, "session", SESSION_MARKS, overwrite)
     subject = make_subject(shape_seed, height, seed)
     states, residual_mm = motion_states(clip_path, frames, fps, subject)
     model, beta = subject.model, subject.beta
