@@ -91,3 +91,14 @@ def test_bodytrack_folder_opens_and_its_reference_pose_lands_on_the_masks(shared
         mask = session.mask(0, index)
         on_mask = mask[pixels[inside, 1], pixels[inside, 0]]
         assert inside.mean() > 0.99 and on_mask.mean() > 0.8, (camera.name, on_mask.mean())
+
+
+@pytest.mark.parametrize("name", ["../../etc", "/tmp/elsewhere", "..", ".hidden", "a/b"])
+def test_a_camera_name_cannot_lead_out_of_the_session(session_folder, name):
+    """A camera named like a path (in session.toml and calibration.toml alike) is refused
+    before any file is read: a session reads inside its own folder only."""
+    for file in ("session.toml", "calibration.toml"):
+        path = session_folder / file
+        path.write_text(path.read_text().replace('"cam2"', f'"{name}"'))
+    with pytest.raises(InputError, match="cannot name session files"):
+        load_session(session_folder)

@@ -34,14 +34,18 @@ import numpy as np
 from pfmocap.errors import InputError
 from pfmocap.files import check_replaceable
 from pfmocap.geometry.camera import Camera, CameraRig
-from pfmocap.io.session import IMAGE_SUFFIXES, SESSION_MARKS, VIDEO_SUFFIXES, ImageSequence
+from pfmocap.io.session import (
+    IMAGE_SUFFIXES,
+    SESSION_MARKS,
+    VIDEO_SUFFIXES,
+    ImageSequence,
+    check_camera_name,
+)
 
 #: image sizes may differ from the calibration's by this many pixels a side, the video's
 #: frame padded or cropped at its right and bottom to the codec's 16-pixel blocks
 #: (1080 → 1088): pixel coordinates are then the calibration's own
 BLOCK_PADDING = 16
-#: a camera name must be a plain file name: it names the session's files
-SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 @dataclass
@@ -334,9 +338,7 @@ def import_recording(recording: str | os.PathLike, out: str | os.PathLike,
                          "make one with `pfmocap calibrate`")
     rig = read_calibration(calibration)
     for source in found.sources:
-        if not SAFE_NAME.match(source.name):
-            raise InputError(f"{source.path}: the camera name {source.name!r} cannot name "
-                             "session files (letters, digits, '_', '-', '.' only)")
+        check_camera_name(source.name, str(source.path))
     pairs = match_cameras(found.sources, rig, str(calibration))
     infos = {s.name: probe_source(s) for s in found.sources}
     start, stop = _frame_range(found.root, infos, frames)

@@ -35,6 +35,9 @@ from pfmocap.files import atomic_output
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.io.calibration import read_bodytrack_calibration, read_calibration_toml
 
+#: a camera name must be a plain file name: it names the session's files (no separator, no
+#: "..", nothing absolute: a session reads and writes inside its own folder only)
+SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 #: what marks a session folder pfmocap wrote (``--overwrite`` replaces nothing else)
 SESSION_MARKS = ("session.toml",)
 
@@ -208,6 +211,13 @@ def _session_toml(path: Path) -> dict:
         raise InputError(f"{path}: not valid TOML ({error})") from None
 
 
+def check_camera_name(name: str, where: str) -> None:
+    """Refuse a camera name that cannot name a session's files (see SAFE_NAME)."""
+    if not SAFE_NAME.match(name):
+        raise InputError(f"{where}: the camera name {name!r} cannot name session files "
+                         "(letters, digits, '_', '-', '.' only, not starting with '.')")
+
+
 def _frame_sources(folder: Path, names: list[str], what: str, grey: bool,
                    required: bool) -> dict[str, ImageSequence]:
     sources = {}
@@ -245,6 +255,8 @@ def load_session(path: str | os.PathLike, fps: float | None = None) -> Session:
         raise InputError(f"{path}: no calibration.toml")
     rig = read_calibration_toml(calibration)
     names = [str(n) for n in settings.get("cameras", rig.names)]
+    for name in names:
+        check_camera_name(name, str(path / "session.toml"))
     missing = [n for n in names if n not in rig.names]
     if missing:
         raise InputError(f"{path / 'session.toml'}: cameras {missing} are not in "
