@@ -13,7 +13,8 @@ from pfmocap.body import load_body_model
 from pfmocap.errors import InputError
 from pfmocap.io.results import read_result, write_result
 from pfmocap.io.session import load_session
-from pfmocap.tracking.init import InitialisationResult, write_subject
+from pfmocap.io.subject import write_subject
+from pfmocap.tracking.init import InitialisationResult
 from pfmocap.tracking.tracker import TrackResult
 from pfmocap.vision.keypoints import landmark_offsets
 from pfmocap.vision.raster import rasterise

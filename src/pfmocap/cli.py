@@ -452,7 +452,7 @@ def _session_frames(text: str, n_frames: int) -> range:
 def _run_init(args) -> int:
     from pfmocap import pipeline
     from pfmocap.io.session import load_session
-    from pfmocap.tracking.init import write_subject
+    from pfmocap.io.subject import write_subject
 
     session = load_session(args.session)
     options = pipeline.InitOptions(args.particles, args.layers, args.seed, args.starts,

@@ -33,9 +33,10 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
     from pfmocap.io.exports import export
     from pfmocap.io.results import read_result, write_result
     from pfmocap.io.session import load_session
+    from pfmocap.io.subject import write_subject
     from pfmocap.synth.generate import synthesise
     from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
-    from pfmocap.tracking.init import POLISH, STARTS, initialise, write_subject
+    from pfmocap.tracking.init import POLISH, STARTS, initialise
 
     out = _fresh_folder(out, overwrite)
     started = time.perf_counter()
@@ -104,8 +105,8 @@ def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = 
     printed)."""
     import shutil
 
+    from pfmocap.io.subject import write_subject
     from pfmocap.tracking import TrackerSettings
-    from pfmocap.tracking.init import write_subject
 
     tracking = TrackerSettings(n_particles=particles)
     if refine is not None:

@@ -187,7 +187,7 @@ class _WorkInProgress:
         if not self.carried_on:
             return None
         from pfmocap.body import load_body_model
-        from pfmocap.tracking.init import read_subject
+        from pfmocap.io.subject import read_subject
 
         subject = read_subject(self.subject_file)
         start = subject.frame_states[json.loads(self.inputs)["frames"][0]]
@@ -195,7 +195,7 @@ class _WorkInProgress:
 
     def keep(self, subject, model, start):
         """A fresh start: earlier work removed, the subject and the inputs kept."""
-        from pfmocap.tracking.init import write_subject
+        from pfmocap.io.subject import write_subject
 
         if self.folder.exists():
             shutil.rmtree(self.folder)
@@ -218,7 +218,8 @@ def _subject_and_start(subject, session, first: int, settings: TrackerSettings):
     initialised there with the tracker's particles, layers and seed); a subject known at
     other frames has its pose found at ``first``, its shape kept."""
     from pfmocap.body import load_body_model
-    from pfmocap.tracking.init import InitialisationResult, find_pose, read_subject
+    from pfmocap.io.subject import read_subject
+    from pfmocap.tracking.init import InitialisationResult, find_pose
 
     if subject is None:
         model = load_body_model("pca")

@@ -12,16 +12,15 @@ from pfmocap.evaluate import motion_errors
 from pfmocap.io.bodytrack import read_poses
 from pfmocap.io.results import read_result
 from pfmocap.io.session import load_session
+from pfmocap.io.subject import read_subject, write_subject
 from pfmocap.tracking.init import (
     find_pose,
     initialise,
     mask_heights,
     posed_hull_top,
     posed_silhouette_height,
-    read_subject,
     silhouette_height,
     triangulate_mask_centres,
-    write_subject,
 )
 from pfmocap.vision.hull import hull_top
 from pfmocap.vision.observation import Observation, observe

@@ -1,4 +1,5 @@
-"""Reading and writing files: sessions, calibrations, motion capture, results, exports.
+"""Reading and writing files: sessions, calibrations, motion capture, subjects, results,
+exports.
 
 Every writer goes through :func:`pfmocap.files.atomic_output` (a temporary name, renamed
 when whole).
@@ -12,6 +13,7 @@ __all__, __getattr__, __dir__ = lazy_face(__name__, {
     "calibration": ("convert_calibration", "read_calibration", "read_calibration_toml",
                     "write_calibration_toml"),
     "bvh": ("BvhClip", "read_bvh", "write_bvh"),
+    "subject": ("read_subject", "write_subject"),
     "results": ("SavedResult", "read_result", "write_result"),
     "exports": ("FORMATS", "export"),
 })

@@ -28,22 +28,18 @@ Hierarchical, as the thesis describes:
 The whole search runs ``starts`` times from independent random streams (one search's
 outcome depends on its stream), and the subject whose poses score best — the
 likelihood over the frames plus the shape prior — is kept. It writes nothing itself:
-:func:`write_subject` saves ``subject.json``.
+:func:`pfmocap.io.subject.write_subject` saves ``subject.json``.
 """
 
 from __future__ import annotations
 
-import json
-import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from pfmocap.body.skeletons import TORSO
 from pfmocap.errors import InputError
-from pfmocap.files import atomic_output
 from pfmocap.likelihood.protocol import tracking_likelihood
 from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
@@ -110,34 +106,6 @@ class InitialisationResult:
                 "initial_state": self.initial_state.tolist(),
                 "frame_states": {str(k): v.tolist() for k, v in self.frame_states.items()},
                 "seconds": round(self.seconds, 2)}
-
-
-def write_subject(result: InitialisationResult, path: str | os.PathLike) -> Path:
-    """Write ``subject.json`` atomically."""
-    path = Path(path)
-    with atomic_output(path) as temporary:
-        temporary.write_text(json.dumps(result.to_json(), indent=2))
-    return path
-
-
-def read_subject(path: str | os.PathLike) -> InitialisationResult:
-    """Read a ``subject.json`` (model, shape, measurements, initial_state)."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such subject file") from None
-    except json.JSONDecodeError as error:
-        raise InputError(f"{path}: not valid JSON ({error})") from None
-    missing = [k for k in ("model", "shape", "measurements", "initial_state") if k not in data]
-    if missing:
-        raise InputError(f"{path}: missing {', '.join(missing)}")
-    return InitialisationResult(data["model"], np.array(data["shape"], dtype=float),
-                                data["measurements"], np.array(data["initial_state"],
-                                                               dtype=float),
-                                {int(k): np.array(v) for k, v in
-                                 data.get("frame_states", {}).items()},
-                                float(data.get("seconds", 0.0)))
 
 
 STEEP_VIEW = 0.6  # |vertical component| of a ray beyond which the mask's top is not the head
