@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from pfmocap.body import load_body_model
+from pfmocap.body.skeletons import neutral_state
 from pfmocap.tracking import tracking_likelihood
 from pfmocap.tracking.exploration import LimbExploration
-from pfmocap.tracking.init import neutral_state
 from pfmocap.vision.hull import hull_consistent
 from pfmocap.vision.observation import observe
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from pfmocap.body import load_body_model
+from pfmocap.body.skeletons import neutral_state
 from pfmocap.tracking.floor import FLOOR_SIGMA, FloorContact
-from pfmocap.tracking.init import neutral_state
 
 
 @pytest.fixture(scope="module")

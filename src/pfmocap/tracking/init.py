@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pfmocap.body.skeletons import TORSO
+from pfmocap.body.skeletons import TORSO, neutral_state
 from pfmocap.errors import InputError
 from pfmocap.likelihood.protocol import tracking_likelihood
 from pfmocap.smc.annealing import anneal
@@ -191,27 +191,6 @@ def shape_for_height(model, height: float) -> np.ndarray:
     else:
         beta[0] = brentq(excess, -3.0, 3.0, xtol=1e-4)
     return beta
-
-
-def neutral_state(skeleton) -> np.ndarray:
-    """The rest state with the arms hanging: each shoulder turned (on a coarse grid of its
-    DOFs, within the limits) so that its wrist is lowest."""
-    layout = skeleton.layout
-    state = skeleton.rest_state()
-    names = skeleton.joint_names
-    for side in ("l", "r"):
-        if f"{side}_shoulder" not in names or f"{side}_wrist" not in names:
-            continue
-        block = layout.slices[names.index(f"{side}_shoulder")]
-        size = block.stop - block.start
-        grid = np.stack(np.meshgrid(*[np.linspace(-1.6, 1.6, 9)] * size, indexing="ij"),
-                        axis=-1).reshape(-1, size)
-        candidates = np.repeat(state[None], len(grid), axis=0)
-        candidates[:, block] = grid
-        candidates = layout.clip(candidates)
-        wrist = skeleton.joint_positions(candidates)[:, names.index(f"{side}_wrist"), 2]
-        state = candidates[int(np.argmin(wrist))]
-    return state
 
 
 def initialise(session, model, frames: range | list[int] | None = None, n_particles: int = 300,
