@@ -105,3 +105,9 @@ def test_bad_cameras_are_named():
         Camera("x", (640, 480), K[:2])
     with pytest.raises(InputError, match="distortion"):
         Camera("x", (640, 480), K, distortion=[0.1, 0.2, 0.3])
+    with pytest.raises(InputError, match="camera 'x': the camera matrix must be finite"):
+        Camera("x", (640, 480), np.where(K == 500.0, np.nan, K))
+    with pytest.raises(InputError, match="camera 'x': t must be finite"):
+        Camera("x", (640, 480), K, t=[0.0, np.inf, 3.0])
+    with pytest.raises(InputError, match="camera 'x': R must be finite"):
+        Camera("x", (640, 480), K, R=np.full((3, 3), np.nan))

@@ -102,3 +102,41 @@ def test_a_camera_name_cannot_lead_out_of_the_session(session_folder, name):
         path.write_text(path.read_text().replace('"cam2"', f'"{name}"'))
     with pytest.raises(InputError, match="cannot name session files"):
         load_session(session_folder)
+
+
+@pytest.mark.parametrize("line, message", [
+    ("fps = nan", "fps must be a positive number"), ("fps = inf", "fps must be a positive"),
+    ("fps = -5", "fps must be a positive"), ('fps = "fast"', "fps must be a positive"),
+    ("n_frames = 2.5", "n_frames must be a whole number"), ("n_frames = 0", "n_frames must"),
+    ("first_frame = -1", "first_frame must be a whole number"),
+    ('cameras = "cam1"', "cameras must be a list"), ("cameras = [1, 2]", "cameras must be"),
+    ('subject = "me"', "subject must be a table")])
+def test_a_damaged_session_toml_is_refused_by_name(session_folder, line, message):
+    import tomllib
+
+    import tomli_w
+
+    path = session_folder / "session.toml"
+    document = tomllib.loads(path.read_text())
+    document.update(tomllib.loads(line))
+    path.write_text(tomli_w.dumps(document))
+    with pytest.raises(InputError, match=message):
+        load_session(session_folder)
+
+
+@pytest.mark.parametrize("key, index", [("matrix", (0, 0)), ("translation", (1,)),
+                                        ("rotation", (2,))])
+def test_a_calibration_with_nan_is_refused(session_folder, key, index):
+    import tomllib
+
+    import tomli_w
+
+    path = session_folder / "calibration.toml"
+    document = tomllib.loads(path.read_text())
+    target = document["cam_0"][key]
+    for i in index[:-1]:
+        target = target[i]
+    target[index[-1]] = float("nan")
+    path.write_text(tomli_w.dumps(document))
+    with pytest.raises(InputError, match=f"{key} has values that are not finite"):
+        load_session(session_folder)

@@ -81,6 +81,9 @@ class Camera:
         R = np.asarray(self.R, dtype=float)
         t = np.asarray(self.t, dtype=float).reshape(-1)
         dist = np.asarray(self.distortion, dtype=float).reshape(-1)
+        for key, value in (("the camera matrix", K), ("R", R), ("t", t)):
+            if not np.all(np.isfinite(value)):
+                raise InputError(f"{where}: {key} must be finite, got {value.tolist()}")
         if K.shape != (3, 3) or not np.allclose(K[2], (0, 0, 1)) or K[0, 0] <= 0 or K[1, 1] <= 0:
             raise InputError(f"{where}: the camera matrix must be 3×3 [[fx, s, cx], [0, fy, cy], "
                              f"[0, 0, 1]] with positive focal lengths, got {K.tolist()}")

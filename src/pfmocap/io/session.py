@@ -20,6 +20,7 @@ load into memory.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import tomllib
@@ -218,6 +219,29 @@ def check_camera_name(name: str, where: str) -> None:
                          "(letters, digits, '_', '-', '.' only, not starting with '.')")
 
 
+def _checked_settings(settings: dict, where: Path) -> dict:
+    """session.toml's values, each of the type it must have (else an error naming it)."""
+    def refuse(key: str, what: str) -> None:
+        raise InputError(f"{where}: {key} must be {what}, got {settings[key]!r}")
+
+    cameras = settings.get("cameras")
+    if cameras is not None and (not isinstance(cameras, list) or not cameras
+                                or not all(isinstance(n, str) for n in cameras)):
+        refuse("cameras", "a list of camera names")
+    for key, least in (("first_frame", 0), ("n_frames", 1)):
+        value = settings.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or value < least):
+            refuse(key, f"a whole number ≥ {least}")
+    fps = settings.get("fps")
+    if fps is not None and (isinstance(fps, bool) or not isinstance(fps, int | float)
+                            or not math.isfinite(fps) or fps <= 0):
+        refuse("fps", "a positive number")
+    if not isinstance(settings.get("subject", {}), dict):
+        refuse("subject", "a table")
+    return settings
+
+
 def _frame_sources(folder: Path, names: list[str], what: str, grey: bool,
                    required: bool) -> dict[str, ImageSequence]:
     sources = {}
@@ -249,7 +273,7 @@ def load_session(path: str | os.PathLike, fps: float | None = None) -> Session:
                     "--out SESSION`")
         raise InputError(f"{path}: not a session (no session.toml, and no bodytrack "
                          f"CALIB/){hint}")
-    settings = _session_toml(path / "session.toml")
+    settings = _checked_settings(_session_toml(path / "session.toml"), path / "session.toml")
     calibration = path / "calibration.toml"
     if not calibration.is_file():
         raise InputError(f"{path}: no calibration.toml")
@@ -274,7 +298,7 @@ def load_session(path: str | os.PathLike, fps: float | None = None) -> Session:
         available = [set(s.numbers) for s in frames.values()]
         n_frames = len(set.intersection(*available))
     rate = fps if fps is not None else settings.get("fps")
-    if rate is None or float(rate) <= 0:
+    if rate is None or not math.isfinite(float(rate)) or float(rate) <= 0:
         raise InputError(f"{path / 'session.toml'}: fps must be a positive number, got {rate}")
     if n_frames <= 0:
         raise InputError(f"{path}: the session has no frames")
