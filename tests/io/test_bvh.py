@@ -160,12 +160,34 @@ def test_a_small_file_in_centimetres(tmp_path):
     (GOOD.split("MOTION")[0], r"no MOTION section"),
     (GOOD.replace("    End Site", "    End Sight"), r"line 10: expected 'Site'"),
     (GOOD.replace("  }\n}\nMOTION", "  }\nMOTION"), r"ends where"),
+    (GOOD.replace("CHANNELS 3 Zrotation", "CHANNELS inf Zrotation"), r"line 9: expected a fin"),
+    (GOOD.replace("CHANNELS 3 Zrotation", "CHANNELS nan Zrotation"), r"line 9: expected a fin"),
+    (GOOD.replace("OFFSET 0 -40 0\n    CHANNELS", "OFFSET 0 nan 0\n    CHANNELS"),
+     r"line 8: expected a finite number"),
+    (GOOD.replace("Frame Time: 0.04", "Frame Time: inf"), r"line 18: expected 'Frame Time"),
+    (GOOD.replace("1 90 0 0 0 0 10 20 30", "1 90 0 0 0 0 10 inf 30"),
+     r"line 20: frame 1 has a value that is not finite"),
+    (GOOD.replace("0 90 0 0 0 0 10 20 30", "nan 90 0 0 0 0 10 20 30"),
+     r"line 19: frame 0 has a value that is not finite"),
 ])
 def test_malformed_files_name_the_file_and_line(tmp_path, broken, message):
     path = tmp_path / "broken.bvh"
     path.write_text(broken)
     with pytest.raises(PfmocapError, match=re.escape(str(path)) + ".*" + message):
         read_bvh(path)
+
+
+def test_joints_nested_thousands_deep_are_refused(tmp_path):
+    depth = 3000
+    lines = ["HIERARCHY", "ROOT j0", "{", "OFFSET 0 0 0", "CHANNELS 3 Xposition Yposition "
+             "Zposition"]
+    for k in range(1, depth):
+        lines += [f"JOINT j{k}", "{", "OFFSET 0 1 0", "CHANNELS 1 Zrotation"]
+    lines += ["}"] * depth + ["MOTION", "Frames: 0", "Frame Time: 0.04"]
+    path = tmp_path / "deep.bvh"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(PfmocapError, match="nested more than 200 deep"):
+        read_bvh(path, scale=1.0)
 
 
 def test_missing_file_is_a_clear_error(tmp_path):

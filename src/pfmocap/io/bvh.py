@@ -10,6 +10,7 @@ joint replace the matching components of its OFFSET.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -138,6 +139,10 @@ class BvhClip:
         return float(z.max() - z.min())
 
 
+#: how deep joints may nest (the parser recurses; a human skeleton is ~10 deep)
+MAX_DEPTH = 200
+
+
 class _Tokens:
     """Whitespace tokens of a BVH header with their line numbers."""
 
@@ -168,12 +173,18 @@ class _Tokens:
     def number(self, what: str) -> float:
         token, line = self.next(what)
         try:
-            return float(token)
+            value = float(token)
         except ValueError:
             raise self.error(f"expected a number for {what}, found {token!r}", line) from None
+        if not math.isfinite(value):
+            raise self.error(f"expected a finite number for {what}, found {token!r}", line)
+        return value
 
 
-def _parse_joint(tokens: _Tokens, name: str, parent: int, clip_parts: dict) -> None:
+def _parse_joint(tokens: _Tokens, name: str, parent: int, clip_parts: dict,
+                 depth: int = 0) -> None:
+    if depth > MAX_DEPTH:
+        raise tokens.error(f"joints nested more than {MAX_DEPTH} deep (a body has ~10)")
     index = len(clip_parts["names"])
     clip_parts["names"].append(name)
     clip_parts["parents"].append(parent)
@@ -196,7 +207,7 @@ def _parse_joint(tokens: _Tokens, name: str, parent: int, clip_parts: dict) -> N
     while token != "}":
         if token == "JOINT":
             child, _ = tokens.next("a joint name")
-            _parse_joint(tokens, child, index, clip_parts)
+            _parse_joint(tokens, child, index, clip_parts, depth + 1)
         elif token == "End":
             tokens.expect("Site")
             tokens.expect("{")
@@ -276,7 +287,7 @@ def _parse_motion(text: str, source: str, first_line: int,
         frame_time = float(time_match.group(1)) if time_match else 0.0
     except ValueError:
         frame_time = 0.0
-    if not frame_time > 0:
+    if not 0 < frame_time < math.inf:
         raise BvhFormatError(
             f"{source}, line {time_line}: expected 'Frame Time: <seconds>' above 0")
     n_frames = int(frames_match.group(1))
@@ -301,7 +312,12 @@ def _parse_motion(text: str, source: str, first_line: int,
             except ValueError:
                 raise BvhFormatError(f"{source}, line {number}: frame {frame} has a value that "
                                      "is not a number") from None
-    return frame_time, values.reshape(n_frames, n_channels)
+    values = values.reshape(n_frames, n_channels)
+    bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+    if bad.size:
+        raise BvhFormatError(f"{source}, line {rows[bad[0]][0]}: frame {bad[0]} has a value that "
+                             "is not finite")
+    return frame_time, values
 
 
 def _format_joint(clip: BvhClip, j: int, depth: int, out: list[str]) -> None:
