@@ -11,6 +11,34 @@ from pfmocap import __version__
 from pfmocap.errors import PfmocapError
 
 
+def whole(least: int, most: int | None = None):
+    """An argument type: a whole number from ``least`` (to ``most``)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < least or (most is not None and value > most):
+            span = f"from {least} to {most}" if most is not None else f"{least} or more"
+            raise argparse.ArgumentTypeError(f"must be {span}, got {value}")
+        return value
+
+    return parse
+
+
+def POSITIVE(text: str) -> float:  # noqa: N802 (an argument type, named as argparse shows it)
+    """An argument type: a finite number above 0."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number above 0, got {text}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``pfmocap`` command and its sub-commands."""
     parser = argparse.ArgumentParser(
@@ -51,7 +79,7 @@ def _add_import(commands) -> None:
     imp.add_argument("--out", required=True, help="the session folder to write")
     imp.add_argument("--frames", default=None, help="frames A:B (A to B − 1, from 0; default "
                                                     "all)")
-    imp.add_argument("--fps", type=float, default=None,
+    imp.add_argument("--fps", type=POSITIVE, default=None,
                      help="frame rate (default: the videos'; needed for image folders)")
     imp.add_argument("--overwrite", action="store_true", help="replace an existing session")
     imp.add_argument("--masks", default="segmenter", choices=["segmenter", "combined",
@@ -97,15 +125,15 @@ def _add_calibrate(commands) -> None:
                                 "the intrinsic sources)")
     calibrate.add_argument("--board", default="checkerboard", choices=["checkerboard",
                                                                          "charuco"])
-    calibrate.add_argument("--rows", type=int, required=True,
+    calibrate.add_argument("--rows", type=whole(2), required=True,
                            help="inner corners down the board (ChArUco: squares)")
-    calibrate.add_argument("--cols", type=int, required=True,
+    calibrate.add_argument("--cols", type=whole(2), required=True,
                            help="inner corners across the board (ChArUco: squares)")
-    calibrate.add_argument("--square-mm", type=float, required=True, help="square side, mm")
-    calibrate.add_argument("--marker-mm", type=float, default=None,
+    calibrate.add_argument("--square-mm", type=POSITIVE, required=True, help="square side, mm")
+    calibrate.add_argument("--marker-mm", type=POSITIVE, default=None,
                            help="ChArUco marker side, mm")
     calibrate.add_argument("--dictionary", default="DICT_4X4_50", help="ChArUco dictionary")
-    calibrate.add_argument("--floor-frame", type=int, default=None,
+    calibrate.add_argument("--floor-frame", type=whole(0), default=None,
                            help="the extrinsic frame whose board lies on the floor")
     calibrate.add_argument("--origin-camera", default=None,
                            help="without a floor frame, the camera the world is fixed to")
@@ -113,7 +141,7 @@ def _add_calibrate(commands) -> None:
                            choices=["none", "radial", "standard", "full", "rational"])
     calibrate.add_argument("--refine-intrinsics", action="store_true",
                            help="adjust the intrinsics in the bundle adjustment too")
-    calibrate.add_argument("--every", type=int, default=1, help="use every n-th frame (1)")
+    calibrate.add_argument("--every", type=whole(1), default=1, help="use every n-th frame (1)")
     calibrate.add_argument("--no-extrinsics", action="store_true",
                            help="intrinsics only (the poses left at the origin)")
     calibrate.add_argument("--out", required=True, help="the calibration.toml to write")
@@ -324,17 +352,17 @@ def _add_demo(commands) -> None:
                                            "cameras, 100 frames), from import on.")
     demo.add_argument("--real", action="store_true",
                       help="the shipped real footage instead of a synthetic session")
-    demo.add_argument("--frames", type=int, default=None,
+    demo.add_argument("--frames", type=whole(1), default=None,
                       help="with --real: only the first N frames (default all 100)")
     demo.add_argument("--out", default="demo", help="the folder for everything (demo)")
-    demo.add_argument("--seconds", type=float, default=2.5, help="of the clip (2.5)")
-    demo.add_argument("--particles", type=int, default=300)
-    demo.add_argument("--layers", type=int, default=5)
-    demo.add_argument("--starts", type=int, default=None,
+    demo.add_argument("--seconds", type=POSITIVE, default=2.5, help="of the clip (2.5)")
+    demo.add_argument("--particles", type=whole(2), default=300)
+    demo.add_argument("--layers", type=whole(1), default=5)
+    demo.add_argument("--starts", type=whole(1), default=None,
                       help="the initialisation's independent searches (default: init's)")
-    demo.add_argument("--polish", type=int, default=None, metavar="N",
+    demo.add_argument("--polish", type=whole(0), default=None, metavar="N",
                       help="the initialisation's last polish, evaluations (default: init's)")
-    demo.add_argument("--refine", type=int, default=None, metavar="N",
+    demo.add_argument("--refine", type=whole(0), default=None, metavar="N",
                       help="evaluations of each tracked frame's last refinement (default: "
                            "track's)")
     demo.add_argument("--overwrite", action="store_true")
@@ -384,7 +412,7 @@ def _add_render(commands) -> None:
     render.add_argument("result")
     render.add_argument("session")
     render.add_argument("--out", required=True, help="folder for the pictures")
-    render.add_argument("--stills", type=int, default=4, help="overlay stills (4)")
+    render.add_argument("--stills", type=whole(0), default=4, help="overlay stills (4)")
     render.add_argument("--video", action="store_true", help="also an MP4 of every frame")
     render.set_defaults(handler=_run_render)
 
@@ -406,7 +434,7 @@ def _add_export(commands) -> None:
     export.add_argument("result")
     export.add_argument("--format", required=True, choices=FORMATS)
     export.add_argument("--out", default=None, help="file to write (default RESULT/motion.EXT)")
-    export.add_argument("--fps", type=float, default=None,
+    export.add_argument("--fps", type=POSITIVE, default=None,
                         help="frame rate, if the result does not record it")
     export.set_defaults(handler=_run_export)
 
@@ -426,13 +454,13 @@ def _add_init(commands) -> None:
     init.add_argument("--model", default="pca", choices=["pca", "needle"],
                       help="body model (default pca)")
     init.add_argument("--frames", default="0:1", help="frames A:B to fit the shape on (0:1)")
-    init.add_argument("--particles", type=int, default=300, help="particles per search (300)")
-    init.add_argument("--layers", type=int, default=8, help="annealing layers (8)")
-    init.add_argument("--seed", type=int, default=0)
-    init.add_argument("--starts", type=int, default=None,
+    init.add_argument("--particles", type=whole(1), default=300, help="particles per search (300)")
+    init.add_argument("--layers", type=whole(1), default=8, help="annealing layers (8)")
+    init.add_argument("--seed", type=whole(0), default=0)
+    init.add_argument("--starts", type=whole(1), default=None,
                       help="independent searches, the best-scoring kept "
                            "(default: pfmocap.tracking.init.STARTS)")
-    init.add_argument("--polish", type=int, default=None, metavar="N",
+    init.add_argument("--polish", type=whole(0), default=None, metavar="N",
                       help="at the end, search shape and pose together on the whole mesh "
                            "for N evaluations, ~8 ms each (pca model; 0: none; default: "
                            "pfmocap.tracking.init.POLISH)")
@@ -444,9 +472,16 @@ def _add_init(commands) -> None:
 
 
 def _session_frames(text: str, n_frames: int) -> range:
+    """The frames ``A:B`` of a session of ``n_frames``: all of them in it, at least one."""
+    from pfmocap.errors import InputError
     from pfmocap.synth.generate import parse_frames
 
-    return range(n_frames)[parse_frames(text)]
+    chosen = parse_frames(text)
+    frames = range(n_frames)[chosen]
+    beyond = any(v is not None and v > n_frames for v in (chosen.start, chosen.stop))
+    if not frames or beyond:
+        raise InputError(f"--frames {text}: the session has {n_frames} frames (0:{n_frames})")
+    return frames
 
 
 def _run_init(args) -> int:
@@ -467,7 +502,7 @@ def _run_init(args) -> int:
 
 
 def _add_track(commands) -> None:
-    from pfmocap.likelihood.protocol import TRACKING_LEVEL
+    from pfmocap.likelihood.protocol import MAX_LEVEL, TRACKING_LEVEL
     from pfmocap.tracking.tracker import STRATEGIES, TrackerSettings
 
     track = commands.add_parser("track", help="track the subject through a session",
@@ -482,19 +517,19 @@ def _add_track(commands) -> None:
     track.add_argument("--subject", help="subject.json from pfmocap init")
     track.add_argument("--strategy", default="hierarchical", choices=STRATEGIES)
     defaults = TrackerSettings()
-    track.add_argument("--particles", type=int, default=defaults.n_particles,
+    track.add_argument("--particles", type=whole(2), default=defaults.n_particles,
                        help=f"particles ({defaults.n_particles})")
-    track.add_argument("--layers", type=int, default=defaults.n_layers,
+    track.add_argument("--layers", type=whole(1), default=defaults.n_layers,
                        help=f"annealing layers ({defaults.n_layers})")
     track.add_argument("--self-intersection", action="store_true",
                        help="penalise poses with a limb through the body")
     track.add_argument("--floor", action="store_true",
                        help="penalise poses with a body point below the floor, z = 0")
-    track.add_argument("--level", type=int, default=TRACKING_LEVEL,
+    track.add_argument("--level", type=whole(0, MAX_LEVEL), default=TRACKING_LEVEL,
                        help="pyramid level of the likelihood at the reference scale, "
                             "to which each camera adds its own extra levels (1080×1920 "
                             f"phones: 1) ({TRACKING_LEVEL}; 3 is faster, biased by ~20 mm)")
-    track.add_argument("--refine", type=int, default=defaults.refine_evaluations,
+    track.add_argument("--refine", type=whole(0), default=defaults.refine_evaluations,
                        help=f"likelihood evaluations of each frame's last refinement at "
                             f"pyramid level {defaults.refine_level} "
                             f"({defaults.refine_evaluations}; 0: none, faster)")
@@ -508,12 +543,12 @@ def _add_track(commands) -> None:
     track.add_argument("--no-keypoints", dest="keypoints", action="store_false",
                        help="silhouettes and edges alone, even where the session has 2D "
                             "keypoints")
-    track.add_argument("--heading-check", type=int, default=defaults.heading_check,
+    track.add_argument("--heading-check", type=whole(0), default=defaults.heading_check,
                        metavar="N",
                        help="every N frames, try the best pose turned front to back, limbs "
                             f"where the other side's were ({defaults.heading_check}; 0: "
                             "never)")
-    track.add_argument("--seed", type=int, default=0)
+    track.add_argument("--seed", type=whole(0), default=0)
     track.add_argument("--out", required=True, help="the result folder to write")
     track.add_argument("--overwrite", action="store_true")
     track.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -584,19 +619,19 @@ def _add_synth(commands) -> None:
     synth.add_argument("--rig", default="humaneva4", choices=sorted(RIG_LAYOUTS),
                        help="camera layout (default humaneva4: four 656×490 colour cameras "
                             "in the corners, 2 m high)")
-    synth.add_argument("--rig-radius", type=float, default=None,
+    synth.add_argument("--rig-radius", type=POSITIVE, default=None,
                        help="cameras' distance from the centre of the motion, metres "
                             "(default: the rig's, widened for large motions)")
     synth.add_argument("--frames", default=None,
                        help="clip frames A:B to use (A to B-1, from 0, at the clip's rate; "
                             "default all)")
-    synth.add_argument("--fps", type=float, default=60.0, help="session frame rate (60)")
+    synth.add_argument("--fps", type=POSITIVE, default=60.0, help="session frame rate (60)")
     synth.add_argument("--noise", default="realistic", choices=list(PRESETS),
                        help="clean, realistic (the default) or hard; see the README")
-    synth.add_argument("--height", type=float, default=None,
+    synth.add_argument("--height", type=POSITIVE, default=None,
                        help="the subject's height in metres (default: the shape's own)")
-    synth.add_argument("--shape-seed", type=int, default=0, help="which subject shape (0)")
-    synth.add_argument("--seed", type=int, default=0, help="seed of everything else (0)")
+    synth.add_argument("--shape-seed", type=whole(0), default=0, help="which subject shape (0)")
+    synth.add_argument("--seed", type=whole(0), default=0, help="seed of everything else (0)")
     synth.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     synth.add_argument("--quiet", action="store_true", help="no progress bar")
     synth.set_defaults(handler=_run_synth)

@@ -28,7 +28,7 @@ from pathlib import Path
 from pfmocap.errors import InputError
 from pfmocap.files import check_replaceable
 from pfmocap.io.results import RESULT_MARKS
-from pfmocap.likelihood.protocol import TRACKING_LEVEL
+from pfmocap.likelihood.protocol import MAX_LEVEL, TRACKING_LEVEL
 from pfmocap.tracking.tracker import TrackerSettings
 
 CHECKPOINT_EVERY = 10  # frames between the checkpoints of track
@@ -243,8 +243,8 @@ def _subject_and_start(subject, session, first: int, settings: TrackerSettings):
 
 def check_track_settings(settings: TrackerSettings, level: int) -> None:
     """An InputError for a pyramid level, refinement or heading check out of range."""
-    if level < 0:
-        raise InputError(f"--level is a pyramid level (0, 1, 2 …), got {level}")
+    if not 0 <= level <= MAX_LEVEL:
+        raise InputError(f"--level is a pyramid level from 0 to {MAX_LEVEL}, got {level}")
     if settings.refine_evaluations < 0:
         raise InputError(f"--refine is a number of evaluations (0: none), got "
                          f"{settings.refine_evaluations}")

@@ -19,6 +19,9 @@ from pfmocap.errors import InputError
 #: the pyramid level the tracker compares silhouettes at (at the reference scale; each
 #: camera adds its own extra levels, :func:`pfmocap.likelihood.silhouette_edge.extra_levels`)
 TRACKING_LEVEL = 2
+#: the coarsest pyramid level a likelihood may compare at (656 × 490 → 10 × 7 pixels;
+#: beyond it a body is a pixel or two and every pose scores alike)
+MAX_LEVEL = 6
 KINDS = ("silhouette+edge", "bodytrack")
 
 
