@@ -111,3 +111,19 @@ def test_no_writer_overwrites_someone_elses_folder(tmp_path, synthetic_session, 
         assert f"is not a {what} folder pfmocap wrote" in capsys.readouterr().err, command
         assert sorted(p.name for p in theirs.iterdir()) == ["notes.txt"]
         assert (theirs / "notes.txt").read_text() == "keep me"
+
+
+def test_an_output_file_cannot_be_a_folder(tmp_path):
+    """``--out`` a folder where a file is written: refused by name (``atomic_output`` and
+    the pipeline's export and report, before their work), the folder left as it was."""
+    from pfmocap import pipeline
+    from pfmocap.errors import InputError
+
+    with pytest.raises(InputError, match="is a folder, not a file name"):
+        with atomic_output(tmp_path):
+            pass
+    with pytest.raises(InputError, match=r"name the output file \(e.g. .*motion.bvh\)"):
+        pipeline.export(tmp_path / "no-result", "bvh", out=tmp_path)
+    with pytest.raises(InputError, match=r"report.html\)"):
+        pipeline.report(tmp_path / "no-result", tmp_path / "no-session", out=tmp_path)
+    assert list(tmp_path.iterdir()) == []

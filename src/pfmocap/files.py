@@ -20,7 +20,7 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
 
     On an error the temporary file is removed and ``path`` is left as it was.
     """
-    path = Path(path)
+    path = check_output_file(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix,
                                          dir=path.parent)
@@ -38,6 +38,17 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def check_output_file(path: str | os.PathLike, example: str = "output") -> Path:
+    """``path``, where an output file is to be written: not a folder (an error naming it
+    otherwise, with ``example`` as a file name in it; call it before the work, so that the
+    work is not lost at the end)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path} is a folder, not a file name: name the output file (e.g. "
+                         f"{path / example})")
+    return path
 
 
 def check_replaceable(path: str | os.PathLike, what: str, marks: tuple[str, ...],

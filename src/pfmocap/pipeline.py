@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from pfmocap.errors import InputError
-from pfmocap.files import check_replaceable
+from pfmocap.files import check_output_file, check_replaceable
 from pfmocap.io.results import RESULT_MARKS
 from pfmocap.likelihood.protocol import MAX_LEVEL, TRACKING_LEVEL
 from pfmocap.tracking.tracker import TrackerSettings
@@ -345,6 +345,8 @@ def export(result: PathLike, fmt: str, out: PathLike | None = None,
     from pfmocap.io.exports import export as write_export
     from pfmocap.io.results import read_result
 
+    if out:
+        check_output_file(out, f"motion.{fmt}")
     saved = read_result(result)
     fps = fps or saved.settings.get("fps")
     if not fps:
@@ -371,6 +373,8 @@ def report(result: PathLike, session: PathLike, out: PathLike | None = None) -> 
     """The self-contained report.html of a result (default RESULT/report.html)."""
     from pfmocap.report.page import write_result_report
 
+    if out is not None:
+        check_output_file(out, "report.html")
     return write_result_report(result, session, out)
 
 
