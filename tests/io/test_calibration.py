@@ -137,6 +137,13 @@ def test_bodytrack_cameras_equal_bouguets_model(shared_data):
     (("matrix = [ [ 1677.2, 0.0, 959.5,], [ 0.0, 1677.9, 539.5,], [ 0.0, 0.0, 1.0,],]",
       "matrix = [ [ 1677.2, 0.0, 959.5,], [ 0.0, 1677.9, 539.5,],]"), "cam_01.*matrix"),
     (("fisheye = false", "fisheye = true"), "fisheye"),
+    (("distortions = [ -0.046, 0.052, -0.0002, 0.0011,]", 'distortions = "none"'),
+     "cam_01.*distortions must be a list of 4, 5 or 8 numbers"),
+    (("distortions = [ -0.046, 0.052, -0.0002, 0.0011,]", 'distortions = [1, 2, "x", 4]'),
+     "cam_01.*distortions is not numeric"),
+    (("distortions = [ -0.046, 0.052, -0.0002, 0.0011,]", "distortions = [1, 2, nan, 4]"),
+     "cam_01.*distortions has values that are not finite"),
+    (("size = [ 1920.0, 1080.0,]", 'size = "big"'), "cam_01.*size is not numeric"),
 ])
 def test_bad_toml_files_name_the_file_and_camera(tmp_path, change, message):
     path = tmp_path / "bad.toml"
@@ -162,6 +169,12 @@ def test_a_non_rotation_is_refused_with_the_camera_named(tmp_path):
 def test_missing_and_unknown_files(tmp_path):
     with pytest.raises(InputError, match="no such calibration file"):
         read_calibration_toml(tmp_path / "absent.toml")
+    with pytest.raises(InputError, match="cannot read the calibration"):
+        read_calibration_toml(tmp_path)  # a folder
+    (tmp_path / "latin1.toml").write_bytes(b"[cam_0]\nname = \"\xe9\"\n")
+    with pytest.raises(InputError, match="not valid TOML"):
+        read_calibration_toml(tmp_path / "latin1.toml")
+    (tmp_path / "latin1.toml").unlink()
     (tmp_path / "Camera1.cal").write_text("1 2 3")
     with pytest.raises(InputError, match="expected 25 numbers"):
         read_calibration(tmp_path)

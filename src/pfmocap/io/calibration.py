@@ -58,8 +58,10 @@ def read_calibration_toml(path: str | os.PathLike, unit: str = "auto") -> Camera
             document = tomllib.load(stream)
     except FileNotFoundError:
         raise InputError(f"{path}: no such calibration file") from None
-    except tomllib.TOMLDecodeError as error:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise InputError(f"{path}: not valid TOML ({error})") from None
+    except OSError as error:
+        raise InputError(f"{path}: cannot read the calibration ({error.strerror})") from None
     tables = {key: value for key, value in document.items()
               if isinstance(value, dict) and key != "metadata"}
     if not tables:
@@ -75,7 +77,7 @@ def read_calibration_toml(path: str | os.PathLike, unit: str = "auto") -> Camera
             raise InputError(f"{where}: fisheye calibrations are not supported")
         size = array_field(table["size"], (2,), where, "size")
         raw.append((name, where, size, array_field(table["matrix"], (3, 3), where, "matrix"),
-                    np.asarray(table.get("distortions", np.zeros(5)), dtype=np.float64),
+                    _distortions(table.get("distortions", [0.0] * 5), where),
                     array_field(table["rotation"], (3,), where, "rotation"),
                     array_field(table["translation"], (3,), where, "translation")))
     scale = 1.0
@@ -87,6 +89,15 @@ def read_calibration_toml(path: str | os.PathLike, unit: str = "auto") -> Camera
     return CameraRig([checked_camera(where, name, size=(int(size[0]), int(size[1])), K=K,
                                      distortion=dist, R=rodrigues_to_matrix(r), t=t * scale)
                       for name, where, size, K, dist, r, t in raw])
+
+
+def _distortions(value, where: str) -> np.ndarray:
+    """A camera's 4, 5 or 8 distortion coefficients, checked (numbers, finite)."""
+    count = np.size(value) if isinstance(value, list | tuple) else 0
+    if count not in (4, 5, 8):
+        raise InputError(f"{where}: distortions must be a list of 4, 5 or 8 numbers, got "
+                         f"{value!r:.60}")
+    return array_field(value, (count,), where, "distortions")
 
 
 def write_calibration_toml(rig: CameraRig, path: str | os.PathLike,
