@@ -180,3 +180,48 @@ def test_missing_and_unknown_files(tmp_path):
         read_calibration(tmp_path)
     with pytest.raises(InputError, match="not a calibration"):
         read_calibration(tmp_path / "notes.txt")
+
+
+def _mutations(data: bytes, rng, n: int):
+    """``n`` damaged copies of ``data``: bits flipped, bytes dropped or repeated, cut short."""
+    for _ in range(n):
+        out = bytearray(data)
+        kind = rng.integers(4)
+        if kind == 0:
+            for position in rng.integers(0, len(out), 1 + rng.integers(8)):
+                out[position] ^= 1 << int(rng.integers(8))
+        elif kind == 1:
+            start = int(rng.integers(len(out)))
+            del out[start:start + int(rng.integers(1, 40))]
+        elif kind == 2:
+            start = int(rng.integers(len(out)))
+            out[start:start] = out[start:start + int(rng.integers(1, 40))] * 3
+        else:
+            out = out[:int(rng.integers(len(out)))]
+        yield bytes(out)
+
+
+def test_damaged_easymocap_files_give_errors_not_tracebacks(tmp_path):
+    """300 mutated intri.yml / extri.yml pairs (deterministic): each reads, with finite
+    cameras, or raises an InputError — never cv2.error, SystemError or another traceback."""
+    rig = ring_rig(3, size=(640, 480))
+    write_easymocap(tmp_path, rig)
+    originals = {name: (tmp_path / name).read_bytes() for name in ("intri.yml", "extri.yml")}
+    rng = np.random.default_rng(0)
+    outcomes = {"read": 0, "refused": 0}
+    for k, damaged in enumerate(_mutations(originals["intri.yml"] + b"\0"
+                                           + originals["extri.yml"], rng, 300)):
+        intri, _, extri = damaged.partition(b"\0")
+        target = tmp_path / f"case{k}"
+        target.mkdir()
+        (target / "intri.yml").write_bytes(intri)
+        (target / "extri.yml").write_bytes(extri or originals["extri.yml"])
+        try:
+            cameras = read_easymocap(target / "intri.yml")
+        except InputError:
+            outcomes["refused"] += 1
+            continue
+        outcomes["read"] += 1
+        for camera in cameras:
+            assert np.isfinite(camera.K).all() and np.isfinite(camera.t).all()
+    assert outcomes["read"] > 0 and outcomes["refused"] > 0, outcomes

@@ -155,13 +155,24 @@ def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = N
     if intri.is_dir():
         intri = intri / "intri.yml"
     extri = intri.with_name("extri.yml") if extri is None else Path(extri)
+    try:
+        return _read_easymocap(intri, extri, image_size)
+    except (cv2.error, SystemError, ValueError, TypeError, OverflowError) as error:
+        reason = str(error).strip().splitlines()[-1] if str(error).strip() else type(
+            error).__name__
+        raise InputError(f"{intri} and {extri.name}: not a readable EasyMocap calibration "
+                         f"({reason})") from None
+
+
+def _read_easymocap(intri: Path, extri: Path, image_size) -> CameraRig:
     intrinsics, extrinsics = _file_storage(intri), _file_storage(extri)
     cameras = []
     for name in _names(intrinsics, intri):
         where_in, where_ex = f"{intri}: camera {name!r}", f"{extri}: camera {name!r}"
         K = _matrix(intrinsics, f"K_{name}", (3, 3), where_in)
         dist = intrinsics.getNode(f"dist_{name}")
-        dist = np.zeros(5) if dist.empty() else np.asarray(dist.mat(), dtype=float).reshape(-1)
+        dist = np.zeros(5) if dist.empty() else _distortions(
+            np.asarray(dist.mat(), dtype=float).reshape(-1).tolist(), where_in)
         if not extrinsics.getNode(f"Rot_{name}").empty():
             R = _matrix(extrinsics, f"Rot_{name}", (3, 3), where_ex)
         else:
