@@ -127,3 +127,35 @@ def test_an_output_file_cannot_be_a_folder(tmp_path):
     with pytest.raises(InputError, match=r"report.html\)"):
         pipeline.report(tmp_path / "no-result", tmp_path / "no-session", out=tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_damaged_npz_files_are_named_not_tracebacks(tmp_path):
+    """``read_npz``: a truncated archive, a header claiming petabytes, Python objects, a
+    missing file — each an InputError naming the file; a whole one reads back."""
+    import io
+    import zipfile
+
+    import numpy as np
+
+    from pfmocap.errors import InputError
+    from pfmocap.files import read_npz, write_npz
+
+    good = write_npz(tmp_path / "good.npz", a=np.arange(5.0), b=np.array(["x"]))
+    arrays = read_npz(good, "test result")
+    np.testing.assert_array_equal(arrays["a"], np.arange(5.0))
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good.read_bytes()[:len(good.read_bytes()) // 2])
+    with pytest.raises(InputError, match="cut.npz: not a readable test result"):
+        read_npz(cut, "test result")
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False,
+                                                  "shape": (2 ** 48,)})
+    with zipfile.ZipFile(tmp_path / "huge.npz", "w") as archive:
+        archive.writestr("a.npy", header.getvalue() + b"\0" * 64)
+    with pytest.raises(InputError, match="huge.npz: a.npy claims 2.25e\\+15 bytes"):
+        read_npz(tmp_path / "huge.npz", "test result")
+    np.savez(tmp_path / "objects.npz", a=np.array([{"x": 1}], dtype=object))
+    with pytest.raises(InputError, match="holds Python objects"):
+        read_npz(tmp_path / "objects.npz", "test result")
+    with pytest.raises(InputError, match="no such test result file"):
+        read_npz(tmp_path / "absent.npz", "test result")

@@ -71,6 +71,47 @@ def check_replaceable(path: str | os.PathLike, what: str, marks: tuple[str, ...]
     return path
 
 
+#: the most an array of a .npz may claim to hold (a damaged header can claim petabytes)
+MAX_ARRAY_BYTES = 8 << 30
+
+
+def read_npz(path: str | os.PathLike, what: str) -> dict:
+    """Every array of the .npz at ``path`` (a ``what``: "tracking result", …), each header
+    checked before its data is read; a missing, damaged or oversized file is an
+    :class:`~pfmocap.errors.InputError` naming it."""
+    import zipfile
+    import zlib
+
+    import numpy as np
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such {what} file")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                with archive.open(info) as stream:
+                    version = np.lib.format.read_magic(stream)
+                    read_header = np.lib.format.read_array_header_1_0 if version == (1, 0) \
+                        else np.lib.format.read_array_header_2_0
+                    shape, _, dtype = read_header(stream)
+                if dtype.hasobject:
+                    raise InputError(f"{path}: {info.filename} holds Python objects, not "
+                                     f"numbers (a {what} never does)")
+                claimed = int(np.prod(shape, dtype=object)) * dtype.itemsize
+                if claimed > MAX_ARRAY_BYTES:
+                    raise InputError(f"{path}: {info.filename} claims {claimed:.3g} bytes: a "
+                                     f"damaged {what}")
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except InputError:
+        raise
+    except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError, KeyError,
+            MemoryError) as error:
+        raise InputError(f"{path}: not a readable {what} ({type(error).__name__}: "
+                         f"{error})") from None
+
+
 def write_npz(path: str | os.PathLike, **arrays) -> Path:
     """``np.savez_compressed`` that writes the same bytes for the same arrays (fixed zip
     timestamps), atomically."""

@@ -21,6 +21,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -189,8 +190,13 @@ class _WorkInProgress:
         from pfmocap.body import load_body_model
         from pfmocap.io.subject import read_subject
 
-        subject = read_subject(self.subject_file)
-        start = subject.frame_states[json.loads(self.inputs)["frames"][0]]
+        try:
+            subject = read_subject(self.subject_file)
+            start = subject.frame_states[json.loads(self.inputs)["frames"][0]]
+        except (InputError, KeyError) as error:  # damaged: the work starts afresh
+            print(f"{self.subject_file}: {error!s:.200}; starting afresh", file=sys.stderr)
+            self.carried_on = False
+            return None
         return subject, load_body_model(subject.model), start
 
     def keep(self, subject, model, start):
@@ -205,12 +211,21 @@ class _WorkInProgress:
         return subject, model, start
 
     def checkpoint(self):
-        """The tracker's state at the last checkpoint of an interrupted run, or None."""
+        """The tracker's state at the last checkpoint of an interrupted run, or None; a
+        damaged checkpoint is said so and set aside (checkpoint.damaged.npz), and the track
+        starts again from its first frame."""
         if not (self.carried_on and self.checkpoint_file.is_file()):
             return None
         from pfmocap.tracking.tracker import TrackState
 
-        return TrackState.load(self.checkpoint_file)
+        try:
+            return TrackState.load(self.checkpoint_file)
+        except InputError as error:
+            aside = self.checkpoint_file.with_name("checkpoint.damaged.npz")
+            self.checkpoint_file.replace(aside)
+            print(f"{error}; set aside as {aside}, tracking from the first frame again",
+                  file=sys.stderr)
+            return None
 
 
 def _subject_and_start(subject, session, first: int, settings: TrackerSettings):

@@ -223,6 +223,19 @@ def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, ca
     assert cli.main(arguments[:-1] + ["--seed", "1", "--quiet", "--out",
                                       str(tmp_path / "other")]) == 0
     assert "resuming" not in capsys.readouterr().out
+    # a damaged checkpoint is no dead end: set aside, and the track done again from frame 0
+    with pytest.raises(KeyboardInterrupt):
+        monkeypatch.setattr(tracker_module.Tracker, "_search", interrupted)
+        calls["n"] = 0
+        cli.main(arguments + ["--out", str(tmp_path / "damaged")])
+    monkeypatch.setattr(tracker_module.Tracker, "_search", original)
+    checkpoint = tmp_path / "damaged.partial" / "checkpoint.npz"
+    checkpoint.write_bytes(checkpoint.read_bytes()[:200])
+    capsys.readouterr()
+    assert cli.main(arguments + ["--out", str(tmp_path / "damaged")]) == 0
+    assert "set aside as" in capsys.readouterr().err
+    np.testing.assert_array_equal(read_result(tmp_path / "damaged").arrays["states"],
+                                  read_result(whole).arrays["states"])
 
 
 def test_a_track_from_another_frame_finds_the_pose_there(session, tmp_path, capsys):

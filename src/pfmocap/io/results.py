@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.files import check_replaceable, write_npz
+from pfmocap.files import check_replaceable, read_npz, write_npz
 
 #: what marks a result folder pfmocap wrote (``--overwrite`` replaces nothing else)
 RESULT_MARKS = ("tracking.npz",)
@@ -54,14 +54,16 @@ def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names
     path = check_replaceable(path, "result", RESULT_MARKS, overwrite)
     partial = path.with_name(path.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    for leftover in ("checkpoint.npz", "run.json"):  # a finished run needs no checkpoint
-        (partial / leftover).unlink(missing_ok=True)
     extra = {} if result.filtered_states is None else {
         "filtered_states": result.filtered_states, "filtered_joints": result.filtered_joints}
     write_npz(partial / "tracking.npz", **{k: getattr(result, k) for k in ARRAYS}, **extra,
               recoveries=np.array(result.recoveries, dtype=np.int64), shape=np.asarray(shape),
               joint_names=np.array(joint_names), model=np.array(model))
     (partial / "settings.json").write_text(json.dumps(settings, indent=2, default=str))
+    # a finished run needs no checkpoint: removed once the result is whole (on a full disk
+    # the write above fails first, and the checkpoint is kept to resume from)
+    for leftover in ("checkpoint.npz", "checkpoint.damaged.npz", "run.json"):
+        (partial / leftover).unlink(missing_ok=True)
     if path.exists():
         shutil.rmtree(path)
     partial.rename(path)
@@ -73,8 +75,7 @@ def read_result(path: str | os.PathLike) -> SavedResult:
     path = Path(path)
     if not (path / "tracking.npz").is_file():
         raise InputError(f"{path}: not a result folder (no tracking.npz)")
-    with np.load(path / "tracking.npz", allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
+    arrays = read_npz(path / "tracking.npz", "tracking result")
     settings_file = path / "settings.json"
     settings = json.loads(settings_file.read_text()) if settings_file.is_file() else {}
     return SavedResult(path, arrays, settings)

@@ -32,7 +32,7 @@ import cv2
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.files import atomic_output
+from pfmocap.files import atomic_output, read_npz
 from pfmocap.geometry.camera import CameraRig
 from pfmocap.io.calibration import read_bodytrack_calibration, read_calibration_toml
 
@@ -196,8 +196,7 @@ class Session:
         """truth.npz's arrays (joint_names, positions, states, shape, model), or None."""
         if self.truth_path is None:
             return None
-        with np.load(self.truth_path, allow_pickle=False) as data:
-            truth = {key: data[key] for key in data.files}
+        truth = read_npz(self.truth_path, "ground truth")
         missing = [k for k in TRUTH_KEYS if k not in truth]
         if missing:
             raise InputError(f"{self.truth_path}: missing {', '.join(missing)}")

@@ -54,7 +54,7 @@ import numpy as np
 
 from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG, TORSO
 from pfmocap.errors import InputError
-from pfmocap.files import write_npz
+from pfmocap.files import read_npz, write_npz
 from pfmocap.likelihood.protocol import PoseLikelihood
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
@@ -179,16 +179,20 @@ class TrackState:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> TrackState:
-        with np.load(path, allow_pickle=False) as data:
+        """A saved state; a damaged or incomplete checkpoint is an InputError naming it."""
+        data = read_npz(path, "tracking checkpoint")
+        try:
             rng = np.random.default_rng()
             rng.bit_generator.state = json.loads(str(data["rng"]))
-            outputs = {k.removeprefix("output_"): list(data[k]) for k in data.files
+            outputs = {k.removeprefix("output_"): list(v) for k, v in data.items()
                        if k.startswith("output_")}
-            centre = data["centre"].copy() if "centre" in data.files else None
-            return cls(int(data["done"]), data["particles"].copy(),
-                       data["previous_best"].copy(), data["last_good"].copy(), rng,
-                       list(data["history"]), outputs, [int(v) for v in data["recoveries"]],
+            centre = data.get("centre")
+            return cls(int(data["done"]), data["particles"], data["previous_best"],
+                       data["last_good"], rng, list(data["history"]), outputs,
+                       [int(v) for v in data["recoveries"]],
                        None if centre is None or np.isnan(centre).any() else centre)
+        except (KeyError, ValueError, TypeError) as error:
+            raise InputError(f"{path}: not a complete tracking checkpoint ({error!r})") from None
 
 
 class Tracker:

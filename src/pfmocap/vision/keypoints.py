@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from pfmocap.errors import InputError
-from pfmocap.files import atomic_output
+from pfmocap.files import atomic_output, read_npz
 
 N_LANDMARKS = 33
 FILE_NAME = "keypoints.npz"
@@ -265,13 +265,7 @@ def read_keypoints(path: str | os.PathLike, cameras: list[str] | None = None
     """A ``keypoints.npz``; ``cameras``: the session's camera names, which it must have (the
     keypoints are returned in their order)."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {key: data[key] for key in data.files}
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such keypoints file") from None
-    except (OSError, ValueError) as error:
-        raise InputError(f"{path}: not a keypoints file ({error})") from None
+    arrays = read_npz(path, "keypoints")
     missing = [k for k in ("points", "frames", "cameras") if k not in arrays]
     if missing:
         raise InputError(f"{path}: missing {', '.join(missing)}")
