@@ -140,3 +140,25 @@ def test_a_calibration_with_nan_is_refused(session_folder, key, index):
     path.write_text(tomli_w.dumps(document))
     with pytest.raises(InputError, match=f"{key} has values that are not finite"):
         load_session(session_folder)
+
+
+def test_sixteen_bit_and_floating_point_frames_are_read_as_eight_bit(session_folder):
+    """A 16-bit PNG (and a BGRA one) and a floating-point TIFF frame come back as uint8
+    pictures of the same brightness, and their observation builds (Canny's edges)."""
+    from pfmocap.vision.observation import observe
+
+    frames = session_folder / "frames"
+    deep = np.full((48, 64, 3), 40 * 257, np.uint16)
+    deep[10:30, 20:40] = 200 * 257
+    cv2.imwrite(str(frames / "cam1" / "000010.png"), deep)
+    bgra = np.dstack([deep, np.full((48, 64), 65535, np.uint16)])
+    cv2.imwrite(str(frames / "cam1" / "000011.png"), bgra)
+    (frames / "cam2" / "000010.png").unlink()
+    floating = deep[..., 0].astype(np.float32) / 65535.0
+    cv2.imwrite(str(frames / "cam2" / "000010.tiff"), floating)
+    session = load_session(session_folder)
+    for t, camera in ((0, "cam1"), (1, "cam1"), (0, "cam2")):
+        picture = session.frame(t, camera)
+        assert picture.dtype == np.uint8
+        assert int(picture[0, 0].min()) == 40 and int(picture[20, 30].max()) == 200
+    assert observe(session, 0).n_cameras == 2

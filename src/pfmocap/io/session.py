@@ -102,7 +102,7 @@ class ImageSequence:
                                else cv2.IMREAD_UNCHANGED)
             if image is None:
                 raise InputError(f"{path}: cannot read the image")
-            return image
+            return eight_bit(image, str(path))
         capture = self._capture()
         if self._next < number <= self._next + SKIP_READING:  # decoding beats seeking
             while self._next < number and capture.grab():
@@ -209,6 +209,24 @@ def _session_toml(path: Path) -> dict:
             return tomllib.load(stream)
     except tomllib.TOMLDecodeError as error:
         raise InputError(f"{path}: not valid TOML ({error})") from None
+
+
+def eight_bit(image: np.ndarray, where: str) -> np.ndarray:
+    """A picture as the vision room takes it: uint8, grey or BGR. 16-bit pictures keep
+    their high byte, floating-point ones are read as 0–1 (or 0–255 where they exceed 1),
+    an alpha channel is dropped."""
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = image[..., :3]
+    if image.dtype == np.uint8:
+        return image
+    if image.dtype == np.uint16:
+        return (image >> 8).astype(np.uint8)
+    if np.issubdtype(image.dtype, np.floating):
+        finite = np.nan_to_num(image, nan=0.0, posinf=0.0, neginf=0.0)
+        scale = 255.0 if finite.max(initial=0.0) <= 1.0 else 1.0
+        return np.clip(finite * scale + 0.5, 0, 255).astype(np.uint8)
+    raise InputError(f"{where}: pictures of {image.dtype} are not read (8 or 16 bits, or "
+                     "floating point)")
 
 
 def check_camera_name(name: str, where: str) -> None:
