@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pfmocap.errors import InputError, PfmocapError
-from pfmocap.io.bvh import read_bvh, write_bvh
+from pfmocap.io.bvh import RATE_ROUNDING, read_bvh, write_bvh
 
 from ..conftest import SHARED_DATA
 
@@ -35,7 +35,7 @@ def test_every_clip_loads_with_its_header_counts_and_rate(clip_and_path):
     clip, path = clip_and_path
     frames, frame_time, joints = header(path)
     assert clip.n_frames == frames and clip.n_joints == joints
-    assert clip.fps == pytest.approx(1.0 / frame_time)
+    assert clip.fps == pytest.approx(1.0 / frame_time, rel=RATE_ROUNDING)  # whole if near
     assert np.isfinite(clip.positions()).all()
 
 
@@ -139,6 +139,14 @@ Frame Time: 0.04
 0 90 0 0 0 0 10 20 30
 1 90 0 0 0 0 10 20 30
 """
+
+
+def test_a_rounded_frame_time_is_the_whole_rate(tmp_path):
+    path = tmp_path / "leg.bvh"
+    path.write_text(GOOD.replace("Frame Time: 0.04", "Frame Time: 0.0083333"))
+    assert read_bvh(path).fps == 120.0
+    path.write_text(GOOD.replace("Frame Time: 0.04", "Frame Time: 0.0333667"))  # NTSC
+    assert read_bvh(path).fps == pytest.approx(29.97, abs=1e-3)
 
 
 def test_a_small_file_in_centimetres(tmp_path):

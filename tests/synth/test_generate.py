@@ -129,3 +129,13 @@ def test_a_rig_of_mixed_sizes_writes_each_cameras_own_pictures(synthetic_session
     focals = [c.K[0, 0] for c in session.cameras]
     assert focals[0] == focals[2] and focals[1] != focals[0]
     assert session.subject["focal_px"] == [round(f, 1) for f in focals]
+
+
+def test_frames_at_the_clips_own_rate_are_as_many_as_asked(clip):
+    """``--frames 10:20`` at the clip's own 120 Hz (its file says 0.0083333 s a frame) is 10
+    frames, not 9; at 60 Hz, 5."""
+    from pfmocap.synth.generate import motion_states
+
+    subject = make_subject(0, None, 0)
+    assert len(motion_states(clip, slice(10, 20), 120.0, subject)[0]) == 10
+    assert len(motion_states(clip, slice(10, 20), 60.0, subject)[0]) == 5

@@ -66,8 +66,13 @@ class BvhClip:
 
     @property
     def fps(self) -> float:
-        """Frames per second."""
-        return 1.0 / self.frame_time
+        """Frames per second: 1 / the frame time, or the whole rate it rounds (CMU's
+        0.0083333 s is 120 Hz, not 120.0005: else its own rate drops the last frame of a
+        span) where within RATE_ROUNDING of it."""
+        rate = 1.0 / self.frame_time
+        whole = round(rate)
+        return float(whole) if whole > 0 and abs(rate - whole) <= RATE_ROUNDING * rate \
+            else rate
 
     def starts_with_added_rest_pose(self) -> bool:
         """Whether frame 0 is a pose added before the capture (the T-pose of the cgspeed
@@ -139,6 +144,9 @@ class BvhClip:
         return float(z.max() - z.min())
 
 
+#: a frame rate this close (relative) to a whole one is that whole one (a frame time written
+#: to 5 significant digits is 4e-6 off; NTSC's 29.97 Hz is 1e-3 off 30)
+RATE_ROUNDING = 1e-4
 #: how deep joints may nest (the parser recurses; a human skeleton is ~10 deep)
 MAX_DEPTH = 200
 
