@@ -71,11 +71,50 @@ def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names
 
 
 def read_result(path: str | os.PathLike) -> SavedResult:
-    """Open a result folder."""
+    """Open a result folder, its arrays and settings checked (:func:`check_result`)."""
     path = Path(path)
     if not (path / "tracking.npz").is_file():
         raise InputError(f"{path}: not a result folder (no tracking.npz)")
     arrays = read_npz(path / "tracking.npz", "tracking result")
+    check_result(path / "tracking.npz", arrays)
     settings_file = path / "settings.json"
-    settings = json.loads(settings_file.read_text()) if settings_file.is_file() else {}
+    settings = {}
+    if settings_file.is_file():
+        try:
+            settings = json.loads(settings_file.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as error:
+            raise InputError(f"{settings_file}: not readable settings ({error!s:.120})") \
+                from None
+        if not isinstance(settings, dict):
+            raise InputError(f"{settings_file}: the settings must be a JSON object")
+        fps = settings.get("fps")
+        if fps is not None and (isinstance(fps, bool) or not isinstance(fps, int | float)
+                                or not np.isfinite(fps) or fps <= 0):
+            raise InputError(f"{settings_file}: fps must be a positive number, got {fps!r}")
     return SavedResult(path, arrays, settings)
+
+
+def check_result(where: Path, arrays: dict) -> None:
+    """Every array a result needs, of its shape and kind: T frames of D-value states and
+    J joints, finite where they are numbers (an InputError naming the array otherwise)."""
+    missing = [k for k in (*ARRAYS, "joint_names", "shape", "model") if k not in arrays]
+    if missing:
+        raise InputError(f"{where}: missing {', '.join(missing)}")
+    states, joints = arrays["states"], arrays["joints"]
+    if states.ndim != 2 or joints.ndim != 3 or joints.shape[2] != 3:
+        raise InputError(f"{where}: states must be (T, D) and joints (T, J, 3), got "
+                         f"{states.shape} and {joints.shape}")
+    n, j = len(states), joints.shape[1]
+    expected = {"frames": (n,), "best": states.shape, "joints": (n, j, 3),
+                "log_likelihood": (n,), "ess": (n,), "spread_mm": (n, j),
+                "joint_names": (j,), "model": ()}
+    for key, shape in expected.items():
+        if arrays[key].shape != shape:
+            raise InputError(f"{where}: {key} must have shape {shape}, got "
+                             f"{arrays[key].shape}")
+    for key in ("frames", "states", "best", "joints", "shape"):
+        if not np.issubdtype(arrays[key].dtype, np.number) or not np.all(
+                np.isfinite(arrays[key])):
+            raise InputError(f"{where}: {key} must be finite numbers")
+    if arrays["joint_names"].dtype.kind != "U" or arrays["model"].dtype.kind != "U":
+        raise InputError(f"{where}: joint_names and model must be text")
