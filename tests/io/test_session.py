@@ -162,3 +162,18 @@ def test_sixteen_bit_and_floating_point_frames_are_read_as_eight_bit(session_fol
         assert picture.dtype == np.uint8
         assert int(picture[0, 0].min()) == 40 and int(picture[20, 30].max()) == 200
     assert observe(session, 0).n_cameras == 2
+
+
+def test_pictures_of_another_size_than_the_calibrations_are_refused(session_folder):
+    """Frames (or masks) at half the calibration's size: an error naming the camera and
+    both sizes, not a likelihood that quietly compares the wrong pixels."""
+    small = np.zeros((24, 32, 3), np.uint8)
+    cv2.imwrite(str(session_folder / "frames" / "cam2" / "000010.png"), small)
+    cv2.imwrite(str(session_folder / "masks" / "cam1" / "000012.png"), small[..., 0])
+    session = load_session(session_folder)
+    with pytest.raises(InputError, match=r"'cam2''s picture of frame 0 is 32×24, its "
+                                         r"calibration's 64×48"):
+        session.frame(0, "cam2")
+    with pytest.raises(InputError, match=r"'cam1''s mask of frame 2 is 32×24"):
+        session.mask(2, "cam1")
+    assert session.frame(1, "cam2").shape == (48, 64, 3)

@@ -169,13 +169,24 @@ class Session:
         image = self.frames_by_camera[name].read(self._number(t))
         if image is None:
             raise InputError(f"{self.path}: camera {name!r} has no image for frame {t}")
-        return image
+        return self._sized(image, name, t, "picture")
 
     def mask(self, t: int, camera: int | str) -> np.ndarray | None:
         """The foreground mask (bool) of ``camera`` at frame ``t``; None where there is none."""
-        masks = self.masks_by_camera.get(self._camera_name(camera))
+        name = self._camera_name(camera)
+        masks = self.masks_by_camera.get(name)
         image = None if masks is None else masks.read(self._number(t))
-        return None if image is None else image > 127
+        return None if image is None else self._sized(image, name, t, "mask") > 127
+
+    def _sized(self, image: np.ndarray, name: str, t: int, what: str) -> np.ndarray:
+        """``image`` if it is of the size the calibration gives camera ``name``."""
+        width, height = self.cameras[name].size
+        if image.shape[:2] != (height, width):
+            raise InputError(f"{self.path}: camera {name!r}'s {what} of frame {t} is "
+                             f"{image.shape[1]}×{image.shape[0]}, its calibration's "
+                             f"{width}×{height} (a calibration of other pictures; `pfmocap "
+                             "import` fits one whose size differs by a scale)")
+        return image
 
     @property
     def has_masks(self) -> bool:
