@@ -177,3 +177,13 @@ def test_pictures_of_another_size_than_the_calibrations_are_refused(session_fold
     with pytest.raises(InputError, match=r"'cam1''s mask of frame 2 is 32×24"):
         session.mask(2, "cam1")
     assert session.frame(1, "cam2").shape == (48, 64, 3)
+
+
+def test_an_unreadable_session_toml_is_named(session_folder):
+    (session_folder / "session.toml").write_bytes(b"fps = \xff\xfe\n")
+    with pytest.raises(InputError, match="session.toml: not valid TOML"):
+        load_session(session_folder)
+    (session_folder / "session.toml").unlink()
+    (session_folder / "session.toml").mkdir()  # a folder where the file should be
+    with pytest.raises(InputError, match="not a session"):
+        load_session(session_folder)

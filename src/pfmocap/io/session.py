@@ -218,8 +218,10 @@ def _session_toml(path: Path) -> dict:
     try:
         with path.open("rb") as stream:
             return tomllib.load(stream)
-    except tomllib.TOMLDecodeError as error:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise InputError(f"{path}: not valid TOML ({error})") from None
+    except OSError as error:
+        raise InputError(f"{path}: cannot read it ({error.strerror})") from None
 
 
 def eight_bit(image: np.ndarray, where: str) -> np.ndarray:
