@@ -13,6 +13,7 @@ from pfmocap.io.bodytrack import read_poses
 from pfmocap.io.results import read_result
 from pfmocap.io.session import load_session
 from pfmocap.io.subject import read_subject, write_subject
+from pfmocap.tracking import TrackerSettings
 from pfmocap.tracking.init import (
     find_pose,
     initialise,
@@ -161,13 +162,15 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
                      str(result), "--quiet"]) == 1  # the result exists: refused
     assert "already exists" in capsys.readouterr().err
     assert not (tmp_path / "result.partial").exists()
-    assert cli.main(["track", str(session.path), "--subject", str(subject), "--refine", "-1",
-                     "--out", str(tmp_path / "refused"), "--quiet"]) == 1
-    assert "--refine is a number of evaluations" in capsys.readouterr().err
-    assert not (tmp_path / "refused").exists()
-    assert cli.main(["track", str(session.path), "--subject", str(subject), "--heading-check",
-                     "-2", "--out", str(tmp_path / "refused"), "--quiet"]) == 1
-    assert "--heading-check is a number of frames" in capsys.readouterr().err
+    for option, value in (("--refine", "-1"), ("--heading-check", "-2")):
+        with pytest.raises(SystemExit) as stopped:  # refused where parsed
+            cli.main(["track", str(session.path), "--subject", str(subject), option, value,
+                      "--out", str(tmp_path / "refused"), "--quiet"])
+        assert stopped.value.code == 2
+        assert f"{option}: must be 0 or more, got {value}" in capsys.readouterr().err
+        assert not (tmp_path / "refused").exists()
+    with pytest.raises(InputError, match="--refine is a number of evaluations"):
+        pipeline.check_track_settings(TrackerSettings(refine_evaluations=-1), 2)
 
 
 def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, capsys):
@@ -347,5 +350,8 @@ def test_the_polish_on_the_mesh_moves_a_wrong_pair_towards_the_truth(session):
 
 
 def test_a_negative_polish_is_refused_by_name(session, capsys):
-    assert cli.main(["init", str(session.path), "--polish", "-5", "--out", "x.json"]) != 0
-    assert "polish must be 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["init", str(session.path), "--polish", "-5", "--out", "x.json"])
+    assert "--polish: must be 0 or more, got -5" in capsys.readouterr().err
+    with pytest.raises(InputError, match="polish must be 0"):
+        initialise(session, load_body_model("pca"), polish=-5, progress=False)
