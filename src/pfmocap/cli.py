@@ -26,7 +26,7 @@ def whole(least: int, most: int | None = None):
     return parse
 
 
-def POSITIVE(text: str) -> float:  # noqa: N802 (an argument type, named as argparse shows it)
+def positive_number(text: str) -> float:
     """An argument type: a finite number above 0."""
     import math
 
@@ -79,7 +79,7 @@ def _add_import(commands) -> None:
     imp.add_argument("--out", required=True, help="the session folder to write")
     imp.add_argument("--frames", default=None, help="frames A:B (A to B − 1, from 0; default "
                                                     "all)")
-    imp.add_argument("--fps", type=POSITIVE, default=None,
+    imp.add_argument("--fps", type=positive_number, default=None,
                      help="frame rate (default: the videos'; needed for image folders)")
     imp.add_argument("--overwrite", action="store_true", help="replace an existing session")
     imp.add_argument("--masks", default="segmenter", choices=["segmenter", "combined",
@@ -129,8 +129,9 @@ def _add_calibrate(commands) -> None:
                            help="inner corners down the board (ChArUco: squares)")
     calibrate.add_argument("--cols", type=whole(2), required=True,
                            help="inner corners across the board (ChArUco: squares)")
-    calibrate.add_argument("--square-mm", type=POSITIVE, required=True, help="square side, mm")
-    calibrate.add_argument("--marker-mm", type=POSITIVE, default=None,
+    calibrate.add_argument("--square-mm", type=positive_number, required=True,
+                           help="square side, mm")
+    calibrate.add_argument("--marker-mm", type=positive_number, default=None,
                            help="ChArUco marker side, mm")
     calibrate.add_argument("--dictionary", default="DICT_4X4_50", help="ChArUco dictionary")
     calibrate.add_argument("--floor-frame", type=whole(0), default=None,
@@ -355,7 +356,7 @@ def _add_demo(commands) -> None:
     demo.add_argument("--frames", type=whole(1), default=None,
                       help="with --real: only the first N frames (default all 100)")
     demo.add_argument("--out", default="demo", help="the folder for everything (demo)")
-    demo.add_argument("--seconds", type=POSITIVE, default=2.5, help="of the clip (2.5)")
+    demo.add_argument("--seconds", type=positive_number, default=2.5, help="of the clip (2.5)")
     demo.add_argument("--particles", type=whole(2), default=300)
     demo.add_argument("--layers", type=whole(1), default=5)
     demo.add_argument("--starts", type=whole(1), default=None,
@@ -434,7 +435,7 @@ def _add_export(commands) -> None:
     export.add_argument("result")
     export.add_argument("--format", required=True, choices=FORMATS)
     export.add_argument("--out", default=None, help="file to write (default RESULT/motion.EXT)")
-    export.add_argument("--fps", type=POSITIVE, default=None,
+    export.add_argument("--fps", type=positive_number, default=None,
                         help="frame rate, if the result does not record it")
     export.set_defaults(handler=_run_export)
 
@@ -619,16 +620,16 @@ def _add_synth(commands) -> None:
     synth.add_argument("--rig", default="humaneva4", choices=sorted(RIG_LAYOUTS),
                        help="camera layout (default humaneva4: four 656×490 colour cameras "
                             "in the corners, 2 m high)")
-    synth.add_argument("--rig-radius", type=POSITIVE, default=None,
+    synth.add_argument("--rig-radius", type=positive_number, default=None,
                        help="cameras' distance from the centre of the motion, metres "
                             "(default: the rig's, widened for large motions)")
     synth.add_argument("--frames", default=None,
                        help="clip frames A:B to use (A to B-1, from 0, at the clip's rate; "
                             "default all)")
-    synth.add_argument("--fps", type=POSITIVE, default=60.0, help="session frame rate (60)")
+    synth.add_argument("--fps", type=positive_number, default=60.0, help="session frame rate (60)")
     synth.add_argument("--noise", default="realistic", choices=list(PRESETS),
                        help="clean, realistic (the default) or hard; see the README")
-    synth.add_argument("--height", type=POSITIVE, default=None,
+    synth.add_argument("--height", type=positive_number, default=None,
                        help="the subject's height in metres (default: the shape's own)")
     synth.add_argument("--shape-seed", type=whole(0), default=0, help="which subject shape (0)")
     synth.add_argument("--seed", type=whole(0), default=0, help="seed of everything else (0)")
