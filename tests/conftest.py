@@ -1,18 +1,35 @@
-"""Where the project's shared real data lives, for the tests that read it."""
+"""Where the project's real data lives, for the tests that read it."""
 
 from pathlib import Path
 
 import pytest
 
-SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DEVELOPMENT_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+SHIPPED_DATA = Path(__file__).resolve().parent / "data" / "shared"
+# ../shared/data where the developers' machines have it, otherwise the subset the
+# repository ships (tests/data/shared: every file the default tests read but Bandai's)
+SHARED_DATA = DEVELOPMENT_DATA if DEVELOPMENT_DATA.is_dir() else SHIPPED_DATA
 
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
-    """``../shared/data``; tests that need it skip, with the reason, where it is absent."""
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"the shared data folder {SHARED_DATA} is not here")
+    """The real data folder: ``../shared/data``, or the repository's shipped subset."""
     return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def bandai_clip(shared_data):
+    """``bandai_clip(name)`` → the path of a Bandai Namco clip; skips, saying why, on a
+    clone without ``../shared/data`` (their licence, CC BY-NC, keeps them out of it)."""
+
+    def path(name: str) -> Path:
+        clip = shared_data / "mocap" / name
+        if not clip.is_file():
+            pytest.skip(f"{name} is Bandai Namco's (CC BY-NC 4.0), not shipped in the "
+                        f"repository: it is read from {DEVELOPMENT_DATA}, absent here")
+        return clip
+
+    return path
 
 
 @pytest.fixture(scope="session")

@@ -47,10 +47,11 @@ def _elevation_deg(vectors):
 
 
 @pytest.mark.parametrize("name", ["dataset-1_bow_normal_001.bvh", "131_03.bvh"])
-def test_planted_feet_take_the_skeletons_rest_elevation(shared_data, name):
+def test_planted_feet_take_the_skeletons_rest_elevation(shared_data, bandai_clip, name):
     # Bandai's toe joints sit 40° below their ankles on a planted foot, ours 19.5°:
     # fitted point for point, the subject would stand on tiptoe
-    clip = read_bvh(shared_data / "mocap" / name)
+    clip = read_bvh(bandai_clip(name) if name.startswith("dataset")
+                    else shared_data / "mocap" / name)
     skeleton = standard("expmap")
     result = retarget_clip(clip, skeleton, frames=slice(0, 300, 10))
     names = result.skeleton.joint_names
@@ -101,8 +102,7 @@ def test_maps_are_chosen_by_name_and_unknown_skeletons_are_refused(shared_data):
         == JOINT_MAPS["cmu-131"]
     assert choose_joint_map(skeleton, read_bvh(shared_data / "mocap" / "01_01.bvh")) \
         == JOINT_MAPS["cmu"]
-    clip = read_bvh(shared_data / "mocap" / "dataset-1_bow_normal_001.bvh")
-    assert choose_joint_map(skeleton, clip) == JOINT_MAPS["bandai"]
+    clip = read_bvh(shared_data / "mocap" / "131_03.bvh")
     clip.joint_names = [f"bone{k}" for k in range(clip.n_joints)]
     with pytest.raises(InputError, match="no built-in joint map.*Hips"):
         retarget_clip(clip, skeleton)
@@ -110,12 +110,17 @@ def test_maps_are_chosen_by_name_and_unknown_skeletons_are_refused(shared_data):
         retarget_clip(clip, skeleton, joint_map={"pelvis": "bone1"})
 
 
+def test_bandai_clips_take_the_bandai_map(bandai_clip):
+    clip = read_bvh(bandai_clip("dataset-1_bow_normal_001.bvh"))
+    assert choose_joint_map(standard(), clip) == JOINT_MAPS["bandai"]
+
+
 def test_a_root_in_euler_angles_retargets_as_well(shared_data):
     from dataclasses import replace
 
     from pfmocap.body.skeleton import Skeleton
 
-    clip = read_bvh(shared_data / "mocap" / "dataset-1_walk_normal_001.bvh")
+    clip = read_bvh(shared_data / "mocap" / "131_01.bvh")
     standard_skeleton = standard("expmap")
     euler_root = Skeleton([replace(standard_skeleton.joints[0], order="ZXY")]
                           + standard_skeleton.joints[1:])
@@ -124,7 +129,7 @@ def test_a_root_in_euler_angles_retargets_as_well(shared_data):
 
 
 def test_frame_selections_that_select_nothing_are_refused(shared_data):
-    clip = read_bvh(shared_data / "mocap" / "dataset-1_walk_normal_001.bvh")
+    clip = read_bvh(shared_data / "mocap" / "131_01.bvh")
     with pytest.raises(InputError, match="slice or an index array"):
         retarget_clip(clip, standard(), frames=3)
     with pytest.raises(InputError, match="selects no frame"):

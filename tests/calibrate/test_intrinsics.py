@@ -21,7 +21,8 @@ import pytest
 
 from pfmocap.calibrate import Checkerboard, calibrate_rig
 
-SHARED_DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
+from ..conftest import SHARED_DATA
+
 DEMO = SHARED_DATA / "real" / "pose2sim-demo"
 SUBPIXELS = 64  # Qualisys's sub-pixel units per pixel (sensorMaxU / fov width)
 
@@ -44,8 +45,6 @@ def qualisys_intrinsics(path: Path) -> dict[str, dict[str, float]]:
 
 @pytest.fixture(scope="module")
 def demo() -> Path:
-    if not (DEMO / "calibration" / "Calib.qca.txt").is_file():
-        pytest.skip(f"Pose2Sim's demo is not in the shared data folder {SHARED_DATA}")
     return DEMO
 
 

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from pfmocap.errors import InputError, PfmocapError
 from pfmocap.io.bvh import RATE_ROUNDING, read_bvh, write_bvh
 
-from ..conftest import SHARED_DATA
+from ..conftest import DEVELOPMENT_DATA, SHARED_DATA
 
 CLIPS = sorted(p.name for p in (SHARED_DATA / "mocap").glob("*.bvh"))
 
@@ -28,7 +28,9 @@ def clip_and_path(request, shared_data):
 
 
 def test_shared_clips_are_there(shared_data):
-    assert len(CLIPS) == 7
+    # the three CMU clips everywhere; Bandai's four only in the developers' data
+    assert {"01_01.bvh", "131_01.bvh", "131_03.bvh"} <= set(CLIPS)
+    assert len(CLIPS) == (7 if SHARED_DATA == DEVELOPMENT_DATA else 3)
 
 
 def test_every_clip_loads_with_its_header_counts_and_rate(clip_and_path):
@@ -92,8 +94,9 @@ def test_parsed_values_are_the_files_numbers(shared_data):
                                 "Zrotation", "Yrotation", "Xrotation"]
 
 
-def test_bandai_position_channels_replace_the_offsets(shared_data):
-    clip = read_bvh(shared_data / "mocap" / "dataset-1_walk_normal_001.bvh")
+def test_bandai_position_channels_replace_the_offsets(bandai_clip):
+    clip = read_bvh(bandai_clip("dataset-1_walk_normal_001.bvh"))
+    assert not clip.starts_with_added_rest_pose()
     assert all(len(c) == 6 for c in clip.channels)
     assert clip.height(0) < 1.9  # adding channel and offset would give 2.8 m people
     root = clip.positions()[:, clip.joint_index("joint_Root")]
@@ -254,5 +257,4 @@ def test_the_added_rest_pose_of_cmu_files_is_recognised(shared_data):
     from pfmocap.io.bvh import read_bvh
 
     assert read_bvh(shared_data / "mocap" / "01_01.bvh").starts_with_added_rest_pose()
-    for name in ("131_01.bvh", "dataset-1_walk_normal_001.bvh"):
-        assert not read_bvh(shared_data / "mocap" / name).starts_with_added_rest_pose()
+    assert not read_bvh(shared_data / "mocap" / "131_01.bvh").starts_with_added_rest_pose()

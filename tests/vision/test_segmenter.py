@@ -26,8 +26,9 @@ from pfmocap.vision.segmenter import (
     weighted_nms,
 )
 
-DATA = Path(__file__).parents[2].parent / "shared" / "data"
-DEMO = DATA / "real" / "pose2sim-demo" / "videos"
+from ..conftest import SHARED_DATA
+
+DEMO = SHARED_DATA / "real" / "pose2sim-demo" / "videos"
 REFERENCE = Path(__file__).parents[2] / "benchmarks" / "data" / "pose2sim_demo_masks"
 
 
@@ -168,8 +169,6 @@ def test_an_empty_scene_has_no_person(segmenter):
 
 def _demo_frames(camera: int, count: int) -> list[np.ndarray]:
     path = DEMO / f"cam{camera:02d}.mp4"
-    if not path.is_file():
-        pytest.skip(f"the demo footage is absent ({path}: /work/shared/data not mounted)")
     video = cv2.VideoCapture(str(path))
     frames = []
     while len(frames) < count:
