@@ -35,6 +35,11 @@ from pfmocap.vision.raster import intersection_over_union, rasterise
 IOU_LOW = 0.5
 #: the 2D keypoints of a session, when it has them
 KEYPOINTS_FILE = "keypoints.npz"
+#: a camera whose IoU falls this far under the better-fitting half of the cameras' (their
+#: median) in a frame disagrees with them there; flagged when it does in DISAGREEING_SHARE
+#: of its frames, DISAGREEING_FRAMES at least (:func:`disagreeing_cameras`)
+DISAGREEMENT_IOU = 0.1
+DISAGREEING_SHARE, DISAGREEING_FRAMES = 0.5, 10
 
 
 @dataclass
@@ -135,6 +140,69 @@ def result_agreement(saved, session, cameras: list[str] | None = None) -> MaskAg
                          f"{session.n_frames} of {session.path}")
     return mask_agreement(session, model, saved.arrays["shape"], saved.arrays["states"],
                           frames, cameras)
+
+
+def disagreeing_cameras(iou: np.ndarray, cameras: list[str]) -> dict[str, dict]:
+    """The cameras whose silhouettes disagree with the others' for many frames — moved
+    since the calibration, or their masks of something else — from IoU (T, C) of one
+    tracked body with each camera's masks (NaN: none). In each frame with three or more
+    IoUs the better-fitting half of the cameras sets the mark (their median): a camera
+    DISAGREEMENT_IOU or more under it disagrees there. Per camera that does so in
+    DISAGREEING_SHARE of its frames and DISAGREEING_FRAMES or more: how many frames, out of
+    how many, its median IoU and the mark's. (A camera 10 cm off on a four-corner rig pulls
+    the tracked body sideways, and the camera opposite it, which sees the same sideways
+    direction, disagrees as well: silhouettes cannot tell which of the two moved.)"""
+    iou = np.asarray(iou, dtype=float)
+    flagged: dict[str, dict] = {}
+    if iou.ndim != 2 or iou.shape[1] != len(cameras):
+        return flagged
+    measured = np.isfinite(iou)
+    usable = measured.sum(axis=1) >= 3  # two cameras cannot outvote each other
+    ranked = -np.sort(-np.where(measured, iou, -np.inf), axis=1)  # best first, -inf last
+    mark = np.full(len(iou), np.nan)
+    for t in np.flatnonzero(usable):
+        better = ranked[t, :int(np.ceil(measured[t].sum() / 2))]
+        mark[t] = np.median(better)
+    for c, name in enumerate(cameras):
+        frames = usable & measured[:, c]
+        if not frames.any():
+            continue
+        under = int((mark[frames] - iou[frames, c] >= DISAGREEMENT_IOU).sum())
+        if under >= max(DISAGREEING_FRAMES, DISAGREEING_SHARE * frames.sum()):
+            flagged[name] = {"frames": under, "of": int(frames.sum()),
+                             "median_iou": float(np.median(iou[frames, c])),
+                             "others_median_iou": float(np.median(mark[frames]))}
+    return flagged
+
+
+def camera_notes(frames: np.ndarray, cameras: list[str], seen: np.ndarray | None,
+                 iou: np.ndarray | None) -> list[str]:
+    """What a track should say of its cameras, in words: the frames each camera had no
+    picture of (tracked with the others there), and the cameras that disagree with the
+    others (:func:`disagreeing_cameras`)."""
+    from pfmocap.io.session import frame_ranges
+
+    notes = []
+    if seen is not None:
+        for c, name in enumerate(cameras):
+            dropped = np.asarray(frames)[~np.asarray(seen)[:, c]]
+            if len(dropped):
+                notes.append(f"{name} has no picture of {len(dropped)} frame"
+                             f"{'s' if len(dropped) > 1 else ''} ({frame_ranges(dropped)}): "
+                             f"tracked there with the other {len(cameras) - 1} cameras")
+    flagged = {} if iou is None else disagreeing_cameras(iou, cameras)
+    for name, found in flagged.items():
+        notes.append(f"{name} disagrees with the other cameras in {found['frames']} of "
+                     f"{found['of']} frames (silhouette IoU {found['median_iou']:.2f} against "
+                     f"{found['others_median_iou']:.2f}): moved since the calibration, or "
+                     "its masks are of something else?")
+    if len(flagged) > 1:
+        notes.append(f"{' and '.join(flagged)} may be one camera off and one that sees the "
+                     "same direction: silhouettes cannot tell which of them moved")
+    if flagged:
+        notes.append("check the camera (knocked, or its mount turned?) and calibrate again, "
+                     "or track without it (--leave-out CAM)")
+    return notes
 
 
 def left_out_camera(saved) -> str | None:

@@ -223,7 +223,7 @@ def _add_masks(commands) -> None:
 
 def _make_masks(path, method: str, overwrite: bool, frames: str | None = None) -> None:
     from pfmocap import pipeline
-    from pfmocap.io.session import load_session
+    from pfmocap.io.session import frame_ranges, load_session
 
     session = load_session(path)
     chosen = None if frames is None else _session_frames(frames, session.n_frames)
@@ -239,7 +239,9 @@ def _make_masks(path, method: str, overwrite: bool, frames: str | None = None) -
                  "dropped" if report.dropped_parts[name] else "")
               + (f", segmented again {report.resegmented[name]}×"
                  if report.resegmented[name] else "")
-              + (f", EMPTY in {report.empty[name]} frames" if report.empty[name] else ""))
+              + (f", EMPTY in {report.empty[name]} frames" if report.empty[name] else "")
+              + (f", no picture of frames {frame_ranges(report.dropped[name])}"
+                 if report.dropped.get(name) else ""))
 
 
 def _run_masks(args) -> int:
@@ -573,6 +575,8 @@ def _run_track(args) -> int:
                          args.leave_out, args.smooth, args.overwrite, not args.quiet)
     print(f"wrote {run.path}: {run.frames} frames in {run.seconds:.1f} s "
           f"({run.seconds / run.frames:.2f} s a frame), {len(run.recoveries)} recoveries")
+    for note in run.notes:
+        print(f"  warning: {note}")
     return 0
 
 

@@ -63,7 +63,8 @@ RAW = SubtractionSettings(opening=0, closing=0, min_area=0, max_hole=0)  # no cl
 @dataclass
 class MaskReport:
     """What :func:`make_masks` did: per camera, the masks' mean area fraction, the plate's
-    known fraction, how many parts the hull dropped and re-segmentations; the time."""
+    known fraction, how many parts the hull dropped and re-segmentations, the frames it
+    has no picture of (``dropped``: no mask written); the time."""
 
     method: str
     n_frames: int
@@ -73,6 +74,7 @@ class MaskReport:
     dropped_parts: dict[str, int] = field(default_factory=dict)
     resegmented: dict[str, int] = field(default_factory=dict)
     empty: dict[str, int] = field(default_factory=dict)
+    dropped: dict[str, list[int]] = field(default_factory=dict)
     seconds: float = 0.0
 
     @property
@@ -172,7 +174,7 @@ def _plates(session, method: str, progress) -> list:
         if own is not None:
             plates.append((own, np.ones(own.shape[:2], dtype=bool), 1.0))
             continue
-        frames = [session.frame(int(t), c) for t in samples]
+        frames = [f for t in samples for f in [session.picture(int(t), c)] if f is not None]
         # the subject left out of the estimate where the segmenter sees him (else a
         # subject who stands still leaves his ghost in the plate)
         if sampler is None:
@@ -216,13 +218,17 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
         for t in frames:                       # let go of the GIL
             for name, (mask, dropped, resegmented) in zip(names, maker.frame(pool, t),
                                                           strict=True):
+                if mask is None:  # no picture of this frame
+                    report.dropped.setdefault(name, []).append(t)
+                    continue
                 report.dropped_parts[name] += dropped
                 report.resegmented[name] += resegmented
                 report.empty[name] += int(not mask.any())
                 totals[name] += mask.mean()
             bar.update(1)
     bar.close()
-    hopeless = [n for n in names if report.empty[n] == len(frames)]
+    hopeless = [n for n in names
+                if report.empty[n] == len(frames) - len(report.dropped.get(n, []))]
     if hopeless:
         shutil.rmtree(maker.partial)
         raise InputError(f"{session.path}: no person found in any of the {len(frames)} frames "
@@ -237,7 +243,8 @@ def make_masks(session, method: str = "segmenter", overwrite: bool = False,
             Path(session.path) / KEYPOINTS_FILE)
         session.forget_keypoints()
     report.seconds = time.perf_counter() - start
-    report.area = {n: totals[n] / max(len(frames), 1) for n in names}
+    report.area = {n: totals[n] / max(len(frames) - len(report.dropped.get(n, [])), 1)
+                   for n in names}
     report.plate_known = {n: p[2] for n, p in zip(names, maker.plates, strict=True)
                           if p[2] is not None}
     return report
@@ -276,14 +283,19 @@ class _MaskMaker:
         return list(pool.map(self.agree, cameras, times, pictures, masks, reduced, hulls))
 
     def first_look(self, c: int, t: int):
-        picture = self.session.frame(t, c)
+        picture = self.session.picture(t, c)
+        if picture is None:  # a dropped frame: no mask, and the hull carves nothing here
+            return None, None, np.ones(self.grid.shapes[c], dtype=bool)
         mask, landmarks = _mask_of(self.method, picture, self.plates[c],
                                    self.segmenters[c] if self.segmenters else None)
         if self.keypoints is not None:
             self.keypoints[self.row_of[t], c] = as_keypoints(landmarks)
         return picture, mask, reduce_mask(mask, self.grid.shapes[c])
 
-    def agree(self, c: int, t: int, picture, mask, reduced, hull) -> tuple[np.ndarray, int, int]:
+    def agree(self, c: int, t: int, picture, mask, reduced, hull
+              ) -> tuple[np.ndarray | None, int, int]:
+        if picture is None:
+            return None, 0, 0
         resegmented = 0
         overlap = (reduced & hull).sum() / max(reduced.sum(), 1)
         if self.segmenters and hull.any() and overlap < HULL_LOST:

@@ -104,6 +104,8 @@ class TrackRun:
     seconds: float
     recoveries: list[int] = field(default_factory=list)
     resumed_after: int | None = None
+    #: what the track says of its cameras (:func:`pfmocap.checks.camera_notes`)
+    notes: list[str] = field(default_factory=list)
 
 
 def track(session: PathLike, out: PathLike, subject=None,
@@ -118,9 +120,12 @@ def track(session: PathLike, out: PathLike, subject=None,
     subject initialised on other frames has its pose found at the first tracked frame.
     Run again with the same inputs, an interrupted track carries on from its last
     checkpoint, its subject kept."""
+    from pfmocap.checks import camera_notes
     from pfmocap.io.results import write_result
     from pfmocap.io.session import load_session
+    from pfmocap.likelihood.silhouette_edge import extra_levels
     from pfmocap.tracking import Tracker, tracking_likelihood
+    from pfmocap.tracking.collectors import CameraAgreement, CamerasSeen
 
     settings = TrackerSettings() if settings is None else settings
     check_track_settings(settings, level)
@@ -139,7 +144,10 @@ def track(session: PathLike, out: PathLike, subject=None,
     subject, model, start = work.subject() or work.keep(
         *_subject_and_start(subject, loaded, frames[0], settings))
     likelihood = tracking_likelihood(model, subject.shape, loaded.cameras, level)
-    tracker = Tracker(model, subject.shape, likelihood, settings)
+    levels = [level + extra for extra in extra_levels(loaded.cameras)]
+    tracker = Tracker(model, subject.shape, likelihood, settings,
+                      collectors=[CamerasSeen(),
+                                  CameraAgreement(model, subject.shape, loaded.cameras, levels)])
     resume = work.checkpoint()
     if resume is not None:
         print(f"resuming after frame {resume.done} of {len(frames)} ({work.checkpoint_file})")
@@ -156,8 +164,10 @@ def track(session: PathLike, out: PathLike, subject=None,
         from pfmocap.tracking.smoothing import smooth_result
 
         result = smooth_result(result, tracker.skeleton, loaded.fps)
+    notes = camera_notes(result.frames, loaded.cameras.names,
+                         result.extra.get("cameras_seen"), result.extra.get("camera_iou"))
     path = write_result(out, result, subject.shape, model.skeleton.joint_names, model.name,
-                        {"tracker": result.settings,
+                        {"tracker": result.settings, "camera_notes": notes,
                          "likelihood": {"kind": likelihood.kind, "level": level,
                                         "keypoints": bool(settings.keypoints
                                                           and loaded.keypoints is not None)},
@@ -167,7 +177,7 @@ def track(session: PathLike, out: PathLike, subject=None,
                          "seconds_per_frame": seconds / len(frames)},
                         overwrite=overwrite)
     return TrackRun(path, len(frames), seconds, list(result.recoveries),
-                    None if resume is None else resume.done)
+                    None if resume is None else resume.done, notes)
 
 
 class _WorkInProgress:
@@ -324,6 +334,10 @@ def evaluate(result: PathLike, session: PathLike, cross_view: bool = False,
                      f"{errors['frames_over_100mm']} frames over 100 mm")
         lines += [f"  {joint:12s} {value:6.1f} mm"
                   for joint, value in errors["per_joint_mm"].items()]
+    camera_notes = [str(n) for n in saved.settings.get("camera_notes") or []]
+    if camera_notes:
+        figures["camera_notes"] = camera_notes
+        lines += [f"warning: {note}" for note in camera_notes]
     left_out = checks.left_out_camera(saved)
     if cross_view and left_out is not None:
         raise InputError(f"{result} was tracked without {left_out}: its IoU there is "

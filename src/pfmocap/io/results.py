@@ -5,8 +5,11 @@ result/
   tracking.npz     frames, states, best, joints (T, J, 3), log_likelihood, ess,
                    spread_mm (T, J), recoveries, shape, joint_names, model; smoothed
                    runs (``pfmocap track --smooth``) also filtered_states and
-                   filtered_joints, the tracker's own before smoothing
-  settings.json    the tracker's settings, the session, the subject, timings
+                   filtered_joints, the tracker's own before smoothing; from
+                   ``pfmocap track``, cameras_seen (T, C: which had a picture) and
+                   camera_iou (T, C: each mask against the tracked silhouette)
+  settings.json    the tracker's settings, the session, the subject, timings, and
+                   camera_notes (dropped frames, cameras the others disagree with)
 ```
 
 The folder is written as ``result.partial/`` and renamed when complete; while
@@ -17,6 +20,7 @@ from which a run interrupted and started again with the same arguments carries o
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 from dataclasses import dataclass
@@ -54,8 +58,10 @@ def write_result(path: str | os.PathLike, result, shape: np.ndarray, joint_names
     path = check_replaceable(path, "result", RESULT_MARKS, overwrite)
     partial = path.with_name(path.name + ".partial")
     partial.mkdir(parents=True, exist_ok=True)
-    extra = {} if result.filtered_states is None else {
-        "filtered_states": result.filtered_states, "filtered_joints": result.filtered_joints}
+    extra = dict(result.extra)  # what other collectors kept (camera_iou, cameras_seen…)
+    if result.filtered_states is not None:
+        extra.update(filtered_states=result.filtered_states,
+                     filtered_joints=result.filtered_joints)
     write_npz(partial / "tracking.npz", **{k: getattr(result, k) for k in ARRAYS}, **extra,
               recoveries=np.array(result.recoveries, dtype=np.int64), shape=np.asarray(shape),
               joint_names=np.array(joint_names), model=np.array(model))
@@ -88,10 +94,23 @@ def read_result(path: str | os.PathLike) -> SavedResult:
         if not isinstance(settings, dict):
             raise InputError(f"{settings_file}: the settings must be a JSON object")
         fps = settings.get("fps")
-        if fps is not None and (isinstance(fps, bool) or not isinstance(fps, int | float)
-                                or not np.isfinite(fps) or fps <= 0):
+        if fps is not None and not _positive_number(fps):
             raise InputError(f"{settings_file}: fps must be a positive number, got {fps!r}")
+        notes = settings.get("camera_notes")
+        if notes is not None and not (isinstance(notes, list)
+                                      and all(isinstance(n, str) for n in notes)):
+            raise InputError(f"{settings_file}: camera_notes must be a list of text")
     return SavedResult(path, arrays, settings)
+
+
+def _positive_number(value) -> bool:
+    """Whether a JSON value is a finite number above 0 (not a bool, not a huge integer)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(float(value)) and value > 0
+    except OverflowError:
+        return False
 
 
 def check_result(where: Path, arrays: dict) -> None:
@@ -118,3 +137,11 @@ def check_result(where: Path, arrays: dict) -> None:
             raise InputError(f"{where}: {key} must be finite numbers")
     if arrays["joint_names"].dtype.kind != "U" or arrays["model"].dtype.kind != "U":
         raise InputError(f"{where}: joint_names and model must be text")
+    seen, iou = arrays.get("cameras_seen"), arrays.get("camera_iou")
+    if seen is not None and (seen.dtype != bool or seen.ndim != 2 or len(seen) != n):
+        raise InputError(f"{where}: cameras_seen must be (T, C) booleans for the {n} "
+                         f"frames, got {seen.dtype} {seen.shape}")
+    if iou is not None and (not np.issubdtype(iou.dtype, np.floating) or iou.ndim != 2
+                            or len(iou) != n or (seen is not None and iou.shape != seen.shape)):
+        raise InputError(f"{where}: camera_iou must be (T, C) numbers for the {n} frames, "
+                         f"got {iou.dtype} {iou.shape}")

@@ -24,6 +24,7 @@ import math
 import os
 import re
 import tomllib
+from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -165,11 +166,28 @@ class Session:
 
     def frame(self, t: int, camera: int | str) -> np.ndarray:
         """The image of ``camera`` (index or name) at frame ``t``."""
+        image = self.picture(t, camera)
+        if image is None:
+            raise InputError(f"{self.path}: camera {self._camera_name(camera)!r} has no "
+                             f"image for frame {t}")
+        return image
+
+    def picture(self, t: int, camera: int | str) -> np.ndarray | None:
+        """The image of ``camera`` at frame ``t``, or None where the camera has none (a
+        dropped frame: the frame is tracked with the other cameras)."""
         name = self._camera_name(camera)
         image = self.frames_by_camera[name].read(self._number(t))
-        if image is None:
-            raise InputError(f"{self.path}: camera {name!r} has no image for frame {t}")
-        return self._sized(image, name, t, "picture")
+        return None if image is None else self._sized(image, name, t, "picture")
+
+    def missing_pictures(self) -> dict[str, list[int]]:
+        """The session frames each camera has no picture for (cameras with none left out)."""
+        missing = {}
+        for name, source in self.frames_by_camera.items():
+            have = set(source.numbers)
+            gaps = [t for t in range(self.n_frames) if self.first_frame + t not in have]
+            if gaps:
+                missing[name] = gaps
+        return missing
 
     def mask(self, t: int, camera: int | str) -> np.ndarray | None:
         """The foreground mask (bool) of ``camera`` at frame ``t``; None where there is none."""
@@ -211,7 +229,24 @@ class Session:
         missing = [k for k in TRUTH_KEYS if k not in truth]
         if missing:
             raise InputError(f"{self.truth_path}: missing {', '.join(missing)}")
+        _check_truth(self.truth_path, truth)
         return truth
+
+
+def _check_truth(path: Path, truth: Mapping[str, np.ndarray]) -> None:
+    """truth.npz's arrays of their shapes and kinds: T frames of J joints' positions and
+    of D-value states, a shape vector, as many joint names as joints; finite numbers."""
+    positions, states, shape, names = (truth[k] for k in ("positions", "states", "shape",
+                                                          "joint_names"))
+    if positions.ndim != 3 or positions.shape[2] != 3 or states.ndim != 2 \
+            or len(states) != len(positions) or shape.ndim != 1 or names.shape != (
+                positions.shape[1],) or names.dtype.kind != "U":
+        raise InputError(f"{path}: the truth must hold positions (T, J, 3), states (T, D), a "
+                         f"shape vector and J joint names; got {positions.shape}, "
+                         f"{states.shape}, {shape.shape} and {names.shape} {names.dtype}")
+    for key in ("positions", "states", "shape"):
+        if not np.issubdtype(truth[key].dtype, np.number) or not np.isfinite(truth[key]).all():
+            raise InputError(f"{path}: {key} must be finite numbers")
 
 
 def _session_toml(path: Path) -> dict:
@@ -288,6 +323,28 @@ def _frame_sources(folder: Path, names: list[str], what: str, grey: bool,
     return sources
 
 
+def frame_ranges(frames) -> str:
+    """Frame numbers in words, runs joined: [5, 6, 7, 9] → "5–7, 9"."""
+    numbers = sorted(int(t) for t in frames)
+    runs: list[list[int]] = []
+    for t in numbers:
+        if runs and t == runs[-1][1] + 1:
+            runs[-1][1] = t
+        else:
+            runs.append([t, t])
+    return ", ".join(f"{a}" if a == b else f"{a}–{b}" for a, b in runs)
+
+
+def _frames_seen_twice(frames: dict[str, ImageSequence], first: int) -> int:
+    """How many frames from ``first`` on, up to the last that two cameras (one, for a
+    single camera) have a picture of: a camera's dropped frames inside are tracked with the
+    others; the tail one camera alone filmed is left out."""
+    counts = Counter(n for source in frames.values() for n in set(source.numbers))
+    enough = min(2, len(frames))
+    seen = [n for n, count in counts.items() if count >= enough and n >= first]
+    return max(seen) - first + 1 if seen else 0
+
+
 def load_session(path: str | os.PathLike, fps: float | None = None) -> Session:
     """Open a session folder, or a PARSEC bodytrack sequence folder."""
     path = Path(path)
@@ -325,8 +382,7 @@ def load_session(path: str | os.PathLike, fps: float | None = None) -> Session:
     if "n_frames" in settings:
         n_frames = int(settings["n_frames"])
     else:
-        available = [set(s.numbers) for s in frames.values()]
-        n_frames = len(set.intersection(*available))
+        n_frames = _frames_seen_twice(frames, first)
     rate = fps if fps is not None else settings.get("fps")
     if rate is None or not math.isfinite(float(rate)) or float(rate) <= 0:
         raise InputError(f"{path / 'session.toml'}: fps must be a positive number, got {rate}")

@@ -171,14 +171,14 @@ def _picture(observation: Observation, camera: int, level: int) -> np.ndarray:
                                lambda: cv2.pyrDown(_picture(observation, camera, level - 1)))
 
 
-def _mask(observation: Observation, camera: int, level: int) -> np.ndarray:
+def mask_at_level(observation: Observation, camera: int, level: int) -> np.ndarray:
     """The camera's mask at pyramid ``level`` (as :func:`pfmocap.vision.edges.mask_pyramid`,
     kept in the observation)."""
     if level == 0:
         return np.asarray(observation.masks[camera], dtype=bool)
     return observation.derived(f"mask level {level}", camera,
-                               lambda: mask_pyramid(_mask(observation, camera, level - 1),
-                                                    2)[-1])
+                               lambda: mask_pyramid(
+                                   mask_at_level(observation, camera, level - 1), 2)[-1])
 
 
 def _edge_distance(observation: Observation, camera: int, level: int) -> np.ndarray:
@@ -202,7 +202,7 @@ def level_maps(observation: Observation, settings: SilhouetteEdgeSettings) -> Le
                 masks.append(np.zeros(distance.shape, np.uint8))
                 has.append(False)
             else:
-                level_mask = _mask(observation, camera, level)
+                level_mask = mask_at_level(observation, camera, level)
                 if level_mask.shape != distance.shape:
                     level_mask = cv2.resize(level_mask.astype(np.uint8), distance.shape[::-1],
                                             interpolation=cv2.INTER_NEAREST) > 0

@@ -28,7 +28,12 @@ def overlay_frame(session, t: int, surfaces: list[tuple[np.ndarray, np.ndarray, 
     sit centred in cells of the largest width and height."""
     tiles = []
     for c, camera in enumerate(session.cameras):
-        picture = session.frame(t, c)
+        picture = session.picture(t, c)
+        if picture is None:  # a dropped frame
+            width, height = camera.size
+            picture = np.zeros((height, width, 3), np.uint8)
+            cv2.putText(picture, "no picture", (10, height // 2), cv2.FONT_HERSHEY_SIMPLEX,
+                        1.5, (128, 128, 128), 3)
         if picture.ndim == 2:
             picture = cv2.cvtColor(picture, cv2.COLOR_GRAY2BGR)
         picture = picture.copy()

@@ -59,6 +59,10 @@ def write_result_report(result: str | os.PathLike, session: str | os.PathLike,
             sections = [Section("Mask agreement", notes=[
                 f"{loaded.path} has no masks/ to check the result against "
                 f"(`pfmocap masks` makes them)."])]
+        camera_notes = saved.settings.get("camera_notes")
+        if camera_notes:  # what the track said of its cameras: dropped frames, disagreement
+            sections.insert(0, Section("Cameras", notes=[str(n) for n in camera_notes]))
+            summary["camera warnings"] = len(camera_notes)
         reprojection = checks.keypoint_reprojection(saved, loaded)
         if reprojection is not None:
             triangulated = checks.keypoint_triangulation(saved, loaded)

@@ -97,6 +97,48 @@ class JointSpread:
                                  np.sum((joints - centre) ** 2, axis=-1))) * 1000.0
 
 
+class CamerasSeen:
+    """Which cameras had a picture of the frame (``cameras_seen``, C bools): one that
+    dropped it sat the frame out (:class:`pfmocap.vision.observation.Observation`)."""
+
+    name = "cameras_seen"
+
+    def collect(self, frame: TrackedFrame) -> np.ndarray:
+        seen = getattr(frame.observation, "seen", None)
+        return (np.ones(frame.observation.n_cameras, bool) if seen is None
+                else np.array(seen, dtype=bool))
+
+
+class CameraAgreement:
+    """Per camera, the IoU of the mean pose's silhouette (the whole mesh of ``model`` at
+    ``shape``) with the frame's mask at pyramid ``levels`` (one a camera) — ``camera_iou``,
+    NaN where a camera has no mask or an empty one: what shows a camera the others
+    disagree with (:func:`pfmocap.checks.disagreeing_cameras`)."""
+
+    name = "camera_iou"
+
+    def __init__(self, model, shape: np.ndarray, cameras, levels) -> None:
+        self.model, self.shape, self.cameras = model, shape, cameras
+        self.levels = tuple(int(level) for level in levels)
+
+    def collect(self, frame: TrackedFrame) -> np.ndarray:
+        from pfmocap.likelihood.silhouette_edge import level_pixels, mask_at_level
+        from pfmocap.vision.raster import intersection_over_union, rasterise
+
+        vertices = self.model.vertices(self.shape, frame.mean[None])[0]
+        out = np.full(len(self.cameras), np.nan)
+        for c, camera in enumerate(self.cameras):
+            if frame.observation.masks[c] is None:
+                continue
+            mask = mask_at_level(frame.observation, c, self.levels[c])
+            if not mask.any():
+                continue
+            pixels = level_pixels(camera.project(vertices), self.levels[c])
+            silhouette = rasterise(pixels, self.model.faces, mask.shape[::-1])
+            out[c] = intersection_over_union(silhouette, mask)
+        return out
+
+
 def default_collectors(skeleton, likelihood) -> list[Collector]:
     """What every track keeps: mean and best poses, the mean's log-likelihood, the ESS and
     the joints' spread."""

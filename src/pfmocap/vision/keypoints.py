@@ -319,7 +319,10 @@ def detect_keypoints(session, frames: range | None = None, progress: bool = True
     points = empty_points(len(frames), len(names))
 
     def look(c: int, t: int) -> np.ndarray:
-        return as_keypoints(segmenters[c].segment(session.frame(t, c))[1])
+        picture = session.picture(t, c)
+        if picture is None:  # a dropped frame: no keypoints
+            return np.full((N_LANDMARKS, 3), np.nan, dtype=np.float32)
+        return as_keypoints(segmenters[c].segment(picture)[1])
 
     with ThreadPoolExecutor(max(1, min(len(names), os.cpu_count() or 1))) as pool:
         for row, t in enumerate(tqdm(frames, desc="keypoints", unit="frame",
