@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
+.PHONY: install install-bench test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
 
 install: $(STAMP)
 
@@ -35,6 +35,10 @@ demo-real: install  # the same on shipped real footage (Pose2Sim's demo): see de
 
 test-all: install
 	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile -m ''
+
+fuzz: install  # the long round: 10,000 damaged inputs to each of the 17 readers (~10 min)
+	PFMOCAP_FUZZ_INPUTS=$${PFMOCAP_FUZZ_INPUTS:-10000} $(PY) -m pytest tests/fuzz -m fuzz -q -s \
+		-p no:cacheprovider -n 0
 
 bench: bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood
 

@@ -22,13 +22,14 @@ writes any of them as ``calibration.toml``.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import tomllib
 from pathlib import Path
 
-import cv2
 import numpy as np
+import yaml
 
 from pfmocap.errors import InputError
 from pfmocap.files import atomic_output
@@ -123,27 +124,69 @@ def write_calibration_toml(rig: CameraRig, path: str | os.PathLike,
 
 
 # EasyMocap ---------------------------------------------------------------------------------
-def _file_storage(path: Path) -> cv2.FileStorage:
+class _OpenCvYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading OpenCV FileStorage's ``!!opencv-matrix`` as arrays."""
+
+
+def _opencv_matrix(loader: yaml.SafeLoader, node: yaml.Node) -> np.ndarray:
+    fields = loader.construct_mapping(node, deep=True)
+    rows, cols, data = fields.get("rows"), fields.get("cols"), fields.get("data")
+    if not (isinstance(rows, int) and isinstance(cols, int) and isinstance(data, list)
+            and rows >= 0 and cols >= 0 and len(data) == rows * cols):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"an opencv-matrix of {rows!r} × {cols!r} with "
+            f"{len(data) if isinstance(data, list) else 'no'} values", node.start_mark)
+    return np.asarray(data, dtype=float).reshape(rows, cols)
+
+
+_OpenCvYamlLoader.add_constructor("tag:yaml.org,2002:opencv-matrix", _opencv_matrix)
+
+
+def _opencv_yaml(path: Path) -> dict:
+    """An OpenCV FileStorage YAML file, as EasyMocap writes them, read by PyYAML (OpenCV's
+    own reader aborts the process on some damaged files)."""
     if not path.is_file():
         raise InputError(f"{path}: no such calibration file")
-    storage = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    if not storage.isOpened():
-        raise InputError(f"{path}: not an OpenCV FileStorage file")
-    return storage
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"{path}: cannot read it ({error!s:.100})") from None
+    if text.startswith("%YAML:"):  # OpenCV's directive, not YAML's
+        text = text.partition("\n")[2]
+    try:
+        document = yaml.load(text, Loader=_OpenCvYamlLoader)  # a safe loader
+    except (yaml.YAMLError, RecursionError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else "damaged"
+        raise InputError(f"{path}: not an OpenCV YAML file ({reason})") from None
+    if not isinstance(document, dict):
+        raise InputError(f"{path}: not an OpenCV YAML file of named values")
+    return document
 
 
-def _names(storage: cv2.FileStorage, path: Path) -> list[str]:
-    node = storage.getNode("names")
-    if node.empty():
-        raise InputError(f"{path}: missing the list 'names'")
-    return [node.at(i).string() for i in range(node.size())]
+def _names(document: dict, path: Path) -> list[str]:
+    names = document.get("names")
+    if not isinstance(names, list) or not names or not all(
+            isinstance(n, str | int) and not isinstance(n, bool) for n in names):
+        raise InputError(f"{path}: missing the list 'names' (camera names)")
+    return [str(n) for n in names]
 
 
-def _matrix(storage: cv2.FileStorage, key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
-    node = storage.getNode(key)
-    if node.empty():
+def _matrix(document: dict, key: str, shape: tuple[int, ...], where: str) -> np.ndarray:
+    if key not in document:
         raise InputError(f"{where}: missing {key}")
-    return array_field(node.mat(), shape, where, key)
+    if not isinstance(document[key], np.ndarray):
+        raise InputError(f"{where}: {key} must be an opencv-matrix, got {document[key]!r:.60}")
+    return array_field(document[key], shape, where, key)
+
+
+def _whole(document: dict, key: str, where: str) -> int | None:
+    value = document.get(key)
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+            value) or value != int(value) or not 0 < value < 1e6:
+        raise InputError(f"{where}: {key} must be a whole number of pixels, got {value!r:.60}")
+    return int(value)
 
 
 def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = None,
@@ -157,7 +200,7 @@ def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = N
     extri = intri.with_name("extri.yml") if extri is None else Path(extri)
     try:
         return _read_easymocap(intri, extri, image_size)
-    except (cv2.error, SystemError, ValueError, TypeError, OverflowError) as error:
+    except (ValueError, TypeError, OverflowError) as error:
         reason = str(error).strip().splitlines()[-1] if str(error).strip() else type(
             error).__name__
         raise InputError(f"{intri} and {extri.name}: not a readable EasyMocap calibration "
@@ -165,22 +208,24 @@ def read_easymocap(intri: str | os.PathLike, extri: str | os.PathLike | None = N
 
 
 def _read_easymocap(intri: Path, extri: Path, image_size) -> CameraRig:
-    intrinsics, extrinsics = _file_storage(intri), _file_storage(extri)
+    intrinsics, extrinsics = _opencv_yaml(intri), _opencv_yaml(extri)
     cameras = []
     for name in _names(intrinsics, intri):
         where_in, where_ex = f"{intri}: camera {name!r}", f"{extri}: camera {name!r}"
         K = _matrix(intrinsics, f"K_{name}", (3, 3), where_in)
-        dist = intrinsics.getNode(f"dist_{name}")
-        dist = np.zeros(5) if dist.empty() else _distortions(
-            np.asarray(dist.mat(), dtype=float).reshape(-1).tolist(), where_in)
-        if not extrinsics.getNode(f"Rot_{name}").empty():
+        dist = intrinsics.get(f"dist_{name}")
+        if dist is not None and not isinstance(dist, np.ndarray):
+            raise InputError(f"{where_in}: dist_{name} must be an opencv-matrix")
+        dist = np.zeros(5) if dist is None else _distortions(dist.reshape(-1).tolist(), where_in)
+        if f"Rot_{name}" in extrinsics:
             R = _matrix(extrinsics, f"Rot_{name}", (3, 3), where_ex)
         else:
             R = rodrigues_to_matrix(_matrix(extrinsics, f"R_{name}", (3,), where_ex))
         t = _matrix(extrinsics, f"T_{name}", (3,), where_ex)
-        height, width = intrinsics.getNode(f"H_{name}"), intrinsics.getNode(f"W_{name}")
-        if not height.empty() and not width.empty():
-            size = (int(width.real()), int(height.real()))
+        height = _whole(intrinsics, f"H_{name}", where_in)
+        width = _whole(intrinsics, f"W_{name}", where_in)
+        if height is not None and width is not None:
+            size = (width, height)
         elif image_size is not None:
             size = tuple(int(v) for v in image_size)
         else:

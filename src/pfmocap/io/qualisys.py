@@ -43,6 +43,8 @@ def parse_xml(path: Path, kind: str) -> ElementTree.Element:
         raise InputError(f"{path}: no such calibration file") from None
     except OSError as error:
         raise InputError(f"{path}: cannot be read ({error.strerror or error})") from None
+    except (LookupError, ValueError) as error:  # an unknown or damaged declared encoding
+        raise InputError(f"{path}: not a readable {kind} file ({error})") from None
     except ElementTree.ParseError as error:
         raise InputError(f"{path}: not valid XML ({error})") from None
 

@@ -81,7 +81,13 @@ def fit_opencv_distortion(K: np.ndarray, size: tuple[int, int], centre: np.ndarr
                         np.stack([yu * r2, yu * r2**2, r2 + 2 * yu**2, 2 * xu * yu, yu * r2**3])],
                        axis=1).T * np.repeat([fx, fy], r2.size)[:, None]
     b = np.concatenate([(xd - xu) * fx, (yd - yu) * fy])
-    coefficients, *_ = np.linalg.lstsq(A, b, rcond=None)
+    if not (np.isfinite(A).all() and np.isfinite(b).all()):
+        raise InputError(f"{where}: VICON_RADIAL2 gives no finite correction over the image")
+    try:
+        coefficients, *_ = np.linalg.lstsq(A, b, rcond=None)
+    except np.linalg.LinAlgError:
+        raise InputError(f"{where}: VICON_RADIAL2 cannot be fitted by OpenCV's distortion "
+                         "model") from None
     worst = float(np.abs(A @ coefficients - b).max())
     if worst > DISTORTION_FIT_TOLERANCE:
         raise InputError(f"{where}: VICON_RADIAL2 cannot be expressed in OpenCV's distortion "

@@ -1,0 +1,52 @@
+"""Mutation fuzzing of every reader of user input: each damaged input reads, with the
+numbers it promises finite, or is refused with a PfmocapError — never a traceback of
+another kind, never a silent NaN. ``make test`` runs a short, deterministic round
+(PFMOCAP_FUZZ_INPUTS, 150 inputs a reader); ``make fuzz`` the long one (10,000 a reader)."""
+
+from __future__ import annotations
+
+import os
+import traceback
+import warnings
+
+import numpy as np
+import pytest
+
+from pfmocap.errors import PfmocapError
+
+from .targets import TARGETS
+
+INPUTS = int(os.environ.get("PFMOCAP_FUZZ_INPUTS", "150"))
+SEED = int(os.environ.get("PFMOCAP_FUZZ_SEED", "0"))
+
+
+@pytest.mark.fuzz
+@pytest.mark.parametrize("target", TARGETS, ids=[t.name for t in TARGETS])
+def test_damaged_input_is_read_or_refused_cleanly(target, tmp_path, record_property):
+    seeds = target.seeds(tmp_path)
+    assert seeds and all(seeds)
+    for seed in seeds:  # the undamaged seeds read, finite
+        assert target.finite(target.read(tmp_path, seed)), target.name
+    outcomes = {"read": 0, "refused": 0}
+    failures = []
+    for k in range(INPUTS):
+        rng = np.random.default_rng([SEED, k, len(target.name)])
+        data = target.mutate(seeds[k % len(seeds)], rng)
+        try:
+            with warnings.catch_warnings():  # absurd numbers overflow on their way to refusal
+                warnings.simplefilter("ignore", RuntimeWarning)
+                result = target.read(tmp_path, data)
+        except PfmocapError:
+            outcomes["refused"] += 1
+            continue
+        except Exception as error:  # noqa: BLE001 — any other is the failure looked for
+            failures.append(f"input {k}: {type(error).__name__}: {error!s:.200}\n"
+                            + "".join(traceback.format_tb(error.__traceback__)[-3:]))
+            continue
+        outcomes["read"] += 1
+        if not target.finite(result):
+            failures.append(f"input {k}: read, with NaN or infinite numbers")
+    record_property("fuzz", {target.name: outcomes})
+    print(f"fuzz {target.name}: {INPUTS} inputs, {outcomes['read']} read, "
+          f"{outcomes['refused']} refused, {len(failures)} failures")
+    assert not failures, f"{len(failures)} of {INPUTS} inputs:\n" + "\n".join(failures[:5])
