@@ -246,14 +246,18 @@ def _result_file(name: str) -> Callable[[Path], list[bytes]]:
 
 
 def _read_result_file(name: str) -> Callable[[Path, bytes], object]:
+    originals: dict[Path, bytes] = {}  # the result's own files, read once
+
     def read(folder: Path, data: bytes):
         result = result_folder(folder)
-        original = (result / name).read_bytes()
+        for file in ("tracking.npz", "settings.json"):
+            if result / file not in originals:
+                originals[result / file] = (result / file).read_bytes()
         (result / name).write_bytes(data)
         try:
             return read_result(result)
         finally:
-            (result / name).write_bytes(original)
+            (result / name).write_bytes(originals[result / name])
 
     return read
 

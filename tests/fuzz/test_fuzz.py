@@ -50,3 +50,32 @@ def test_damaged_input_is_read_or_refused_cleanly(target, tmp_path, record_prope
     print(f"fuzz {target.name}: {INPUTS} inputs, {outcomes['read']} read, "
           f"{outcomes['refused']} refused, {len(failures)} failures")
     assert not failures, f"{len(failures)} of {INPUTS} inputs:\n" + "\n".join(failures[:5])
+
+
+@pytest.mark.fuzz
+@pytest.mark.parametrize("target", [t for t in TARGETS if "frames" not in t.name],
+                         ids=[t.name for t in TARGETS if "frames" not in t.name])
+def test_an_unreadable_file_is_refused_cleanly(target, tmp_path, monkeypatch):
+    """Every file under the case folder refuses to be opened for reading (as for a user
+    without the permission; root, who runs CI, reads anything, so ``open`` is made to
+    refuse): a PfmocapError, not a PermissionError traceback. Pictures and videos are read
+    by OpenCV, which does not go through Python's open (an unreadable one is "cannot read
+    the image", tested with the session)."""
+    import builtins
+    import io
+
+    seed = target.seeds(tmp_path)[0]
+    target.read(tmp_path, seed)  # the case folder made, readable
+    real_open = io.open
+
+    def refusing(file, mode="r", *args, **kwargs):
+        reading = not any(flag in mode for flag in "wax+")
+        if reading and str(tmp_path) in str(file):
+            raise PermissionError(13, "Permission denied", str(file))
+        return real_open(file, mode, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", refusing)
+    monkeypatch.setattr(io, "open", refusing)
+    with pytest.raises(PfmocapError, match="[Pp]ermission denied|cannot|not a readable|"
+                                           "not readable"):
+        target.read(tmp_path, seed)

@@ -248,6 +248,9 @@ def read_bodytrack_camera(path: str | os.PathLike, name: str | None = None,
         values = np.array(path.read_text().split(), dtype=np.float64)
     except FileNotFoundError:
         raise InputError(f"{path}: no such calibration file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        reason = getattr(error, "strerror", None) or "not a text file"
+        raise InputError(f"{path}: cannot read it ({reason})") from None
     except ValueError:
         raise InputError(f"{path}: camera {name!r}: not all values are numbers") from None
     if values.size != 25:
