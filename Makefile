@@ -36,9 +36,13 @@ demo-real: install  # the same on shipped real footage (Pose2Sim's demo): see de
 test-all: install
 	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile -m ''
 
-fuzz: install  # the long round: 10,000 damaged inputs to each of the 17 readers (~10 min)
-	PFMOCAP_FUZZ_INPUTS=$${PFMOCAP_FUZZ_INPUTS:-10000} $(PY) -m pytest tests/fuzz -m fuzz -q -s \
-		-p no:cacheprovider -n 0
+fuzz: install  # the long round: 10,000 damaged inputs to each of the 17 readers (~8 min)
+	rm -f .fuzz.log
+	PFMOCAP_FUZZ_LOG=$(CURDIR)/.fuzz.log PFMOCAP_FUZZ_INPUTS=$${PFMOCAP_FUZZ_INPUTS:-10000} \
+		$(PY) -m pytest tests/fuzz -m fuzz -q -n $(TEST_WORKERS) -p no:cacheprovider; \
+		status=$$?; sort -k8 .fuzz.log; \
+		awk '{n += $$1; f += $$7} END {print n " inputs in all, " f " failures"}' .fuzz.log; \
+		exit $$status
 
 bench: bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood
 

@@ -107,7 +107,8 @@ def read_npz(path: str | os.PathLike, what: str) -> dict:
     except InputError:
         raise
     except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError, KeyError,
-            MemoryError, NotImplementedError) as error:  # (an unknown compression method)
+            MemoryError, NotImplementedError, RuntimeError) as error:
+        # (NotImplementedError: an unknown compression method; RuntimeError: encrypted)
         raise InputError(f"{path}: not a readable {what} ({type(error).__name__}: "
                          f"{error})") from None
 

@@ -263,7 +263,8 @@ def _read_result_file(name: str) -> Callable[[Path, bytes], object]:
 
 
 def _result_finite(saved) -> bool:
-    fps = saved.settings.get("fps", 30.0)
+    fps = saved.settings.get("fps")
+    fps = 30.0 if fps is None else fps  # (no fps: none was said)
     return _all_finite(saved.arrays["states"], saved.arrays["joints"], saved.arrays["frames"],
                        saved.arrays["shape"], fps) and fps > 0
 

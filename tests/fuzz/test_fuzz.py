@@ -18,6 +18,7 @@ from .targets import TARGETS
 
 INPUTS = int(os.environ.get("PFMOCAP_FUZZ_INPUTS", "150"))
 SEED = int(os.environ.get("PFMOCAP_FUZZ_SEED", "0"))
+LOG = os.environ.get("PFMOCAP_FUZZ_LOG")
 
 
 @pytest.mark.fuzz
@@ -31,10 +32,10 @@ def test_damaged_input_is_read_or_refused_cleanly(target, tmp_path, record_prope
     failures = []
     for k in range(INPUTS):
         rng = np.random.default_rng([SEED, k, len(target.name)])
-        data = target.mutate(seeds[k % len(seeds)], rng)
         try:
             with warnings.catch_warnings():  # absurd numbers overflow on their way to refusal
                 warnings.simplefilter("ignore", RuntimeWarning)
+                data = target.mutate(seeds[k % len(seeds)], rng)
                 result = target.read(tmp_path, data)
         except PfmocapError:
             outcomes["refused"] += 1
@@ -47,8 +48,10 @@ def test_damaged_input_is_read_or_refused_cleanly(target, tmp_path, record_prope
         if not target.finite(result):
             failures.append(f"input {k}: read, with NaN or infinite numbers")
     record_property("fuzz", {target.name: outcomes})
-    print(f"fuzz {target.name}: {INPUTS} inputs, {outcomes['read']} read, "
-          f"{outcomes['refused']} refused, {len(failures)} failures")
+    if LOG:  # make fuzz's table
+        with open(LOG, "a") as log:
+            log.write(f"{INPUTS:7d} inputs {outcomes['read']:6d} read {outcomes['refused']:6d} "
+                      f"refused {len(failures):4d} failures  {target.name}\n")
     assert not failures, f"{len(failures)} of {INPUTS} inputs:\n" + "\n".join(failures[:5])
 
 

@@ -30,6 +30,10 @@ from pfmocap.io.qualisys import parse_xml
 DISTORTION_FIT_TOLERANCE = 0.5  # pixels: the worst disagreement allowed between the two models
 
 
+#: the most pixels an image may have along one side
+MAX_PIXELS = 100_000
+
+
 def _numbers(element: ElementTree.Element, key: str, count: int | tuple[int, ...],
              where: str) -> np.ndarray:
     text = element.get(key)
@@ -114,6 +118,9 @@ def read_vicon_camera(element: ElementTree.Element, where: str,
     if aspect <= 0:
         raise InputError(f"{where}: PIXEL_ASPECT_RATIO must be positive, got {aspect}")
     size = sensor if image_size is None else np.asarray(image_size, dtype=float)
+    if not np.all((size >= 1) & (size <= MAX_PIXELS)):
+        raise InputError(f"{where}: an image of {size.tolist()} pixels (SENSOR_SIZE, or the "
+                         f"videos' size) is not one")
     offset = (sensor - size) / 2  # a video cropped about the sensor's centre
     focal = float(_numbers(keyframe, "FOCAL_LENGTH", 1, where)[0])
     principal = _numbers(keyframe, "PRINCIPAL_POINT", 2, where) - offset

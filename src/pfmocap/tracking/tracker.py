@@ -187,12 +187,32 @@ class TrackState:
             outputs = {k.removeprefix("output_"): list(v) for k, v in data.items()
                        if k.startswith("output_")}
             centre = data.get("centre")
-            return cls(int(data["done"]), data["particles"], data["previous_best"],
-                       data["last_good"], rng, list(data["history"]), outputs,
-                       [int(v) for v in data["recoveries"]],
-                       None if centre is None or np.isnan(centre).any() else centre)
-        except (KeyError, ValueError, TypeError) as error:
+            state = cls(int(data["done"]), data["particles"], data["previous_best"],
+                        data["last_good"], rng, list(data["history"]), outputs,
+                        [int(v) for v in data["recoveries"]],
+                        None if centre is None or np.isnan(centre).any() else centre)
+        except (KeyError, ValueError, TypeError, OverflowError) as error:
             raise InputError(f"{path}: not a complete tracking checkpoint ({error!r})") from None
+        state._check(path)
+        return state
+
+    def _check(self, path) -> None:
+        """A loaded state's arrays of their shapes, finite where they are poses."""
+        particles = self.particles
+        if particles.ndim != 2 or not np.issubdtype(particles.dtype, np.floating) \
+                or len(particles) == 0:
+            raise InputError(f"{path}: the particles must be (N, D) numbers, got "
+                             f"{particles.dtype} {particles.shape}")
+        poses = (particles, self.previous_best, self.last_good)
+        if self.previous_best.shape != particles.shape[1:] or self.last_good.shape != \
+                particles.shape[1:] or not all(np.issubdtype(a.dtype, np.number)
+                                               and np.isfinite(a).all() for a in poses):
+            raise InputError(f"{path}: the particles and the last poses must be finite "
+                             f"numbers of {particles.shape[1]} values")
+        if self.done < 0 or any(len(v) != self.done for v in self.outputs.values()) or \
+                len(self.history) != self.done:
+            raise InputError(f"{path}: {self.done} frames done, but the outputs or the "
+                             "history hold another number")
 
 
 class Tracker:
