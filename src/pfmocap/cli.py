@@ -60,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render(commands)
     _add_report(commands)
     _add_demo(commands)
+    _add_batch(commands)
     return parser
 
 
@@ -609,6 +610,47 @@ def _run_eval(args) -> int:
                                    progress=not args.json)
     print(json.dumps(evaluation.figures) if args.json else "\n".join(evaluation.lines))
     return 0
+
+
+def _add_batch(commands) -> None:
+    batch = commands.add_parser(
+        "batch", help="every take under a folder, import to report, on Dask",
+        description="Find every session folder and recording (videos or image folders with a "
+                    "calibration) under ROOT and run import → masks → init → track → eval → "
+                    "export → report for each, as Dask tasks (a LocalCluster, or the scheduler "
+                    "at --scheduler) or, with --workers 0, one after another here. A take "
+                    "whose outputs are whole is skipped, an interrupted one resumes; a failed "
+                    "take is reported in OUT/batch.csv and OUT/batch.html and the others go "
+                    "on. Options come from batch.toml files (ROOT's, or --config; those in "
+                    "the folders down to each take; their [folders.\"PATH\"] tables).")
+    batch.add_argument("root", help="the folder of takes")
+    batch.add_argument("--out", required=True, help="the batch's output folder")
+    batch.add_argument("--config", default=None, help="the batch.toml (default ROOT/batch.toml)")
+    batch.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="a running Dask scheduler (tcp://host:8786); default a LocalCluster")
+    batch.add_argument("--workers", type=whole(0), default=None, metavar="N",
+                       help="LocalCluster worker processes (default cores ÷ threads; 0: no "
+                            "Dask, the takes one after another in this process)")
+    batch.add_argument("--threads-per-worker", type=whole(1), default=1, metavar="T",
+                       help="numba threads of each worker (1)")
+    batch.add_argument("--oversubscribe", action="store_true",
+                       help="allow workers × threads above the cores")
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.set_defaults(handler=_run_batch)
+
+
+def _run_batch(args) -> int:
+    from pfmocap.batch import run_batch
+
+    run = run_batch(args.root, args.out, args.config, args.scheduler, args.workers,
+                    args.threads_per_worker, args.oversubscribe, not args.quiet)
+    for row in run.rows:
+        figure = f", MPJPE {row['mpjpe_mm']:.1f} mm" if row.get("mpjpe_mm") is not None else ""
+        print(f"  {row['take']}: {row['status']}{figure}"
+              + (f" — {row['error']}" if row["status"] == "failed" else ""))
+    print(f"wrote {run.out / 'batch.csv'} and batch.html: {len(run.rows)} takes, "
+          f"{len(run.failed)} failed, in {run.seconds:.1f} s")
+    return 1 if run.failed else 0
 
 
 def _add_synth(commands) -> None:
