@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
+.PHONY: install install-bench test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-batch bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
 
 install: $(STAMP)
 
@@ -66,6 +66,9 @@ bench-likelihood: install
 
 bench-compile: install  # numba's compile time per kernel: a short demo cold against warm, ~3 min
 	$(PY) benchmarks/bench_compile.py
+
+bench-batch: install  # pfmocap batch: one after another against a 2-worker LocalCluster, ~10 min
+	$(PY) benchmarks/bench_batch.py
 
 bench-real-frame: install
 	$(PY) benchmarks/bench_real_frame.py --out /tmp/real_frame_overlay.png

@@ -112,6 +112,56 @@ def longest_loss(joints: np.ndarray, truth: np.ndarray, limit: float = 0.15) -> 
     return longest
 
 
+def run_clip(args, k: int, clip: Path, folder: Path, configs: list) -> list:
+    """Render one clip's sessions (one a noise preset) and run every cue and
+    configuration on them; the rows (printed as they come, by whichever process runs it)."""
+    from pfmocap.io.bvh import read_bvh
+
+    model = load_body_model("pca")
+    rows = []
+    clip_fps = read_bvh(clip).fps
+    stop = int(round(args.seconds * clip_fps))
+    for noise in args.noise:
+        out = folder / f"{clip.stem}-{noise}"
+        if args.reuse and (out / "session.toml").exists():
+            session = load_session(out)
+        else:
+            session = load_session(synthesise(clip, out, frames=slice(0, stop),
+                                              fps=args.fps, noise=noise, shape_seed=k,
+                                              seed=k, progress=False))
+        truth = session.truth
+        for cue in args.cues:
+            with_keypoints = cue == "keypoints"
+            if with_keypoints and session.keypoints is None:
+                detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
+                session.forget_keypoints()
+            rows += run_cue(args, model, session, truth, k, clip, noise, cue, configs)
+        if args.save is None:
+            shutil.rmtree(out)
+    return rows
+
+
+def _on_dask(work: list, args) -> list:
+    """run_clip of every clip as Dask tasks: on the scheduler at ``args.scheduler``, or a
+    LocalCluster of ``args.workers`` processes of ``args.threads_per_worker`` numba
+    threads (the machinery of ``pfmocap batch``)."""
+    from distributed import Client, LocalCluster
+
+    cluster = None
+    if args.scheduler is None:
+        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None,
+                               env={"NUMBA_NUM_THREADS": str(args.threads_per_worker)})
+    client = Client(args.scheduler or cluster)
+    try:
+        futures = [client.submit(run_clip, *item, pure=False) for item in work]
+        return client.gather(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0)
@@ -140,12 +190,17 @@ def main() -> None:
     parser.add_argument("--reuse", action="store_true",
                         help="track the sessions already under --save (same --seconds and "
                              "--fps) instead of rendering them again")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="run the clips as tasks on this Dask scheduler")
+    parser.add_argument("--workers", type=int, default=0,
+                        help="run the clips on a Dask LocalCluster of this many processes "
+                             "(0: one after another here)")
+    parser.add_argument("--threads-per-worker", type=int, default=1)
     args = parser.parse_args()
     folders = {"benchmark": [MOCAP], "wide": [MOCAP / "wide"],
                "all": [MOCAP, MOCAP / "wide"]}[args.set]
     clips = [c for f in folders for c in sorted(f.glob("*.bvh"))
              if not args.clips or c.name in args.clips]
-    model = load_body_model("pca")
     folder = args.save / "sessions" if args.save is not None else Path(tempfile.mkdtemp())
     rows = []
     configs = [(strategy, n, layers) for strategy in args.strategies for n in args.particles
@@ -154,28 +209,12 @@ def main() -> None:
           "| smoothed (mm) | PA-MPJPE (mm) | >100 mm | s/frame | init height error (mm) "
           "| init first pose (mm) | init (s) | longest joint loss > 150 mm (frames) |")
     print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for k, clip in enumerate(clips):
-        from pfmocap.io.bvh import read_bvh
-
-        clip_fps = read_bvh(clip).fps
-        stop = int(round(args.seconds * clip_fps))
-        for noise in args.noise:
-            out = folder / f"{clip.stem}-{noise}"
-            if args.reuse and (out / "session.toml").exists():
-                session = load_session(out)
-            else:
-                session = load_session(synthesise(clip, out, frames=slice(0, stop),
-                                                  fps=args.fps, noise=noise, shape_seed=k,
-                                                  seed=k, progress=False))
-            truth = session.truth
-            for cue in args.cues:
-                with_keypoints = cue == "keypoints"
-                if with_keypoints and session.keypoints is None:
-                    detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
-                    session.forget_keypoints()
-                rows += run_cue(args, model, session, truth, k, clip, noise, cue, configs)
-            if args.save is None:
-                shutil.rmtree(out)
+    work = [(args, k, clip, folder, configs) for k, clip in enumerate(clips)]
+    if args.scheduler is None and args.workers == 0:
+        for item in work:
+            rows += run_clip(*item)
+    else:
+        rows = [row for found in _on_dask(work, args) for row in found]
     print("\n| noise | cues | strategy | particles × layers | clips | mean MPJPE (mm) "
           "| sd over clips | worst clip | frames >100 mm | s/frame | init height error (mm) "
           "| init first pose (mm) | smoothed offline (mm) | longest joint loss (frames) |")
