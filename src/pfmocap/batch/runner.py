@@ -19,6 +19,10 @@ from pfmocap.batch.work import COLUMNS, failed_row, process_take
 from pfmocap.errors import InputError
 from pfmocap.files import atomic_output
 
+#: The LocalCluster's workers: no statistical profiler (it samples every thread's stack
+#: every 10 ms, taking the GIL from the tracker's Python between its kernels).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 
 @dataclass
 class BatchRun:
@@ -94,14 +98,16 @@ def _guarded(take, out: Path, threads: int) -> dict:
 
 
 def _on_dask(takes, outputs, threads, workers, scheduler, finished, progress) -> str | None:
+    import dask
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0" if _has_bokeh() else None,
-                               env={"NUMBA_NUM_THREADS": str(threads),
-                                    "OMP_NUM_THREADS": "1"})  # one task a worker
+        with dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0" if _has_bokeh() else None,
+                                   env={"NUMBA_NUM_THREADS": str(threads),
+                                        "OMP_NUM_THREADS": "1"})  # one task a worker
         client = Client(cluster)
     else:
         cluster, client = None, Client(scheduler)
