@@ -57,6 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_track(commands)
     _add_eval(commands)
     _add_export(commands)
+    _add_opensim(commands)
     _add_render(commands)
     _add_report(commands)
     _add_demo(commands)
@@ -430,23 +431,64 @@ def _run_render(args) -> int:
 
 
 def _add_export(commands) -> None:
-    from pfmocap.io.exports import FORMATS
+    from pfmocap.io.exports import TRC_UNITS
+    from pfmocap.pipeline import EXPORT_FORMATS
 
     export = commands.add_parser("export", help="write a result for other tools",
-                                 description="Export a tracked result as BVH, C3D, OpenSim "
-                                             "TRC/MOT, JSON, NPZ or an animated GLB.")
+                                 description="Export a tracked result as BVH, C3D, TRC "
+                                             "(virtual markers, Pose2Sim's names), an "
+                                             "OpenSim IK MOT (needs opensim), JSON, NPZ or "
+                                             "an animated GLB.")
     export.add_argument("result")
-    export.add_argument("--format", required=True, choices=FORMATS)
+    export.add_argument("--format", required=True, choices=EXPORT_FORMATS)
     export.add_argument("--out", default=None, help="file to write (default RESULT/motion.EXT)")
     export.add_argument("--fps", type=positive_number, default=None,
                         help="frame rate, if the result does not record it")
+    export.add_argument("--units", choices=tuple(TRC_UNITS), default="m",
+                        help="the TRC's units (default m, as OpenSim expects)")
     export.set_defaults(handler=_run_export)
 
 
 def _run_export(args) -> int:
     from pfmocap import pipeline
 
-    print(f"wrote {pipeline.export(args.result, args.format, args.out, args.fps)}")
+    print(f"wrote {pipeline.export(args.result, args.format, args.out, args.fps, args.units)}")
+    return 0
+
+
+def _add_opensim(commands) -> None:
+    osim = commands.add_parser(
+        "opensim", help="scale an OpenSim model to the subject and run its inverse "
+                        "kinematics",
+        description="Scale the shipped OpenSim full-body model (Pose2Sim's, from Rajagopal "
+                    "et al. 2016) to the tracked subject and run OpenSim's inverse "
+                    "kinematics on pfmocap's virtual markers: OUT/model_scaled.osim, "
+                    "OUT/ik.mot (the model's coordinates, degrees), OUT/markers.trc, "
+                    "OUT/ik_marker_errors.sto. Needs the opensim package "
+                    "(pip install 'pfmocap[opensim]').")
+    osim.add_argument("result")
+    osim.add_argument("--out", required=True, help="folder to write")
+    osim.add_argument("--session", default=None,
+                      help="the session tracked: where it has its truth, the truth's motion "
+                           "is run too and the flexions compared")
+    osim.add_argument("--overwrite", action="store_true",
+                      help="replace OUT if it is an OpenSim folder pfmocap wrote")
+    osim.set_defaults(handler=_run_opensim)
+
+
+def _run_opensim(args) -> int:
+    import json
+
+    from pfmocap import pipeline
+
+    summary = pipeline.opensim(args.result, args.out, args.session, args.overwrite)
+    print(f"OpenSim IK of {summary['frames']} frames: marker RMS "
+          f"{summary['marker_rms_mm_median']} mm (median; worst frame "
+          f"{summary['marker_rms_mm_max']} mm)")
+    if "against_truth_deg" in summary:
+        print("against the truth (RMS, degrees): " + ", ".join(
+            f"{k} {v}" for k, v in summary["against_truth_deg"].items()))
+    print(json.dumps(summary, indent=2))
     return 0
 
 

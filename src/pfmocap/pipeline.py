@@ -28,11 +28,13 @@ from pathlib import Path
 
 from pfmocap.errors import InputError
 from pfmocap.files import check_output_file, check_replaceable
+from pfmocap.io.exports import FORMATS
 from pfmocap.io.results import RESULT_MARKS
 from pfmocap.likelihood.protocol import MAX_LEVEL, TRACKING_LEVEL
 from pfmocap.tracking.tracker import TrackerSettings
 
 CHECKPOINT_EVERY = 10  # frames between the checkpoints of track
+EXPORT_FORMATS = (*FORMATS, "mot")  # the writers' formats, and OpenSim's IK
 PathLike = str | os.PathLike
 
 
@@ -367,23 +369,75 @@ def evaluate(result: PathLike, session: PathLike, cross_view: bool = False,
 
 
 def export(result: PathLike, fmt: str, out: PathLike | None = None,
-           fps: float | None = None) -> Path:
-    """The result folder's motion as ``fmt`` (:data:`pfmocap.io.exports.FORMATS`) at
-    ``out`` (default RESULT/motion.FMT); ``fps`` where the result records none."""
-    from pfmocap.body import load_body_model
+           fps: float | None = None, units: str = "m") -> Path:
+    """The result folder's motion as ``fmt`` (:data:`EXPORT_FORMATS`) at ``out`` (default
+    RESULT/motion.FMT); ``fps`` where the result records none; ``units`` the TRC's ("m"
+    or "mm"). "mot" is OpenSim's inverse kinematics (:mod:`pfmocap.osim`)."""
     from pfmocap.io.exports import export as write_export
-    from pfmocap.io.results import read_result
 
+    if fmt not in EXPORT_FORMATS:
+        raise InputError(f"unknown export format {fmt!r}; choose one of "
+                         f"{', '.join(EXPORT_FORMATS)}")
     if out:
         check_output_file(out, f"motion.{fmt}")
+    saved, model, fps = _result_and_model(result, fps)
+    out = Path(out) if out else Path(result) / f"motion.{fmt}"
+    if fmt == "mot":
+        from pfmocap.osim.kinematics import inverse_kinematics_mot
+
+        return inverse_kinematics_mot(saved, model, fps, out)
+    skeleton = model.skeleton_for(saved.arrays["shape"])
+    return write_export(saved, skeleton, fps, fmt, out, model, units=units)
+
+
+def _result_and_model(result: PathLike, fps: float | None = None):
+    """A result folder, its body model and its frame rate (``fps`` where it records
+    none)."""
+    from pfmocap.body import load_body_model
+    from pfmocap.io.results import read_result
+
     saved = read_result(result)
     fps = fps or saved.settings.get("fps")
     if not fps:
         raise InputError(f"{result} records no frame rate: pass --fps")
-    model = load_body_model(str(saved.arrays["model"]))
-    skeleton = model.skeleton_for(saved.arrays["shape"])
-    out = Path(out) if out else Path(result) / f"motion.{fmt}"
-    return write_export(saved, skeleton, float(fps), fmt, out, model)
+    return saved, load_body_model(str(saved.arrays["model"])), float(fps)
+
+
+def opensim(result: PathLike, out: PathLike, session: PathLike | None = None,
+            overwrite: bool = False) -> dict:
+    """Scale the shipped OpenSim model to the result's subject and run OpenSim's IK into
+    the folder ``out``; with a ``session`` that has its truth, the truth's motion too
+    (``out``/truth) and the flexions' RMS differences (``out``/against_truth.json). The
+    summary (also written as ``out``/summary.json)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from pfmocap.files import atomic_output
+    from pfmocap.io.session import load_session
+    from pfmocap.osim.kinematics import angles_against, opensim_folder
+
+    saved, model, fps = _result_and_model(result)
+    run = opensim_folder(saved, model, fps, out, overwrite)
+    summary = {"out": str(run.out), "frames": int(len(run.rms_error)),
+               "marker_rms_mm_median": round(float(np.median(run.rms_error)) * 1000, 1),
+               "marker_rms_mm_max": round(float(np.max(run.rms_error)) * 1000, 1),
+               "marker_max_mm": round(float(np.max(run.max_error)) * 1000, 1),
+               "scale_factors": {k: round(v, 3) for k, v in run.scale_factors.items()}}
+    truth = load_session(session).truth if session is not None else None
+    if truth is not None:
+        from pfmocap.body import load_body_model
+
+        frames = np.asarray(saved.arrays["frames"], dtype=int)
+        true = SimpleNamespace(path=Path(session) / "truth.npz", arrays={
+            "shape": truth["shape"], "states": truth["states"][frames]})
+        reference = opensim_folder(true, load_body_model(str(truth["model"])), fps,
+                                   run.out / "truth", overwrite=True)
+        summary["against_truth_deg"] = {k: round(v, 2) for k, v in
+                                        angles_against(run, reference).items()}
+    with atomic_output(run.out / "summary.json") as temporary:
+        temporary.write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
 
 
 def render(result: PathLike, session: PathLike, out: PathLike, stills: int = 4,

@@ -7,6 +7,7 @@ import pytest
 
 from pfmocap import cli
 from pfmocap.body import load_body_model
+from pfmocap.body.markers import virtual_markers
 from pfmocap.io.bvh import read_bvh
 from pfmocap.io.results import read_result, write_result
 from pfmocap.tracking.tracker import TrackResult
@@ -67,15 +68,50 @@ def test_c3d_is_read_back_by_the_c3d_library(saved, tmp_path):
     np.testing.assert_allclose(np.array(frames) / 1000.0, result.joints, atol=1e-5)
 
 
-def test_trc_mot_json_npz(saved, tmp_path):
+def read_trc(path):
+    lines = path.read_text().splitlines()
+    units = lines[2].split("\t")[4]
+    names = [n for n in lines[3].split("\t")[2:] if n]
+    frames = np.array([line.split("\t")[2:] for line in lines[6:]], dtype=float)
+    y_up = frames.reshape(len(frames), -1, 3)
+    return units, names, y_up[..., [0, 2, 1]] * np.array([1.0, -1.0, 1.0])  # back to z up
+
+
+def test_trc_is_metres_with_pose2sims_names_and_a_crown(saved, tmp_path):
     result, skeleton = saved
-    lines = export(saved, "trc", tmp_path).read_text().splitlines()
-    assert lines[0].startswith("PathFileType\t4") and lines[2].split("\t")[2] == "6"
-    first = np.array(lines[6].split("\t")[2:], dtype=float).reshape(-1, 3)  # a blank line first
-    z_up = first[:, [0, 2, 1]] * np.array([1.0, -1.0, 1.0]) / 1000.0
-    np.testing.assert_allclose(z_up, result.joints[0], atol=1e-6)
-    mot = export(saved, "mot", tmp_path).read_text().splitlines()
-    assert "inDegrees=yes" in mot and mot[6].startswith("time\tpelvis_tx")
+    units, names, z_up = read_trc(export(saved, "trc", tmp_path))
+    assert units == "m" and len(z_up) == len(result.joints)
+    for joint, name in (("l_knee", "LKnee"), ("r_wrist", "RWrist"), ("neck", "Neck"),
+                        ("l_hip", "LHip")):
+        np.testing.assert_allclose(z_up[:, names.index(name)],
+                                   result.joints[:, skeleton.joint_index(joint)], atol=1e-6)
+    hips = result.joints[:, [skeleton.joint_index("l_hip"), skeleton.joint_index("r_hip")]]
+    np.testing.assert_allclose(z_up[:, names.index("Hip")], hips.mean(axis=1), atol=1e-6)
+    assert {"Head", "Nose", "LHeel", "RBigToe", "LSmallToe"} <= set(names)
+    out = tmp_path / "mm.trc"
+    assert cli.main(["export", str(result.path), "--format", "trc", "--units", "mm",
+                     "--out", str(out)]) == 0
+    units_mm, _, in_mm = read_trc(out)
+    assert units_mm == "mm"
+    np.testing.assert_allclose(in_mm / 1000.0, z_up, atol=1e-6)
+
+
+def test_the_crown_is_the_top_of_the_head_and_the_toes_are_in_front():
+    model = load_body_model("pca")
+    beta = model.default_shape()
+    rest = np.zeros((1, model.skeleton.layout.size))
+    markers = virtual_markers(model, beta, rest)
+    vertices = model.rest_vertices(beta)
+    assert markers["Head"][0, 2] == pytest.approx(vertices[:, 2].max(), abs=0.005)
+    assert markers["LBigToe"][0, 1] < markers["LAnkle"][0, 1] - 0.08  # forward is −y
+    assert markers["LHeel"][0, 1] > markers["LAnkle"][0, 1]
+    assert markers["LBigToe"][0, 0] < markers["LSmallToe"][0, 0]  # the big toe medial
+    assert markers["RBigToe"][0, 0] > markers["RSmallToe"][0, 0]
+    assert markers["Nose"][0, 1] < markers["Head"][0, 1] - 0.05
+
+
+def test_json_npz(saved, tmp_path):
+    result, _ = saved
     data = json.loads(export(saved, "json", tmp_path).read_text())
     np.testing.assert_allclose(data["states"], result.arrays["states"])
     with np.load(export(saved, "npz", tmp_path)) as npz:

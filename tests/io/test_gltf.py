@@ -64,3 +64,33 @@ def test_glb_reloads_and_its_skinning_gives_the_pose(tmp_path):
         ours = model.vertices(beta, states[t:t + 1])[0] @ M.T
         error = np.linalg.norm(posed - ours, axis=1)
         assert error.mean() < 0.003 and np.percentile(error, 99) < 0.02, (t, error.mean())
+
+
+def test_glb_has_outward_unit_normals_and_a_material(tmp_path):
+    model = load_body_model("pca")
+    beta = model.default_shape()
+    states = np.zeros((1, model.skeleton.layout.size))
+    document = pygltflib.GLTF2().load_binary(str(write_glb(tmp_path / "m.glb", model, beta,
+                                                           states, fps=30.0)))
+    blob = document.binary_blob()
+    primitive = document.meshes[0].primitives[0]
+    normals = accessor(document, blob, primitive.attributes.NORMAL).astype(float)
+    rest = accessor(document, blob, primitive.attributes.POSITION).astype(float)
+    faces = accessor(document, blob, primitive.indices).reshape(-1, 3).astype(int)
+    a, b, c = rest[faces[:, 0]], rest[faces[:, 1]], rest[faces[:, 2]]
+    unit = np.cross(b - a, c - a)
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    by_hand = np.zeros_like(rest)
+    corners = (a, b, c)
+    for k in range(3):  # each face's unit normal weighted by its angle at the vertex
+        u, w = corners[(k + 1) % 3] - corners[k], corners[(k + 2) % 3] - corners[k]
+        cosine = np.einsum("fa,fa->f", u, w) / np.linalg.norm(u, axis=1) / np.linalg.norm(
+            w, axis=1)
+        np.add.at(by_hand, faces[:, k], unit * np.arccos(np.clip(cosine, -1, 1))[:, None])
+    by_hand /= np.linalg.norm(by_hand, axis=1, keepdims=True)
+    np.testing.assert_allclose(normals, by_hand, atol=1e-3)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-5)
+    volume = np.einsum("fa,fa->f", a, np.cross(b, c)).sum() / 6.0  # > 0: faces wound outward
+    assert 0.03 < volume < 0.2, volume  # m³, a person's
+    material = document.materials[primitive.material]
+    assert material.pbrMetallicRoughness.metallicFactor == 0.0

@@ -2,6 +2,7 @@
 
 import cv2
 import numpy as np
+import pytest
 
 from pfmocap import cli
 from pfmocap.body import load_body_model
@@ -71,6 +72,12 @@ def test_render_and_report_draw_portrait_cameras_beside_landscape_ones(synthetic
     ok, first = video.read()
     assert ok and first.shape == image.shape and video.get(cv2.CAP_PROP_FRAME_COUNT) == T
     video.release()
+    import av
+
+    with av.open(str(out / "overlay.mp4")) as container:  # what browsers play
+        stream = container.streams.video[0]
+        assert stream.codec_context.name == "h264" and stream.format.name == "yuv420p"
+        assert float(stream.average_rate) == pytest.approx(session.fps, rel=0.01)
     assert cli.main(["report", str(path), str(session.path)]) == 0
     page = (path / "report.html").read_text()
     assert page.count("data:image/png;base64,") >= 3 and "MPJPE (mm)" in page

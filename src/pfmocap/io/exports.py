@@ -4,8 +4,12 @@
   rest pose imports upright in Blender), metres, ZXY Euler channels, the root's
   position absolute.
 * C3D (ezc3d) of the joint centres as points, millimetres, Z up.
-* OpenSim TRC of the joint centres as markers (mm, Y up) and a MOT of each
-  joint's local rotation as XYZ Euler angles in degrees.
+* TRC (OpenSim, Pose2Sim) of virtual markers: the joint centres and points of the
+  subject's surface (crown, nose, heels, toes) named after Pose2Sim's HALPE_26 markers
+  (:mod:`pfmocap.body.markers`), metres (or mm), Y up.
+* (MOT: OpenSim's inverse kinematics of those markers on a scaled OpenSim model, the
+  model's own coordinates in degrees: :mod:`pfmocap.osim`, through
+  :func:`pfmocap.pipeline.export`.)
 * JSON / NPZ of the states, joints, shape and per-frame diagnostics.
 * GLB of the animated, skinned subject (:mod:`pfmocap.io.gltf`).
 
@@ -20,12 +24,15 @@ from pathlib import Path
 
 import numpy as np
 
+from pfmocap.body.markers import virtual_markers
 from pfmocap.body.skeleton import Skeleton
+from pfmocap.errors import InputError
 from pfmocap.files import atomic_output, write_npz
 from pfmocap.geometry.rotations import Z_UP_TO_Y_UP, matrix_to_euler
 from pfmocap.io.bvh import BvhClip, write_bvh
 
-FORMATS = ("bvh", "c3d", "trc", "mot", "json", "npz", "glb")
+FORMATS = ("bvh", "c3d", "trc", "json", "npz", "glb")  # "mot": pfmocap.pipeline.export
+TRC_UNITS = {"m": 1.0, "mm": 1000.0}
 
 
 def bvh_clip(skeleton: Skeleton, states: np.ndarray, fps: float) -> BvhClip:
@@ -54,48 +61,29 @@ def bvh_clip(skeleton: Skeleton, states: np.ndarray, fps: float) -> BvhClip:
                    frame_time=1.0 / fps, scale=1.0, up_axis="y", end_sites=end_sites)
 
 
-def write_trc(path: str | os.PathLike, joints: np.ndarray, names: list[str], fps: float) -> Path:
-    """OpenSim TRC: joint centres (T, J, 3) metres → markers in mm, Y up."""
-    joints = np.asarray(joints) @ Z_UP_TO_Y_UP.T * 1000.0
-    T, J = joints.shape[:2]
+def write_trc(path: str | os.PathLike, positions: np.ndarray, names: list[str], fps: float,
+              units: str = "m", rotation: np.ndarray = Z_UP_TO_Y_UP) -> Path:
+    """OpenSim/Pose2Sim TRC of marker trajectories (T, M, 3) in metres in pfmocap's world,
+    turned by ``rotation`` (default z up → Y up), in ``units`` ("m", OpenSim's default, or
+    "mm")."""
+    if units not in TRC_UNITS:
+        raise InputError(f"TRC units {units!r}: choose one of {', '.join(TRC_UNITS)}")
+    positions = np.asarray(positions) @ np.asarray(rotation).T * TRC_UNITS[units]
+    T, M = positions.shape[:2]
     path = Path(path)
     lines = [f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
              "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
              "OrigDataStartFrame\tOrigNumFrames",
-             f"{fps:g}\t{fps:g}\t{T}\t{J}\tmm\t{fps:g}\t1\t{T}",
+             f"{fps:g}\t{fps:g}\t{T}\t{M}\t{units}\t{fps:g}\t1\t{T}",
              "Frame#\tTime\t" + "\t\t\t".join(names) + "\t\t",
-             "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, J + 1)), ""]
+             "\t\t" + "\t".join(f"X{k}\tY{k}\tZ{k}" for k in range(1, M + 1)), ""]
+    digits = 7 if units == "m" else 4
     for t in range(T):
-        values = "\t".join(f"{v:.4f}" for v in joints[t].reshape(-1))
+        values = "\t".join(f"{v:.{digits}f}" for v in positions[t].reshape(-1))
         lines.append(f"{t + 1}\t{t / fps:.6f}\t{values}")
     with atomic_output(path) as temporary:
         temporary.write_text("\n".join(lines) + "\n")
     return path
-
-
-def write_mot(path: str | os.PathLike, skeleton: Skeleton, states: np.ndarray,
-              fps: float) -> Path:
-    """OpenSim MOT of joint angles: each joint's local rotation as XYZ Euler (degrees), and
-    the root's position (m)."""
-    states = np.atleast_2d(states)
-    local = skeleton.local_rotations(states)
-    columns, names = [np.arange(len(states)) / fps], ["time"]
-    root = skeleton.joint_positions(states)[:, 0]
-    for axis, k in zip("xyz", range(3), strict=True):
-        columns.append(root[:, k])
-        names.append(f"pelvis_t{axis}")
-    for j, joint in enumerate(skeleton.joint_names):
-        euler = np.degrees(matrix_to_euler(local[:, j], "XYZ"))
-        for axis, k in zip("xyz", range(3), strict=True):
-            columns.append(euler[:, k])
-            names.append(f"{joint}_r{axis}")
-    table = np.stack(columns, axis=1)
-    header = [Path(path).stem, "version=1", f"nRows={len(table)}", f"nColumns={len(names)}",
-              "inDegrees=yes", "endheader", "\t".join(names)]
-    rows = ["\t".join(f"{v:.6f}" for v in row) for row in table]
-    with atomic_output(path) as temporary:
-        temporary.write_text("\n".join(header + rows) + "\n")
-    return Path(path)
 
 
 def write_c3d(path: str | os.PathLike, joints: np.ndarray, names: list[str], fps: float) -> Path:
@@ -126,11 +114,10 @@ def write_json(path: str | os.PathLike, saved, fps: float) -> Path:
 
 
 def export(saved, skeleton: Skeleton, fps: float, fmt: str, path: str | os.PathLike,
-           model=None) -> Path:
+           model=None, units: str = "m") -> Path:
     """Write a saved result (:func:`pfmocap.io.results.read_result`) in format ``fmt``
-    (``model``, the body model, is needed for "glb")."""
-    from pfmocap.errors import InputError
-
+    (``model``, the body model, is needed for "trc" and "glb"; ``units`` are the TRC's).
+    The MOT, OpenSim's IK, is :func:`pfmocap.pipeline.export`'s (:mod:`pfmocap.osim`)."""
     if fmt not in FORMATS:
         raise InputError(f"unknown export format {fmt!r}; choose one of {', '.join(FORMATS)}")
     states, joints, names = saved.arrays["states"], saved.joints, saved.joint_names
@@ -139,9 +126,8 @@ def export(saved, skeleton: Skeleton, fps: float, fmt: str, path: str | os.PathL
     if fmt == "c3d":
         return write_c3d(path, joints, names, fps)
     if fmt == "trc":
-        return write_trc(path, joints, names, fps)
-    if fmt == "mot":
-        return write_mot(path, skeleton, states, fps)
+        markers = virtual_markers(model, saved.arrays["shape"], states)
+        return write_trc(path, markers.positions, markers.names, fps, units)
     if fmt == "json":
         return write_json(path, saved, fps)
     if fmt == "glb":

@@ -1,9 +1,11 @@
 """GLB of the tracked subject: its mesh skinned to the skeleton, with the motion as an
 animation (glTF 2.0 through pygltflib), Y up as glTF wants.
 
-The mesh is the body model's rest surface with its four heaviest skin joints a vertex
-(renormalised); each joint is a node whose rest frame is the world's, animated by its
-local rotation (quaternions) and, for the root, its position.
+The mesh is the body model's rest surface with its vertex normals (trimesh's, weighted
+by the faces' angles; skinned with the vertices, so shading is smooth), one matte
+material, and its four heaviest skin joints a vertex (renormalised); each joint is a
+node whose rest frame is the world's, animated by its local rotation (quaternions) and,
+for the root, its position.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from scipy.spatial.transform import Rotation
 from pfmocap.files import atomic_output
 from pfmocap.geometry.rotations import Z_UP_TO_Y_UP
 
+SKIN_COLOUR = (0.80, 0.62, 0.52, 1.0)  # linear RGBA, a matte skin tone
+
 
 def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarray,
               fps: float) -> Path:
@@ -28,6 +32,7 @@ def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarr
     rest_joints = model.rest_joints(beta) @ M.T
     vertices = (model.rest_vertices(beta) @ M.T).astype(np.float32)
     faces = np.asarray(model.faces, dtype=np.uint32)
+    normals = vertex_normals(vertices, faces)
     w4, j4 = _four_weights(model.skin_weights, model.skin_joints)
     states = np.atleast_2d(states)
     quaternions, root = _joint_motion(skeleton, states)
@@ -36,6 +41,7 @@ def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarr
     buffer = _Buffer()
     add = buffer.add
     position = add(vertices, gl.VEC3, gl.FLOAT, gl.ARRAY_BUFFER, bounds=True)
+    normal = add(normals, gl.VEC3, gl.FLOAT, gl.ARRAY_BUFFER)
     joint_ids = add(j4, gl.VEC4, gl.UNSIGNED_SHORT, gl.ARRAY_BUFFER)
     weight_ids = add(w4, gl.VEC4, gl.FLOAT, gl.ARRAY_BUFFER)
     indices = add(faces.reshape(-1), gl.SCALAR, gl.UNSIGNED_INT, gl.ELEMENT_ARRAY_BUFFER)
@@ -68,8 +74,12 @@ def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarr
     document = gl.GLTF2(
         scene=0, scenes=[gl.Scene(nodes=[0, mesh_node])], nodes=nodes,
         meshes=[gl.Mesh(primitives=[gl.Primitive(
-            attributes=gl.Attributes(POSITION=position, JOINTS_0=joint_ids,
-                                     WEIGHTS_0=weight_ids), indices=indices)])],
+            attributes=gl.Attributes(POSITION=position, NORMAL=normal, JOINTS_0=joint_ids,
+                                     WEIGHTS_0=weight_ids), indices=indices, material=0)])],
+        materials=[gl.Material(name="skin", doubleSided=False,
+                               pbrMetallicRoughness=gl.PbrMetallicRoughness(
+                                   baseColorFactor=list(SKIN_COLOUR), metallicFactor=0.0,
+                                   roughnessFactor=0.8))],
         skins=[gl.Skin(joints=list(range(skeleton.n_joints)), inverseBindMatrices=inverse_binds,
                        skeleton=0)],
         animations=[gl.Animation(name="motion", samplers=samplers, channels=channels)],
@@ -80,6 +90,18 @@ def write_glb(path: str | os.PathLike, model, beta: np.ndarray, states: np.ndarr
     with atomic_output(path) as temporary:
         document.save_binary(str(temporary))
     return path
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit vertex normals (V, 3) float32: the faces' normals weighted by their angles at
+    the vertex (trimesh); a vertex on no face gets +y."""
+    import trimesh
+
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
+    normals = np.array(mesh.vertex_normals, dtype=np.float64)
+    length = np.linalg.norm(normals, axis=1)
+    normals[length < 0.5] = (0.0, 1.0, 0.0)
+    return (normals / np.linalg.norm(normals, axis=1, keepdims=True)).astype(np.float32)
 
 
 def _four_weights(weights: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,9 +1,10 @@
 """The tracked model drawn over every camera's picture: its silhouette's outline (and the
-true body's, when the session has its truth), as PNG stills or an MP4 a camera."""
+true body's, when the session has its truth), as PNG stills or an H.264 MP4."""
 
 from __future__ import annotations
 
 import os
+from fractions import Fraction
 from pathlib import Path
 
 import cv2
@@ -71,13 +72,26 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
 
 
 def write_mp4(path: str | os.PathLike, frames: list[np.ndarray], fps: float) -> Path:
-    """An MP4 (OpenCV's mp4v codec) of equally sized BGR frames."""
+    """An H.264 MP4 (PyAV, yuv420p: what browsers and players take) of equally sized BGR
+    frames; odd widths and heights are padded by a pixel, as H.264 wants them even."""
+    import av
+
     path = Path(path)
     height, width = frames[0].shape[:2]
+    even_height, even_width = height + height % 2, width + width % 2
+    rate = Fraction(fps).limit_denominator(1001)
     with atomic_output(path) as temporary:  # the temporary name keeps the .mp4 suffix
-        writer = cv2.VideoWriter(str(temporary), cv2.VideoWriter_fourcc(*"mp4v"), fps,
-                                 (width, height))
-        for frame in frames:
-            writer.write(frame)
-        writer.release()
+        with av.open(str(temporary), mode="w") as container:
+            stream = container.add_stream("libx264", rate=rate)
+            stream.width, stream.height, stream.pix_fmt = even_width, even_height, "yuv420p"
+            stream.options = {"crf": "20", "preset": "medium"}
+            for frame in frames:
+                if frame.shape[:2] != (even_height, even_width):
+                    frame = cv2.copyMakeBorder(frame, 0, even_height - height, 0,
+                                               even_width - width, cv2.BORDER_REPLICATE)
+                for packet in stream.encode(av.VideoFrame.from_ndarray(
+                        np.ascontiguousarray(frame), format="bgr24")):
+                    container.mux(packet)
+            for packet in stream.encode():
+                container.mux(packet)
     return path
