@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-batch bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
+.PHONY: install install-bench install-blender test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-batch bench-opensim bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
 
 install: $(STAMP)
 
@@ -20,12 +20,25 @@ $(VENV)/.bench-installed: $(STAMP)
 
 install-bench: $(VENV)/.bench-installed
 
+# Blender's Python for the .blend export and its test: bpy (PyPI, Python 3.11) wants
+# numpy < 2, so it lives in its own venv; where it cannot be installed the test skips
+BLENDER_VENV ?= .venv-blender
+BLENDER_STAMP := $(BLENDER_VENV)/.installed
+
+$(BLENDER_STAMP):
+	( $(PYTHON) -m venv $(BLENDER_VENV) && \
+	  $(BLENDER_VENV)/bin/python -m pip install --quiet 'bpy==5.0.1' && touch $@ ) || \
+	  echo "warning: bpy could not be installed; the .blend test will skip"
+
+install-blender: $(BLENDER_STAMP)
+
 # two workers, one a core, a test file each (its module fixtures built once): from a fresh
 # clone 14.0 min against 19.2 in one process (2026-12-20), numba's first compile included
 TEST_WORKERS ?= 2
 
-test: install
-	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
+test: install install-blender
+	PFMOCAP_BLENDER_PYTHON=$$( [ -f $(BLENDER_STAMP) ] && echo $(CURDIR)/$(BLENDER_VENV)/bin/python ) \
+		$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 demo: install  # the whole system on shipped data, in a few minutes: see demo/report.html
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --out demo --overwrite
@@ -33,8 +46,9 @@ demo: install  # the whole system on shipped data, in a few minutes: see demo/re
 demo-real: install  # the same on shipped real footage (Pose2Sim's demo): see demo-real/report.html
 	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(VENV)/bin/pfmocap demo --real --out demo-real --overwrite
 
-test-all: install
-	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile -m ''
+test-all: install install-blender
+	PFMOCAP_BLENDER_PYTHON=$$( [ -f $(BLENDER_STAMP) ] && echo $(CURDIR)/$(BLENDER_VENV)/bin/python ) \
+		$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile -m ''
 
 fuzz: install  # the long round: 10,000 damaged inputs to each of the 17 readers (~8 min)
 	rm -f .fuzz.log
@@ -70,6 +84,9 @@ bench-compile: install  # numba's compile time per kernel: a short demo cold aga
 bench-batch: install  # pfmocap batch: one after another against a 2-worker LocalCluster, ~10 min
 	$(PY) benchmarks/bench_batch.py
 
+bench-opensim: install  # pfmocap opensim on tracked synthetic takes against the truth, ~5 min
+	$(PY) benchmarks/bench_opensim.py
+
 bench-real-frame: install
 	$(PY) benchmarks/bench_real_frame.py --out /tmp/real_frame_overlay.png
 	$(PY) benchmarks/bench_real_frame.py --model pca --out /tmp/real_frame_overlay_pca.png
@@ -90,5 +107,5 @@ lint: install
 	$(VENV)/bin/ruff check src tests benchmarks
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) $(BLENDER_VENV) build src/*.egg-info .pytest_cache
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

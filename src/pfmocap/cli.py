@@ -437,8 +437,9 @@ def _add_export(commands) -> None:
     export = commands.add_parser("export", help="write a result for other tools",
                                  description="Export a tracked result as BVH, C3D, TRC "
                                              "(virtual markers, Pose2Sim's names), an "
-                                             "OpenSim IK MOT (needs opensim), JSON, NPZ or "
-                                             "an animated GLB.")
+                                             "OpenSim IK MOT (needs opensim), JSON, NPZ, "
+                                             "an animated GLB or a Blender scene (needs "
+                                             "Blender's Python).")
     export.add_argument("result")
     export.add_argument("--format", required=True, choices=EXPORT_FORMATS)
     export.add_argument("--out", default=None, help="file to write (default RESULT/motion.EXT)")
@@ -446,13 +447,18 @@ def _add_export(commands) -> None:
                         help="frame rate, if the result does not record it")
     export.add_argument("--units", choices=tuple(TRC_UNITS), default="m",
                         help="the TRC's units (default m, as OpenSim expects)")
+    export.add_argument("--session", default=None,
+                        help="for --format blend: the session, whose cameras and pictures "
+                             "go into the scene")
     export.set_defaults(handler=_run_export)
 
 
 def _run_export(args) -> int:
     from pfmocap import pipeline
 
-    print(f"wrote {pipeline.export(args.result, args.format, args.out, args.fps, args.units)}")
+    path = pipeline.export(args.result, args.format, args.out, args.fps, args.units,
+                           args.session)
+    print(f"wrote {path}")
     return 0
 
 

@@ -34,7 +34,7 @@ from pfmocap.likelihood.protocol import MAX_LEVEL, TRACKING_LEVEL
 from pfmocap.tracking.tracker import TrackerSettings
 
 CHECKPOINT_EVERY = 10  # frames between the checkpoints of track
-EXPORT_FORMATS = (*FORMATS, "mot")  # the writers' formats, and OpenSim's IK
+EXPORT_FORMATS = (*FORMATS, "mot", "blend")  # the writers', OpenSim's IK, Blender's scene
 PathLike = str | os.PathLike
 
 
@@ -369,10 +369,12 @@ def evaluate(result: PathLike, session: PathLike, cross_view: bool = False,
 
 
 def export(result: PathLike, fmt: str, out: PathLike | None = None,
-           fps: float | None = None, units: str = "m") -> Path:
+           fps: float | None = None, units: str = "m",
+           session: PathLike | None = None) -> Path:
     """The result folder's motion as ``fmt`` (:data:`EXPORT_FORMATS`) at ``out`` (default
     RESULT/motion.FMT); ``fps`` where the result records none; ``units`` the TRC's ("m"
-    or "mm"). "mot" is OpenSim's inverse kinematics (:mod:`pfmocap.osim`)."""
+    or "mm"). "mot" is OpenSim's inverse kinematics (:mod:`pfmocap.osim`); "blend" a
+    Blender scene (:mod:`pfmocap.io.blend`), with ``session``'s cameras and pictures."""
     from pfmocap.io.exports import export as write_export
 
     if fmt not in EXPORT_FORMATS:
@@ -386,6 +388,12 @@ def export(result: PathLike, fmt: str, out: PathLike | None = None,
         from pfmocap.osim.kinematics import inverse_kinematics_mot
 
         return inverse_kinematics_mot(saved, model, fps, out)
+    if fmt == "blend":
+        from pfmocap.io.blend import write_blend
+        from pfmocap.io.session import load_session
+
+        return write_blend(out, saved, model, fps,
+                           load_session(session) if session is not None else None)
     skeleton = model.skeleton_for(saved.arrays["shape"])
     return write_export(saved, skeleton, fps, fmt, out, model, units=units)
 

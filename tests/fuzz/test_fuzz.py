@@ -1,7 +1,7 @@
 """Mutation fuzzing of every reader of user input: each damaged input reads, with the
 numbers it promises finite, or is refused with a PfmocapError — never a traceback of
 another kind, never a silent NaN. ``make test`` runs a short, deterministic round
-(PFMOCAP_FUZZ_INPUTS, 150 inputs a reader); ``make fuzz`` the long one (10,000 a reader)."""
+(PFMOCAP_FUZZ_INPUTS, 300 inputs a reader); ``make fuzz`` the long one (10,000 a reader)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pfmocap.errors import PfmocapError
 
 from .targets import TARGETS
 
-INPUTS = int(os.environ.get("PFMOCAP_FUZZ_INPUTS", "150"))
+INPUTS = int(os.environ.get("PFMOCAP_FUZZ_INPUTS", "300"))
 SEED = int(os.environ.get("PFMOCAP_FUZZ_SEED", "0"))
 LOG = os.environ.get("PFMOCAP_FUZZ_LOG")
 

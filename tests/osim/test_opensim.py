@@ -16,6 +16,7 @@ from pfmocap.body.markers import virtual_markers  # noqa: E402
 from pfmocap.osim.kinematics import (  # noqa: E402
     COMPARED,
     angles_against,
+    joint_centre_flexions,
     opensim_folder,
     read_storage,
     to_opensim,
@@ -79,7 +80,7 @@ def test_ik_of_a_known_motion_follows_its_flexions(moving, truth_run):
     assert np.median(truth_run.rms_error) < 0.02  # measured 11 mm (the head's and neck's)
     mot = read_storage(truth_run.files["mot"])
     assert len(mot["time"]) == len(truth["states"])
-    by_hand = flexions(virtual_markers(model, truth["shape"], truth["states"]))
+    by_hand = joint_centre_flexions(virtual_markers(model, truth["shape"], truth["states"]))
     for coordinate in FLEXIONS:
         difference = mot[coordinate] - by_hand[coordinate]
         # the model's zero is its own (its knee's and elbow's axes are not the lines between
@@ -87,16 +88,6 @@ def test_ik_of_a_known_motion_follows_its_flexions(moving, truth_run):
         assert abs(np.mean(difference)) < 15, coordinate
         assert np.std(difference) < 5, (coordinate, np.std(difference))  # measured 2–3.5°
         assert np.ptp(by_hand[coordinate]) > 40  # the clip bends it
-
-
-def flexions(markers) -> dict[str, np.ndarray]:
-    """The flexions worked out from the joint centres: 180° less the angle at the joint."""
-    angles = {}
-    for coordinate, (a, b, c) in FLEXIONS.items():
-        u, w = markers[a] - markers[b], markers[c] - markers[b]
-        cosine = np.sum(u * w, axis=1) / np.linalg.norm(u, axis=1) / np.linalg.norm(w, axis=1)
-        angles[coordinate] = 180.0 - np.degrees(np.arccos(np.clip(cosine, -1, 1)))
-    return angles
 
 
 def test_a_tracked_motions_angles_are_as_near_the_truths_as_its_joints_allow(moving,
@@ -122,8 +113,8 @@ def test_a_tracked_motions_angles_are_as_near_the_truths_as_its_joints_allow(mov
                                session.fps, tmp_path / "truth")
     rmse = angles_against(run, reference)
     assert set(rmse) == {*COMPARED, "mean"}
-    ours = flexions(virtual_markers(model, truth["shape"], tracked))
-    theirs = flexions(virtual_markers(model, truth["shape"], true))
+    ours = joint_centre_flexions(virtual_markers(model, truth["shape"], tracked))
+    theirs = joint_centre_flexions(virtual_markers(model, truth["shape"], true))
     for coordinate in FLEXIONS:
         by_hand = np.sqrt(np.mean((ours[coordinate] - theirs[coordinate]) ** 2))
         assert rmse[coordinate] < by_hand + 2.0, (coordinate, rmse[coordinate], by_hand)

@@ -82,6 +82,10 @@ class ImageSequence:
         return sorted(self._images) if self._images is not None else list(
             range(self.video_length))
 
+    def image_path(self, number: int) -> Path | None:
+        """The file of image ``number`` (None for a video, or where there is none)."""
+        return self._images.get(number) if self._images is not None else None
+
     @property
     def video_length(self) -> int:
         return int(self._capture().get(cv2.CAP_PROP_FRAME_COUNT))

@@ -201,3 +201,16 @@ def angles_against(run: OpenSimRun, reference: OpenSimRun) -> dict[str, float]:
             for name in COMPARED if name in ours and name in theirs}
     rmse["mean"] = float(np.mean(list(rmse.values())))
     return rmse
+
+
+def joint_centre_flexions(markers) -> dict[str, np.ndarray]:
+    """The knee and elbow flexions worked out from the joint centres (degrees, 180 less the
+    angle at the joint), by coordinate name (:data:`pfmocap.osim.model.FLEXIONS`)."""
+    from pfmocap.osim.model import FLEXIONS
+
+    angles = {}
+    for coordinate, (a, b, c) in FLEXIONS.items():
+        u, w = markers[a] - markers[b], markers[c] - markers[b]
+        cosine = np.sum(u * w, axis=1) / np.linalg.norm(u, axis=1) / np.linalg.norm(w, axis=1)
+        angles[coordinate] = 180.0 - np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+    return angles

@@ -1,0 +1,63 @@
+"""The .blend export, opened by Blender itself: the scene at the capture rate, the subject's
+surface posed as pfmocap poses it frame by frame, the cameras projecting as ours do."""
+
+import json
+import os
+import subprocess
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pfmocap import cli
+from pfmocap.body import load_body_model
+from pfmocap.io.blend import BLENDER_PYTHON
+from pfmocap.io.results import write_result
+from pfmocap.tracking.tracker import TrackResult
+
+BLENDER = os.environ.get(BLENDER_PYTHON)
+pytestmark = pytest.mark.skipif(
+    not BLENDER, reason=f"no Blender Python: ${BLENDER_PYTHON} unset (`make install-blender` "
+                        "makes .venv-blender with bpy, which needs numpy < 2, and make test "
+                        "then uses it)")
+
+
+def test_the_blend_plays_the_motion_at_the_capture_rate_through_the_cameras(
+        synthetic_session, tmp_path):
+    session = synthetic_session(frames=slice(0, 24), fps=30, noise="clean", seed=6)
+    truth = session.truth
+    model = load_body_model("pca")
+    states = truth["states"]
+    T = len(states)
+    skeleton = model.skeleton_for(truth["shape"])
+    result = TrackResult(frames=np.arange(T), states=states, best=states,
+                         joints=skeleton.joint_positions(states), log_likelihood=np.zeros(T),
+                         ess=np.ones(T), spread_mm=np.zeros((T, skeleton.n_joints)))
+    path = write_result(tmp_path / "result", result, truth["shape"], skeleton.joint_names,
+                        "pca", {"fps": session.fps})
+    scene = tmp_path / "scene.blend"
+    assert cli.main(["export", str(path), "--format", "blend", "--session",
+                     str(session.path), "--out", str(scene)]) == 0
+    points = truth["positions"][0, :6]
+    (tmp_path / "points.json").write_text(json.dumps({"points": points.tolist(),
+                                                      "frames": [0, T // 2, T - 1]}))
+    done = subprocess.run([BLENDER, str(Path(__file__).with_name("blend_probe.py")),
+                           str(scene), str(tmp_path / "points.json")],
+                          capture_output=True, text=True, timeout=300)
+    line = next(x for x in done.stdout.splitlines() if x.startswith("PROBE"))
+    found = json.loads(line[len("PROBE"):])
+    assert found["fps"] == pytest.approx(session.fps)
+    assert (found["frame_start"], found["frame_end"]) == (0, T - 1)
+    assert found["types"].count("CAMERA") == len(session.cameras)
+    assert found["bones"] == skeleton.n_joints
+    for frame in (0, T // 2, T - 1):  # Blender's frame k is the motion's frame k
+        theirs = np.array(found["vertices"][str(frame)])
+        ours = model.vertices(truth["shape"], states[frame:frame + 1])[0]
+        error = np.linalg.norm(theirs - ours, axis=1)
+        assert error.mean() < 0.003 and np.percentile(error, 99) < 0.02, (frame, error.mean())
+    for camera in session.cameras:
+        seen = found["cameras"][camera.name]
+        pinhole = replace(camera, distortion=np.zeros(5))  # Blender models no distortion
+        np.testing.assert_allclose(seen["pixels"], pinhole.project(points), atol=1.0)
+        assert seen["backgrounds"] == 1 and seen["source"] == ["SEQUENCE"]
