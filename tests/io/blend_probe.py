@@ -1,4 +1,5 @@
-"""Run inside Blender's Python: open a .blend and print what the tests check, as JSON.
+"""Run inside Blender's Python: open a .blend (or import a BVH) and print what the tests
+check, as JSON.
 
     python blend_probe.py SCENE.blend POINTS.json   # POINTS: {"points": [[x, y, z], …],
                                                     #          "frames": [1, 5, …]}
@@ -12,12 +13,18 @@ from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
 scene_path, points_path = sys.argv[1], sys.argv[2]
-bpy.ops.wm.open_mainfile(filepath=scene_path)
+if scene_path.endswith(".bvh"):  # as a user imports it, the scene's rate taken from the file
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_anim.bvh(filepath=scene_path, update_scene_fps=True,
+                            update_scene_duration=True)
+else:
+    bpy.ops.wm.open_mainfile(filepath=scene_path)
 scene = bpy.context.scene
 asked = json.load(open(points_path))
 found = {"fps": scene.render.fps / scene.render.fps_base,
          "frame_start": scene.frame_start, "frame_end": scene.frame_end,
-         "types": sorted(o.type for o in scene.objects), "cameras": {}, "vertices": {}}
+         "types": sorted(o.type for o in scene.objects), "cameras": {}, "vertices": {},
+         "actions": [list(a.frame_range) for a in bpy.data.actions]}
 width, height = scene.render.resolution_x, scene.render.resolution_y
 for obj in scene.objects:
     if obj.type == "CAMERA":
@@ -31,7 +38,7 @@ for obj in scene.objects:
     if obj.type == "ARMATURE":
         found["bones"] = len(obj.data.bones)
 meshes = [o for o in scene.objects if o.type == "MESH"]
-for frame in asked["frames"]:
+for frame in asked["frames"] if meshes else []:
     scene.frame_set(frame)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     mesh = meshes[0].evaluated_get(depsgraph)

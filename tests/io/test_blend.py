@@ -23,6 +23,12 @@ pytestmark = pytest.mark.skipif(
                         "then uses it)")
 
 
+def probe_output(done) -> dict:
+    lines = [x for x in done.stdout.splitlines() if x.startswith("PROBE")]
+    assert lines, done.stderr[-2000:]
+    return json.loads(lines[0][len("PROBE"):])
+
+
 def test_the_blend_plays_the_motion_at_the_capture_rate_through_the_cameras(
         synthetic_session, tmp_path):
     session = synthetic_session(frames=slice(0, 24), fps=30, noise="clean", seed=6)
@@ -45,8 +51,7 @@ def test_the_blend_plays_the_motion_at_the_capture_rate_through_the_cameras(
     done = subprocess.run([BLENDER, str(Path(__file__).with_name("blend_probe.py")),
                            str(scene), str(tmp_path / "points.json")],
                           capture_output=True, text=True, timeout=300)
-    line = next(x for x in done.stdout.splitlines() if x.startswith("PROBE"))
-    found = json.loads(line[len("PROBE"):])
+    found = probe_output(done)
     assert found["fps"] == pytest.approx(session.fps)
     assert (found["frame_start"], found["frame_end"]) == (0, T - 1)
     assert found["types"].count("CAMERA") == len(session.cameras)
@@ -61,3 +66,24 @@ def test_the_blend_plays_the_motion_at_the_capture_rate_through_the_cameras(
         pinhole = replace(camera, distortion=np.zeros(5))  # Blender models no distortion
         np.testing.assert_allclose(seen["pixels"], pinhole.project(points), atol=1.0)
         assert seen["backgrounds"] == 1 and seen["source"] == ["SEQUENCE"]
+
+
+def test_blenders_bvh_importer_plays_our_bvh_at_its_rate(tmp_path):
+    """With "Update Scene FPS" (as the README says) the scene takes the capture's rate."""
+    from pfmocap.body.skeletons import standard
+    from pfmocap.io.bvh import write_bvh
+    from pfmocap.io.exports import bvh_clip
+
+    skeleton = standard()
+    states = np.zeros((40, skeleton.layout.size))
+    states[:, 1] = np.linspace(0, 1, 40)  # walking 1 m along y
+    path = write_bvh(bvh_clip(skeleton, states, 50.0), tmp_path / "motion.bvh")
+    (tmp_path / "points.json").write_text(json.dumps({"points": [], "frames": []}))
+    done = subprocess.run([BLENDER, str(Path(__file__).with_name("blend_probe.py")),
+                           str(path), str(tmp_path / "points.json")],
+                          capture_output=True, text=True, timeout=300)
+    found = probe_output(done)
+    assert found["fps"] == pytest.approx(50.0)
+    (first, last), = found["actions"]
+    assert last - first + 1 == 40  # (the importer never shortens the scene's 250 frames)
+    assert found["bones"] == skeleton.n_joints

@@ -145,6 +145,18 @@ def test_the_cli_writes_the_folder_and_refuses_another_folder(moving, truth_run,
     other.mkdir()
     assert cli.main(["opensim", str(path), "--out", str(other), "--overwrite"]) == 1
     assert "not a pfmocap opensim folder pfmocap wrote" in capsys.readouterr().err
+    trc = tmp_path / "motion.trc"
+    assert cli.main(["export", str(path), "--format", "trc", "--out", str(trc)]) == 0
+    import opensim
+
+    table = opensim.TimeSeriesTableVec3(str(trc))  # OpenSim's own reader
+    assert table.getTableMetaDataString("Units") == "m" and table.getNumRows() == 5
+    labels = list(table.getColumnLabels())
+    assert {"LKnee", "Head", "RHeel"} <= set(labels)
+    knee = table.getDependentColumn("LKnee")[0]
+    ours = skeleton.joint_positions(states[:1])[0, skeleton.joint_index("l_knee")]
+    np.testing.assert_allclose([knee[0], knee[1], knee[2]], [ours[0], ours[2], -ours[1]],
+                               atol=1e-6)  # Y up
     mot = tmp_path / "motion.mot"
     assert cli.main(["export", str(path), "--format", "mot", "--out", str(mot)]) == 0
     assert "knee_angle_r" in mot.read_text()

@@ -51,6 +51,7 @@ def add_camera(scene, camera: dict) -> None:
     data.shift_x = (width / 2.0 - K[0][2]) / largest
     data.shift_y = (K[1][2] - height / 2.0) / largest
     obj = bpy.data.objects.new(camera["name"], data)
+    obj["width"], obj["height"] = int(width), int(height)  # its pictures' size, in pixels
     scene.collection.objects.link(obj)
     centre = [-sum(R[k][i] * t[k] for k in range(3)) for i in range(3)]  # −Rᵀ t
     flip = (1.0, -1.0, -1.0)  # OpenCV's y down, z forward → Blender's y up, −z forward
