@@ -3,7 +3,8 @@ truth's.
 
 Renders each take (CMU clips shipped or in ``../shared/data/mocap``, ``--seconds`` at
 60 Hz, realistic noise), tracks it from the true first pose with the true shape (the
-default tracker at ``--particles``; initialisation is not what is measured here), then
+default tracker at ``--particles``, with the 2D keypoints MediaPipe finds in the renders
+unless ``--cues silhouettes``; initialisation is not what is measured here), then
 runs ``pipeline.opensim`` on the tracked result with the session, which runs the truth's
 motion too. Prints a table: the take, its frames and MPJPE, the IK's seconds, OpenSim's
 marker RMS (median over frames) for the tracked motion and the truth's, and the RMS
@@ -35,7 +36,8 @@ def clip_path(name: str) -> Path:
     raise SystemExit(f"{name}: not in ../shared/data/mocap nor tests/data/shared/mocap")
 
 
-def run_take(name: str, work: Path, seconds: float, particles: int) -> dict:
+def run_take(name: str, work: Path, seconds: float, particles: int,
+             keypoints: bool) -> dict:
     from pfmocap import pipeline
     from pfmocap.body import load_body_model
     from pfmocap.body.markers import virtual_markers
@@ -44,6 +46,8 @@ def run_take(name: str, work: Path, seconds: float, particles: int) -> dict:
     from pfmocap.osim.kinematics import joint_centre_flexions, read_storage
     from pfmocap.synth.generate import synthesise
     from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
+    from pfmocap.vision.keypoints import FILE_NAME as KEYPOINTS
+    from pfmocap.vision.keypoints import detect_keypoints
 
     clip_frames = CLIPS[name]
     stop = clip_frames.start + int(round(seconds * 120))
@@ -51,9 +55,13 @@ def run_take(name: str, work: Path, seconds: float, particles: int) -> dict:
                                       frames=slice(clip_frames.start, stop), fps=60,
                                       noise="realistic", progress=False))
     truth = session.truth
+    if keypoints:
+        detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
+        session.forget_keypoints()
     model = load_body_model(str(truth["model"]))
     likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
-    settings = TrackerSettings(strategy="hierarchical", n_particles=particles)
+    settings = TrackerSettings(strategy="hierarchical", n_particles=particles,
+                               keypoints=keypoints)
     result = Tracker(model, truth["shape"], likelihood, settings).track(
         session, truth["states"][0], progress=False)
     skeleton = model.skeleton_for(truth["shape"])
@@ -79,6 +87,9 @@ def main() -> None:
     parser.add_argument("--clips", nargs="+", default=list(CLIPS), choices=list(CLIPS))
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--particles", type=int, default=300)
+    parser.add_argument("--cues", choices=["silhouettes", "keypoints"], default="keypoints",
+                        help="track with the 2D keypoints found in the renders (default), "
+                             "or silhouettes and edges alone")
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="bench-opensim-"))
     print("| take | frames | MPJPE (mm) | IK, both (s) | marker RMS tracked / truth (mm) "
@@ -86,7 +97,7 @@ def main() -> None:
           "l/r, elbow l/r (°) |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in args.clips:
-        row = run_take(name, work, args.seconds, args.particles)
+        row = run_take(name, work, args.seconds, args.particles, args.cues == "keypoints")
         ik, hand = row["ik_deg"], row["by_hand_deg"]
         print(f"| {row['take']} | {row['frames']} | {row['mpjpe_mm']:.1f} | {row['ik_s']:.1f} "
               f"| {row['rms_mm']:.1f} / {row['truth_rms_mm']:.1f} "

@@ -77,16 +77,16 @@ def test_ik_of_a_known_motion_follows_its_flexions(moving, truth_run):
     truth = session.truth
     assert {p.name for p in truth_run.out.iterdir()} >= {
         "markers.trc", "model_scaled.osim", "ik.mot", "ik_marker_errors.sto"}
-    assert np.median(truth_run.rms_error) < 0.02  # measured 11 mm (the head's and neck's)
+    assert np.median(truth_run.rms_error) < 0.02  # measured 11.6 mm (most the head and neck)
     mot = read_storage(truth_run.files["mot"])
     assert len(mot["time"]) == len(truth["states"])
     by_hand = joint_centre_flexions(virtual_markers(model, truth["shape"], truth["states"]))
     for coordinate in FLEXIONS:
         difference = mot[coordinate] - by_hand[coordinate]
         # the model's zero is its own (its knee's and elbow's axes are not the lines between
-        # pfmocap's joint centres: measured −9° and +11°); the motion is the same
+        # pfmocap's joint centres: measured −8.6° and +10.4°); the motion is the same
         assert abs(np.mean(difference)) < 15, coordinate
-        assert np.std(difference) < 5, (coordinate, np.std(difference))  # measured 2–3.5°
+        assert np.std(difference) < 5, (coordinate, np.std(difference))  # measured 0.9–3.7°
         assert np.ptp(by_hand[coordinate]) > 40  # the clip bends it
 
 
