@@ -145,13 +145,13 @@ def _on_dask(work: list, args) -> list:
     """run_clip of every clip as Dask tasks: on the scheduler at ``args.scheduler``, or a
     LocalCluster of ``args.workers`` processes of ``args.threads_per_worker`` numba
     threads (the machinery of ``pfmocap batch``)."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from pfmocap.batch.runner import local_cluster
 
     cluster = None
     if args.scheduler is None:
-        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None,
-                               env={"NUMBA_NUM_THREADS": str(args.threads_per_worker)})
+        cluster = local_cluster(args.workers, args.threads_per_worker)
     client = Client(args.scheduler or cluster)
     try:
         futures = [client.submit(run_clip, *item, pure=False) for item in work]

@@ -150,3 +150,42 @@ def test_more_threads_than_cores_are_refused_unless_asked(root, tmp_path):
     cores = os.cpu_count() or 1
     with pytest.raises(InputError, match="more than the .* cores"):
         run_batch(root, tmp_path / "out", workers=cores, threads=2, progress=False)
+
+
+WORKER_COMPILES = '''
+import numba  # as a benchmark's main module does: imported again in each spawned worker
+
+
+def compile_there():
+    @numba.njit(cache=False, parallel=True)
+    def total(n):
+        s = 0.0
+        for i in numba.prange(n):
+            s += i
+        return s
+
+    return numba.config.NUMBA_NUM_THREADS, total(10)
+
+
+if __name__ == "__main__":
+    import os
+
+    from distributed import Client
+
+    from pfmocap.batch.runner import local_cluster
+
+    with local_cluster(1, 1) as cluster, Client(cluster) as client:
+        print(client.submit(compile_there).result(), os.environ.get("NUMBA_NUM_THREADS"))
+'''
+
+
+def test_a_worker_compiles_with_its_own_numba_threads(tmp_path):
+    """A worker whose main module imports numba keeps one numba thread and can compile
+    (Dask's ``env`` came after that import: numba had launched a thread a core, and
+    refused to compile), and the batch's own process keeps its environment."""
+    script = tmp_path / "worker_compiles.py"
+    script.write_text(WORKER_COMPILES)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "(1, 45.0) None"

@@ -97,17 +97,37 @@ def _guarded(take, out: Path, threads: int) -> dict:
         return failed_row(take.name, error)
 
 
-def _on_dask(takes, outputs, threads, workers, scheduler, finished, progress) -> str | None:
+def local_cluster(workers: int, threads: int, dashboard: bool = False):
+    """A LocalCluster of ``workers`` processes, one task each, with ``threads`` numba
+    threads: NUMBA_NUM_THREADS is in each worker's environment *before* it starts (Dask's
+    ``env`` is applied after the worker has imported its main module, and a numba imported
+    then launches one thread a core: numba refuses to compile after that).
+    No statistical profiler (:data:`WORKER_CONFIG`)."""
     import dask
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import LocalCluster
+
+    environ = "distributed.nanny.pre-spawn-environ"
+    settings = {f"{environ}.NUMBA_NUM_THREADS": str(threads), f"{environ}.OMP_NUM_THREADS": "1"}
+    with dask.config.set({**WORKER_CONFIG, **settings}):
+        leaked = {**dask.config.get(environ), "NUMBA_NUM_THREADS": "", "OMP_NUM_THREADS": ""}
+        before = {name: os.environ.get(name) for name in leaked}
+        try:
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                dashboard_address=":0" if dashboard else None)
+        finally:  # the nannies set them in this process too: put them back
+            for name, value in before.items():
+                if value is None:
+                    os.environ.pop(name, None)
+                else:
+                    os.environ[name] = value
+
+
+def _on_dask(takes, outputs, threads, workers, scheduler, finished, progress) -> str | None:
+    from distributed import Client, as_completed
     from tqdm import tqdm
 
     if scheduler is None:
-        with dask.config.set(WORKER_CONFIG):
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0" if _has_bokeh() else None,
-                                   env={"NUMBA_NUM_THREADS": str(threads),
-                                        "OMP_NUM_THREADS": "1"})  # one task a worker
+        cluster = local_cluster(workers, threads, dashboard=_has_bokeh())
         client = Client(cluster)
     else:
         cluster, client = None, Client(scheduler)
