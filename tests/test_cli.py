@@ -36,6 +36,16 @@ def test_user_errors_print_a_message_not_a_traceback(capsys, monkeypatch):
     assert "Traceback" not in err
 
 
+def test_opensim_without_the_package_says_how_to_install_it(monkeypatch):
+    import sys
+
+    from pfmocap.osim.model import require_opensim
+
+    monkeypatch.setitem(sys.modules, "opensim", None)  # as if not installed
+    with pytest.raises(InputError, match=r"pip install 'pfmocap\[opensim\]'"):
+        require_opensim()
+
+
 def test_a_reader_that_stops_listening_ends_the_command_quietly():
     """`pfmocap eval … | head`: the pipe closes under the command, which stops with status
     0 and no traceback."""
