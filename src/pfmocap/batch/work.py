@@ -69,9 +69,11 @@ def process_take(take, out: str | Path, threads: int | None = None) -> dict:
     from pfmocap.io.subject import write_subject
 
     if threads is not None:
+        import cv2
         import numba
 
         numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        cv2.setNumThreads(int(threads))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     started, did = time.perf_counter(), []
