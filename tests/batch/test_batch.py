@@ -189,3 +189,25 @@ def test_a_worker_compiles_with_its_own_numba_threads(tmp_path):
                           timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.strip().splitlines()[-1] == "(1, 45.0) None"
+
+
+def worker_environment() -> dict:
+    return {name: os.environ.get(name) for name in
+            ("MALLOC_TRIM_THRESHOLD_", "NUMBA_NUM_THREADS", "OMP_NUM_THREADS")}
+
+
+def test_workers_keep_glibcs_adaptive_malloc_and_this_process_its_environment(monkeypatch):
+    """Dask's MALLOC_TRIM_THRESHOLD_ stays out of the workers (with it a 4-take batch spent
+    6.3 s of system time against 1.2 without, 13 % more wall time), and the nannies'
+    setting of the workers' environment is undone in this process."""
+    from distributed import Client
+
+    from pfmocap.batch.runner import local_cluster
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    before = dict(os.environ)
+    with local_cluster(1, 1) as cluster, Client(cluster) as client:
+        seen = client.submit(worker_environment).result()
+    assert seen == {"MALLOC_TRIM_THRESHOLD_": None, "NUMBA_NUM_THREADS": "1",
+                    "OMP_NUM_THREADS": "1"}
+    assert dict(os.environ) == before

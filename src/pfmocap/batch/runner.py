@@ -22,6 +22,10 @@ from pfmocap.files import atomic_output
 #: The LocalCluster's workers: no statistical profiler (it samples every thread's stack
 #: every 10 ms, taking the GIL from the tracker's Python between its kernels).
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Dask's defaults for the workers' environment that pfmocap leaves out: a fixed
+#: MALLOC_TRIM_THRESHOLD_ turns off glibc's adaptive mmap threshold, so every large array
+#: freed is unmapped and the next one faulted in again.
+KEEP_OUT_OF_WORKERS = ("MALLOC_TRIM_THRESHOLD_",)
 
 
 @dataclass
@@ -101,25 +105,25 @@ def local_cluster(workers: int, threads: int, dashboard: bool = False):
     """A LocalCluster of ``workers`` processes, one task each, with ``threads`` numba
     threads: NUMBA_NUM_THREADS is in each worker's environment *before* it starts (Dask's
     ``env`` is applied after the worker has imported its main module, and a numba imported
-    then launches one thread a core: numba refuses to compile after that).
-    No statistical profiler (:data:`WORKER_CONFIG`)."""
+    then launches one thread a core: numba refuses to compile after that); without Dask's
+    MALLOC_TRIM_THRESHOLD_ (:data:`KEEP_OUT_OF_WORKERS`) and its statistical profiler
+    (:data:`WORKER_CONFIG`)."""
     import dask
     from distributed import LocalCluster
 
     environ = "distributed.nanny.pre-spawn-environ"
-    settings = {f"{environ}.NUMBA_NUM_THREADS": str(threads), f"{environ}.OMP_NUM_THREADS": "1"}
-    with dask.config.set({**WORKER_CONFIG, **settings}):
-        leaked = {**dask.config.get(environ), "NUMBA_NUM_THREADS": "", "OMP_NUM_THREADS": ""}
-        before = {name: os.environ.get(name) for name in leaked}
+    spawned = {name: value for name, value in dask.config.get(environ).items()
+               if name not in KEEP_OUT_OF_WORKERS}
+    spawned.update(NUMBA_NUM_THREADS=str(threads), OMP_NUM_THREADS="1")
+    with dask.config.set({**WORKER_CONFIG, environ: spawned}):
+        before = dict(os.environ)
         try:
             return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                 dashboard_address=":0" if dashboard else None)
-        finally:  # the nannies set them in this process too: put them back
-            for name, value in before.items():
-                if value is None:
-                    os.environ.pop(name, None)
-                else:
-                    os.environ[name] = value
+        finally:  # the nannies set the workers' environment in this process too: undone
+            for name in set(os.environ) - set(before):
+                del os.environ[name]
+            os.environ.update(before)
 
 
 def _on_dask(takes, outputs, threads, workers, scheduler, finished, progress) -> str | None:
