@@ -17,6 +17,9 @@ if scene_path.endswith(".bvh"):  # as a user imports it, the scene's rate taken 
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.import_anim.bvh(filepath=scene_path, update_scene_fps=True,
                             update_scene_duration=True)
+elif scene_path.endswith(".glb"):  # File › Import › glTF 2.0
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_scene.gltf(filepath=scene_path)
 else:
     bpy.ops.wm.open_mainfile(filepath=scene_path)
 scene = bpy.context.scene
@@ -24,7 +27,9 @@ asked = json.load(open(points_path))
 found = {"fps": scene.render.fps / scene.render.fps_base,
          "frame_start": scene.frame_start, "frame_end": scene.frame_end,
          "types": sorted(o.type for o in scene.objects), "cameras": {}, "vertices": {},
-         "actions": [list(a.frame_range) for a in bpy.data.actions]}
+         "actions": [list(a.frame_range) for a in bpy.data.actions],
+         "materials": [m.name for m in bpy.data.materials],
+         "smooth": None}
 width, height = scene.render.resolution_x, scene.render.resolution_y
 for obj in scene.objects:
     if obj.type == "CAMERA":
@@ -37,7 +42,10 @@ for obj in scene.objects:
             "source": [b.image.source for b in obj.data.background_images if b.image]}
     if obj.type == "ARMATURE":
         found["bones"] = len(obj.data.bones)
-meshes = [o for o in scene.objects if o.type == "MESH"]
+meshes = sorted((o for o in scene.objects if o.type == "MESH"),
+                key=lambda o: -len(o.data.vertices))  # the body (the importer adds bone shapes)
+if meshes:
+    found["smooth"] = all(p.use_smooth for p in meshes[0].data.polygons)
 for frame in asked["frames"] if meshes else []:
     scene.frame_set(frame)
     depsgraph = bpy.context.evaluated_depsgraph_get()

@@ -87,3 +87,29 @@ def test_blenders_bvh_importer_plays_our_bvh_at_its_rate(tmp_path):
     (first, last), = found["actions"]
     assert last - first + 1 == 40  # (the importer never shortens the scene's 250 frames)
     assert found["bones"] == skeleton.n_joints
+
+
+def test_blenders_gltf_importer_gives_a_smooth_skin_playing_the_motion(tmp_path):
+    """File › Import › glTF 2.0 on our GLB: one smooth-shaded mesh with its material, the
+    skeleton, and at every frame probed the surface pfmocap poses."""
+    from pfmocap.io.gltf import write_glb
+
+    model = load_body_model("pca")
+    beta = model.default_shape()
+    layout = model.skeleton.layout
+    states = np.zeros((12, layout.size))
+    states[:, 1] = np.linspace(0.0, 0.5, 12)
+    states[:, layout.index("l_elbow.flex")] = np.linspace(0.0, 1.2, 12)
+    path = write_glb(tmp_path / "motion.glb", model, beta, states, fps=30.0)
+    (tmp_path / "points.json").write_text(json.dumps({"points": [], "frames": [0, 11]}))
+    done = subprocess.run([BLENDER, str(Path(__file__).with_name("blend_probe.py")),
+                           str(path), str(tmp_path / "points.json")],
+                          capture_output=True, text=True, timeout=300)
+    found = probe_output(done)
+    assert "MESH" in found["types"] and found["smooth"] is True
+    assert "skin" in found["materials"] and found["bones"] == model.skeleton.n_joints
+    for frame in (0, 11):
+        theirs = np.array(found["vertices"][str(frame)])
+        ours = model.vertices(beta, states[frame:frame + 1])[0]
+        error = np.linalg.norm(theirs - ours, axis=1)
+        assert error.mean() < 0.003 and np.percentile(error, 99) < 0.02, (frame, error.mean())
