@@ -23,7 +23,7 @@ from pfmocap.body.markers import virtual_markers
 from pfmocap.errors import InputError
 from pfmocap.files import atomic_output
 from pfmocap.osim.model import (
-    IK_WEIGHTS,
+    add_marker_tasks,
     fit_joint_centres,
     place_markers,
     quiet_stdout,
@@ -91,14 +91,7 @@ def opensim_folder(saved, model, fps: float, out: str | os.PathLike,
         tool.setResultsDir(str(partial))
         tool.setOutputMotionFileName(str(partial / "ik.mot"))
         tool.set_report_errors(True)
-        tool.set_report_marker_locations(True)
-        tasks = tool.getIKTaskSet()
-        for name in used:
-            task = osim.IKMarkerTask()
-            task.setName(name)
-            task.setWeight(IK_WEIGHTS.get(name, 1.0))
-            task.setApply(True)
-            tasks.cloneAndAppend(task)
+        add_marker_tasks(tool.getIKTaskSet(), used)
         with quiet_stdout():
             ran = tool.run()
         if not ran:

@@ -295,6 +295,18 @@ def fit_joint_centres(scaled: ScaledModel, rest: dict[str, np.ndarray]) -> dict[
     return moved
 
 
+def add_marker_tasks(tasks, names: list[str]) -> None:
+    """An IK task for each marker into OpenSim's ``tasks`` (an IKTaskSet), weighted by
+    :data:`IK_WEIGHTS`."""
+    osim = require_opensim()
+    for name in names:
+        task = osim.IKMarkerTask()
+        task.setName(name)
+        task.setWeight(IK_WEIGHTS.get(name, 1.0))
+        task.setApply(True)
+        tasks.cloneAndAppend(task)
+
+
 def place_markers(scaled: ScaledModel, rest: dict[str, np.ndarray], folder: Path) -> dict:
     """OpenSim's marker placement on the subject's rest (T-)pose (``rest``: marker →
     position, OpenSim's frame): the model is posed by IK on the rest markers, then each
@@ -322,12 +334,7 @@ def place_markers(scaled: ScaledModel, rest: dict[str, np.ndarray], folder: Path
     placer.setTimeRange(times)
     placer.setMoveModelMarkers(True)
     placer.setMaxMarkerMovement(-1.0)
-    for name in names:
-        task = osim.IKMarkerTask()
-        task.setName(name)
-        task.setWeight(IK_WEIGHTS.get(name, 1.0))
-        task.setApply(True)
-        placer.getIKTaskSet().cloneAndAppend(task)
+    add_marker_tasks(placer.getIKTaskSet(), names)
     scaled.model.initSystem()
     with quiet_stdout():
         placer.processModel(scaled.model)
