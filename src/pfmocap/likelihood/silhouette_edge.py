@@ -276,6 +276,8 @@ _LOW, _HIGH = _DIRECTION + 6, _DIRECTION + 8
 _PIXELS = _HIGH + 2
 _BOX = _PIXELS + 8
 _ROWS = _BOX + 4
+#: where the rest ring centres follow the rest ring points in the kernel's scratch
+_RING_CENTRES = 2 * MAX_RING_POINTS * 3
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -413,24 +415,38 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
     points = np.empty((2 * MAX_RING_POINTS * 3, MAX_FRUSTA))
+    # the rest rings and centres with one column a frustum, as the points: the loop posing
+    # them then runs over frusta, which vectorises (4.4 → 1.5 µs a pose)
+    rest = np.empty((2 * MAX_RING_POINTS * 3 + 6, MAX_FRUSTA))
+    frames = np.empty((12, MAX_FRUSTA))
+    for p in range(n_frusta):
+        for i in range(2):
+            for k in range(n_points):
+                for a in range(3):
+                    rest[(i * MAX_RING_POINTS + k) * 3 + a, p] = rings[p, i, k, a]
+            for a in range(3):
+                rest[_RING_CENTRES + 3 * i + a, p] = centres[p, i, a]
     rows = np.zeros((max_height + 2, mask_bits.shape[2]), dtype=np.uint64)  # zero rows round
     last = transforms.shape[0] if last < 0 else last
     for n in range(first, last):
-        for p in range(n_frusta):  # the rings in the world
+        for p in range(n_frusta):  # each frustum's joint frame, a column each
             f = transforms[n, ring_joints[p]]
-            for i in range(2):
-                for k in range(n_points + 1):
-                    if k < n_points:
-                        x, y, z = rings[p, i, k, 0], rings[p, i, k, 1], rings[p, i, k, 2]
-                        row = (i * MAX_RING_POINTS + k) * 3
-                    else:
-                        x, y, z = centres[p, i, 0], centres[p, i, 1], centres[p, i, 2]
-                    for a in range(3):
-                        v = f[a, 0] * x + f[a, 1] * y + f[a, 2] * z + f[a, 3]
+            for a in range(3):
+                for b in range(4):
+                    frames[4 * a + b, p] = f[a, b]
+        for i in range(2):  # the rings in the world
+            for k in range(n_points + 1):
+                row = (i * MAX_RING_POINTS + k) * 3 if k < n_points else _RING_CENTRES + 3 * i
+                for a in range(3):
+                    target = row + a if k < n_points else _CENTRES + 3 * i + a
+                    for p in range(n_frusta):
+                        v = (frames[4 * a, p] * rest[row, p] + frames[4 * a + 1, p]
+                             * rest[row + 1, p] + frames[4 * a + 2, p] * rest[row + 2, p]
+                             + frames[4 * a + 3, p])
                         if k < n_points:
-                            points[row + a, p] = v
+                            points[target, p] = v
                         else:
-                            S[_CENTRES + 3 * i + a, p] = v
+                            S[target, p] = v
         total = 0.0
         for c in range(n_cameras):
             if not has_mask[c]:
