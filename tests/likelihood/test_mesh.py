@@ -60,3 +60,18 @@ def test_the_pca_surface_is_closed():
                                              model.skeleton.rest_state(1))[0],
                               model.faces, process=False)
     assert surface.is_watertight and surface.is_winding_consistent
+
+
+def test_surfaces_of_different_shapes_score_together_as_alone(session):
+    # the polish scores a generation of shapes at once, in threads
+    model = load_body_model("pca")
+    truth = session.truth
+    observation = observe(session, 0)
+    likelihood = MeshLikelihood(model, session.cameras, 1, floor_sigma=0.015)
+    shapes = truth["shape"] + np.array([[0.0], [0.8], [-0.8]]) * np.eye(len(truth["shape"]))[0]
+    surfaces = np.stack([model.vertices(shape, truth["states"][0][None])[0] for shape in shapes])
+    together = likelihood.log_likelihood_of_surfaces(surfaces, observation)
+    alone = [likelihood.log_likelihood(shape, truth["states"][0][None], observation)[0]
+             for shape in shapes]
+    np.testing.assert_array_equal(together, alone)
+    assert together[0] > max(together[1:])  # the true shape scores best

@@ -2,7 +2,7 @@
 
 The same score as :mod:`pfmocap.likelihood.silhouette_edge` (outside + uncovered area
 and the chamfer to the picture's edges, −λ Σ over the cameras), with the model's own
-triangles rasterised instead of its ring chain: ~8 ms a pose on four 656 × 490
+triangles rasterised instead of its ring chain: ~4 ms a pose on four 656 × 490
 cameras at level 0 against ~0.1 ms, but without the rings' gaps and inscribed widths
 (at the truth of the clean benchmark sessions the mesh scores −8 … −13 at level 0, our
 initialised pairs of shape and pose −18 … −29, where on the rings our pairs score
@@ -21,13 +21,13 @@ import numpy as np
 from pfmocap.geometry.camera import CameraRig, camera_scalars
 from pfmocap.likelihood.silhouette_edge import (
     SilhouetteEdgeSettings,
+    _in_threads,
     _level_pixel,
-    camera_errors,
     extra_levels,
     level_maps,
 )
 from pfmocap.vision.observation import Observation
-from pfmocap.vision.raster import rasterise
+from pfmocap.vision.raster import fill_triangle
 
 MARGIN = 2  # pixels round the model's projection, so its outline is not cut by the box
 
@@ -54,66 +54,107 @@ class MeshLikelihood:
         self._scales = 2.0 ** np.array(self.settings.camera_levels(len(cameras)), dtype=float)
         self.floor_sigma = floor_sigma
         self._Ks, self._dists, self._Rs, self._ts, _ = CameraRig(cameras).arrays()
+        self._faces = np.ascontiguousarray(model.faces, dtype=np.int64)
         self._boxes = None
 
     def log_likelihood(self, beta: np.ndarray, states: np.ndarray,
                        observation: Observation) -> np.ndarray:
         """Scores (N,) of poses ``states`` (N, D) of shape ``beta``."""
+        return self.log_likelihood_of_surfaces(
+            self.model.vertices(beta, np.atleast_2d(states)), observation)
+
+    def log_likelihood_of_surfaces(self, surfaces: np.ndarray,
+                                   observation: Observation) -> np.ndarray:
+        """Scores (N,) of posed surfaces (N, V, 3) of the model's mesh (each its own shape,
+        say), in threads where there are several."""
         settings = self.settings
         maps = level_maps(observation, settings)
         if self._boxes is None or self._boxes[0] is not maps:  # the masks' boxes, once a frame
-            self._boxes = (maps, [_box(maps.mask(c)) for c in range(len(maps.masks))])
-        boxes = self._boxes[1]
-        surfaces = self.model.vertices(beta, np.atleast_2d(states))
+            self._boxes = (maps, np.array([_box(maps.mask(c)) for c in range(len(maps.masks))],
+                                          dtype=np.int64))
+        surfaces = np.ascontiguousarray(surfaces, dtype=np.float64)
         out = np.empty(len(surfaces))
-        for i, vertices in enumerate(surfaces):
-            total = 0.0
-            for c in range(len(self.cameras)):
-                if not maps.has_mask[c]:
-                    continue
-                pixels = _project(vertices, self._Ks[c], self._dists[c], self._Rs[c],
-                                  self._ts[c], self._scales[c])
-                # only the box round the mask and the model matters (and is rasterised)
-                width, height = maps.sizes[c]
-                low = np.floor(np.nanmin(pixels, axis=0)).astype(int) - MARGIN
-                high = np.ceil(np.nanmax(pixels, axis=0)).astype(int) + MARGIN + 1
-                u0, v0 = max(min(low[0], boxes[c][0]), 0), max(min(low[1], boxes[c][1]), 0)
-                u1 = min(max(high[0], boxes[c][2]), width)
-                v1 = min(max(high[1], boxes[c][3]), height)
-                # a closed surface's silhouette is covered as well by the triangles
-                # turned one way in the picture alone (every ray in crosses it twice)
-                silhouette = rasterise(pixels - np.array([u0, v0]),
-                                       self.model.faces[_one_way(pixels, self.model.faces)],
-                                       (u1 - u0, v1 - v0))
-                outside, uncovered, chamfer = camera_errors(
-                    silhouette, maps.mask(c)[v0:v1, u0:u1],
-                    maps.distance(c)[v0:v1, u0:u1], settings)
-                total += (settings.silhouette_weight * (outside + uncovered)
-                          + settings.edge_weight * chamfer)
-            out[i] = -settings.sharpness * total
-            if self.floor_sigma is not None:
-                out[i] -= 0.5 * (vertices[:, 2].min() / self.floor_sigma) ** 2
+        arguments = (surfaces, self._faces, self._Ks, self._dists, self._Rs, self._ts,
+                     self._scales, maps.masks, maps.edge_distance, maps.sizes, maps.has_mask,
+                     self._boxes[1], settings.silhouette_weight, settings.edge_weight,
+                     settings.edge_cap_px, settings.sharpness,
+                     np.nan if self.floor_sigma is None else float(self.floor_sigma), out)
+        threads = min(numba.get_num_threads(), len(surfaces))
+        if threads > 1:
+            _in_threads(_mesh_kernel, arguments, len(surfaces), threads)
+        else:
+            _mesh_kernel(*arguments, 0, len(surfaces))
         return out
 
 
-@numba.njit(cache=True)
-def _project(points, K, dist, R, t, scale):
-    """Pixels (V, 2) of the pyramid level (``scale`` = 2^level) of world points (V, 3), as
-    :meth:`pfmocap.geometry.camera.Camera.project` then
-    :func:`pfmocap.likelihood.silhouette_edge.level_pixels` (NaN at or behind the camera)."""
-    camera = camera_scalars(K, dist, R, t, scale)
-    out = np.empty((len(points), 2))
-    for i in range(len(points)):
-        out[i, 0], out[i, 1] = _level_pixel(camera, points[i, 0], points[i, 1], points[i, 2])
-    return out
-
-
-@numba.njit(cache=True)
-def _one_way(pixels, faces):
-    """Whether each triangle (F,) runs counter-clockwise in the picture (positive area)."""
-    out = np.empty(len(faces), dtype=np.bool_)
-    for f in range(len(faces)):
-        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        out[f] = ((pixels[b, 0] - pixels[a, 0]) * (pixels[c, 1] - pixels[a, 1])
-                  - (pixels[b, 1] - pixels[a, 1]) * (pixels[c, 0] - pixels[a, 0])) > 0.0
-    return out
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _mesh_kernel(surfaces, faces, Ks, dists, Rs, ts, scales, masks, edge_distance, sizes,
+                 has_mask, boxes, silhouette_weight, edge_weight, cap, sharpness, floor_sigma,
+                 out, first, last):
+    """Scores of surfaces first … last − 1 into ``out``: in each camera with a mask, the
+    vertices projected, the triangles turned one way filled (:func:`fill_triangle`) into
+    the box round the mask and the model (MARGIN pixels round the model), then the
+    silhouette's area, the part on the mask, its contour (pixels with a 4-neighbour off
+    it; beyond the box is off) and their capped edge distances counted — what
+    :func:`pfmocap.likelihood.silhouette_edge.camera_errors` counts; ``floor_sigma`` NaN
+    for no floor term."""
+    n_vertices = surfaces.shape[1]
+    pixels = np.empty((n_vertices, 2))
+    for n in range(first, last):
+        vertices = surfaces[n]
+        total = 0.0
+        for c in range(masks.shape[0]):
+            if not has_mask[c]:
+                continue
+            camera = camera_scalars(Ks[c], dists[c], Rs[c], ts[c], scales[c])
+            low_x = low_y = np.inf
+            high_x = high_y = -np.inf
+            for i in range(n_vertices):
+                x, y = _level_pixel(camera, vertices[i, 0], vertices[i, 1], vertices[i, 2])
+                pixels[i, 0], pixels[i, 1] = x, y
+                if x == x:  # NaN behind the camera: left out of the box, as np.nanmin does
+                    low_x, high_x = min(low_x, x), max(high_x, x)
+                if y == y:
+                    low_y, high_y = min(low_y, y), max(high_y, y)
+            width, height = sizes[c, 0], sizes[c, 1]
+            u0, v0, u1, v1 = 0, 0, boxes[c, 2], boxes[c, 3]  # nothing in front: the mask's
+            if low_x <= high_x and low_y <= high_y:
+                u0 = max(min(int(np.floor(low_x)) - MARGIN, boxes[c, 0]), 0)
+                v0 = max(min(int(np.floor(low_y)) - MARGIN, boxes[c, 1]), 0)
+                u1 = min(max(int(np.ceil(high_x)) + MARGIN + 1, boxes[c, 2]), width)
+                v1 = min(max(int(np.ceil(high_y)) + MARGIN + 1, boxes[c, 3]), height)
+            w, h = u1 - u0, v1 - v0
+            silhouette = np.zeros((h, w), dtype=np.uint8)
+            for f in range(faces.shape[0]):
+                a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
+                ax, ay, bx, by = pixels[a, 0], pixels[a, 1], pixels[b, 0], pixels[b, 1]
+                dx, dy = pixels[d, 0], pixels[d, 1]
+                # a closed surface's silhouette is covered as well by the triangles turned
+                # one way in the picture alone (every ray in crosses it twice)
+                if (bx - ax) * (dy - ay) - (by - ay) * (dx - ax) > 0.0:
+                    fill_triangle(silhouette, ax - u0, ay - v0, bx - u0, by - v0, dx - u0,
+                                  dy - v0, 0, w - 1, 0, h - 1)
+            area, covered, mask_area, contour, chamfer = 0, 0, 0, 0, 0.0
+            for y in range(h):
+                for x in range(w):
+                    on_mask = masks[c, v0 + y, u0 + x] != 0
+                    mask_area += on_mask
+                    if silhouette[y, x] == 0:
+                        continue
+                    area += 1
+                    covered += on_mask
+                    if (x == 0 or y == 0 or x == w - 1 or y == h - 1
+                            or silhouette[y, x - 1] == 0 or silhouette[y, x + 1] == 0
+                            or silhouette[y - 1, x] == 0 or silhouette[y + 1, x] == 0):
+                        contour += 1
+                        chamfer += min(np.float64(edge_distance[c, v0 + y, u0 + x]), cap)
+            outside = (area - covered) / area if area else 1.0
+            uncovered = (mask_area - covered) / mask_area if mask_area else 0.0
+            chamfer_mean = chamfer / contour / cap if contour else 1.0
+            total += silhouette_weight * (outside + uncovered) + edge_weight * chamfer_mean
+        out[n] = -sharpness * total
+        if floor_sigma == floor_sigma:
+            lowest = np.inf
+            for i in range(n_vertices):
+                lowest = min(lowest, vertices[i, 2])
+            out[n] -= 0.5 * (lowest / floor_sigma) ** 2

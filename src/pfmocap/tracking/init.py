@@ -66,7 +66,7 @@ HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 SHAPE_PARTICLES, SHAPE_LAYERS = 40, 6  # the annealing of the shape components, each round
 SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its diffusion
 #: evaluations of the last polish of the kept subject, shape and pose together on the whole
-#: mesh (tracking.polish; ~8 ms each), 0: none. Over the 14 five-second benchmark sessions,
+#: mesh (tracking.polish; ~3 ms each), 0: none. Over the 14 five-second benchmark sessions,
 #: with the tracker's refinement, 1,200 brought heights from 17 / 13 mm off to 10 / 11
 #: (clean / realistic) and tracking from 20.1 / 25.5 mm to 19.0 / 24.3 (worst clip 43.5 →
 #: 37.1), the initialisations taking 38–54 s (design notes)
@@ -204,7 +204,7 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). With ``polish``
     > 0 (pca model), the kept shape gets one more round on its exact rings, then shape
     and poses are searched together on the whole mesh for ``polish`` evaluations
-    (:mod:`pfmocap.tracking.polish`, ~8 ms each). The session's 2D keypoints, where it has
+    (:mod:`pfmocap.tracking.polish`, ~3 ms each). The session's 2D keypoints, where it has
     them, enter every pose search's likelihood unless ``keypoints`` is off."""
     started = time.perf_counter()
     frames = [0] if frames is None else list(frames)

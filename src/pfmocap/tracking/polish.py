@@ -7,7 +7,7 @@ far above (design notes). Shape and pose trade along ridges, so they are searche
 together, by CMA-ES (``cma``), whose covariance learns those ridges: the first
 ``n_shape`` shape components and every frame's pose, from the subject found, each
 dimension's step set by its kind, under the shape prior N(0, I) and standing on the
-floor. ~8 ms an evaluation at level 0.
+floor. ~2 ms an evaluation at level 0 (a generation's in threads).
 """
 
 from __future__ import annotations
@@ -45,21 +45,28 @@ def polish_subject(session, model, beta: np.ndarray, states: dict, observations:
         poses = x[n_shape:].reshape(len(frames), size)
         return shape, {t: np.clip(poses[i], lower, upper) for i, t in enumerate(frames)}
 
-    def score(x: np.ndarray) -> float:
-        shape, poses = unpack(np.asarray(x))
-        return sum(float(likelihood.log_likelihood(shape, poses[t][None], observations[t])[0])
-                   for t in frames) - 0.5 * float(shape[:n_shape] @ shape[:n_shape])
+    def scores(candidates) -> np.ndarray:
+        """Each candidate's score: its surfaces scored together, a frame at a time (in
+        threads: the mesh likelihood's)."""
+        unpacked = [unpack(np.asarray(x)) for x in candidates]
+        total = np.array([-0.5 * float(shape[:n_shape] @ shape[:n_shape])
+                          for shape, _ in unpacked])
+        for t in frames:
+            surfaces = np.stack([model.vertices(shape, poses[t][None])[0]
+                                 for shape, poses in unpacked])
+            total += likelihood.log_likelihood_of_surfaces(surfaces, observations[t])
+        return total
 
     start = np.concatenate([beta[:n_shape]] + [states[t] for t in frames])
     steps = np.concatenate([np.full(n_shape, SHAPE_STEP)]
                            + [pose_steps(size)] * len(frames))
-    before = score(start)
+    before = float(scores([start])[0])
     strategy = cma.CMAEvolutionStrategy(start, 1.0, {
         "CMA_stds": steps, "maxfevals": evaluations, "popsize": POPULATION,
         "seed": seed + 1, "verbose": -9})
     while not strategy.stop():
         candidates = strategy.ask()
-        strategy.tell(candidates, [-score(c) for c in candidates])
+        strategy.tell(candidates, list(-scores(candidates)))
     best = strategy.result.xbest
     after = -float(strategy.result.fbest) if best is not None else -np.inf
     if after <= before:
