@@ -127,10 +127,22 @@ def test_the_best_scoring_start_is_kept(session, monkeypatch):
 
     monkeypatch.setattr(init_module._StartSearch, "run", search)
     model = load_body_model("pca")
-    result = initialise(session, model, seed=5, starts=3, n_shape=0, progress=False)
+    # one after another here: the patched search does not reach worker processes
+    result = initialise(session, model, seed=5, starts=3, n_shape=0, progress=False,
+                        workers=1)
     assert seeds == [5, 1005, 2005] and result.shape[0] == 1005 and result.seconds > 0
     with pytest.raises(InputError, match="starts"):
         initialise(session, model, starts=0, progress=False)
+
+
+def test_starts_in_processes_find_what_they_find_one_after_another(session):
+    model = load_body_model("pca")
+    settings = dict(frames=[0], n_particles=40, n_layers=3, n_shape=4, rounds=1, starts=2,
+                    polish=0, progress=False, keypoints=False)
+    alone = initialise(session, model, workers=1, **settings)
+    spread = initialise(session, model, workers=2, **settings)
+    np.testing.assert_array_equal(spread.shape, alone.shape)
+    np.testing.assert_array_equal(spread.initial_state, alone.initial_state)
 
 
 def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):

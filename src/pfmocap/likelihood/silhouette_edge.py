@@ -375,6 +375,47 @@ def _outline_pixels(S, points, n_frusta, n_points, shared, K, dist, R, t, eye, s
         S[_BOX, p], S[_BOX + 1, p], S[_BOX + 2, p], S[_BOX + 3, p] = left, right, top, bottom
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rest_columns(rings, centres):
+    """The rest ring points and centres (P, 2, K, 3), (P, 2, 3) with one column a frustum,
+    as the kernel's scratch holds the posed ones: the loop posing them then runs over
+    frusta, which vectorises (4.4 → 2.2 µs a pose)."""
+    rest = np.empty((2 * MAX_RING_POINTS * 3 + 6, MAX_FRUSTA))
+    for p in range(rings.shape[0]):
+        for i in range(2):
+            for k in range(rings.shape[2]):
+                for a in range(3):
+                    rest[(i * MAX_RING_POINTS + k) * 3 + a, p] = rings[p, i, k, a]
+            for a in range(3):
+                rest[_RING_CENTRES + 3 * i + a, p] = centres[p, i, a]
+    return rest
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _pose_rings(transforms, ring_joints, rest, frames, points, S, n_frusta, n_points):
+    """One pose's ring points (into ``points``) and centres (into S's centre rows) in the
+    world, from its joint ``transforms`` (J, 4, 4): each frustum's joint frame copied into
+    a column of ``frames``, then every point posed in a loop over frusta."""
+    for p in range(n_frusta):
+        f = transforms[ring_joints[p]]
+        for a in range(3):
+            for b in range(4):
+                frames[4 * a + b, p] = f[a, b]
+    for i in range(2):
+        for k in range(n_points + 1):
+            row = (i * MAX_RING_POINTS + k) * 3 if k < n_points else _RING_CENTRES + 3 * i
+            for a in range(3):
+                target = row + a if k < n_points else _CENTRES + 3 * i + a
+                for p in range(n_frusta):
+                    v = (frames[4 * a, p] * rest[row, p] + frames[4 * a + 1, p]
+                         * rest[row + 1, p] + frames[4 * a + 2, p] * rest[row + 2, p]
+                         + frames[4 * a + 3, p])
+                    if k < n_points:
+                        points[target, p] = v
+                    else:
+                        S[target, p] = v
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
     """(area, covered, contour, chamfer) of the silhouette in bit-packed ``rows`` (pixel
@@ -415,38 +456,12 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
     points = np.empty((2 * MAX_RING_POINTS * 3, MAX_FRUSTA))
-    # the rest rings and centres with one column a frustum, as the points: the loop posing
-    # them then runs over frusta, which vectorises (4.4 → 1.5 µs a pose)
-    rest = np.empty((2 * MAX_RING_POINTS * 3 + 6, MAX_FRUSTA))
+    rest = _rest_columns(rings, centres)
     frames = np.empty((12, MAX_FRUSTA))
-    for p in range(n_frusta):
-        for i in range(2):
-            for k in range(n_points):
-                for a in range(3):
-                    rest[(i * MAX_RING_POINTS + k) * 3 + a, p] = rings[p, i, k, a]
-            for a in range(3):
-                rest[_RING_CENTRES + 3 * i + a, p] = centres[p, i, a]
     rows = np.zeros((max_height + 2, mask_bits.shape[2]), dtype=np.uint64)  # zero rows round
     last = transforms.shape[0] if last < 0 else last
     for n in range(first, last):
-        for p in range(n_frusta):  # each frustum's joint frame, a column each
-            f = transforms[n, ring_joints[p]]
-            for a in range(3):
-                for b in range(4):
-                    frames[4 * a + b, p] = f[a, b]
-        for i in range(2):  # the rings in the world
-            for k in range(n_points + 1):
-                row = (i * MAX_RING_POINTS + k) * 3 if k < n_points else _RING_CENTRES + 3 * i
-                for a in range(3):
-                    target = row + a if k < n_points else _CENTRES + 3 * i + a
-                    for p in range(n_frusta):
-                        v = (frames[4 * a, p] * rest[row, p] + frames[4 * a + 1, p]
-                             * rest[row + 1, p] + frames[4 * a + 2, p] * rest[row + 2, p]
-                             + frames[4 * a + 3, p])
-                        if k < n_points:
-                            points[target, p] = v
-                        else:
-                            S[target, p] = v
+        _pose_rings(transforms[n], ring_joints, rest, frames, points, S, n_frusta, n_points)
         total = 0.0
         for c in range(n_cameras):
             if not has_mask[c]:

@@ -197,11 +197,14 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
                n_layers: int = 8, n_shape: int = 10, rounds: int = 2, seed: int = 0,
                progress: bool = True, search_level: int = SEARCH_LEVEL,
                refine_level: int = REFINE_LEVEL, starts: int = STARTS,
-               polish: int = POLISH, keypoints: bool = True) -> InitialisationResult:
+               polish: int = POLISH, keypoints: bool = True,
+               workers: int | None = None) -> InitialisationResult:
     """Shape and first pose of the subject of ``session`` (see the module's docstring):
     searched ``starts`` times from independent random streams (seeds ``seed``,
     ``seed`` + START_SEED_STEP, …), keeping the subject whose poses score best (the
-    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). With ``polish``
+    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). The starts run in
+    ``workers`` processes at once (default: one a numba thread, at most one a start; 1:
+    one after another here), each on one thread — the same subject either way. With ``polish``
     > 0 (pca model), the kept shape gets one more round on its exact rings, then shape
     and poses are searched together on the whole mesh for ``polish`` evaluations
     (:mod:`pfmocap.tracking.polish`, ~3 ms each). The session's 2D keypoints, where it has
@@ -236,14 +239,10 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         beta = shape_for_height(model, height)
         report(f"measured a height of {height:.3f} m"
                + (" (the top of the masks' hull)" if hull is not None else ""))
-    found = []
-    for start in range(starts):
-        if starts > 1:
-            report(f"start {start + 1} of {starts}")
-        rng = np.random.default_rng(seed + START_SEED_STEP * start)
-        search = _StartSearch(session, model, frames, observations, rings, centre, hull, rng,
-                              report, n_particles, n_layers, search_level, refine_level)
-        found.append(search.run(beta, height, rounds))
+    plan = _StartPlan(session, model, frames, keypoints, rings, centre, hull, beta, height,
+                      rounds, n_particles, n_layers, search_level, refine_level)
+    found = _run_starts(plan, observations, [seed + START_SEED_STEP * k for k in range(starts)],
+                        report, workers)
     scores = [score for _, score in found]
     best = int(np.argmax(scores))
     if starts > 1:
@@ -264,6 +263,78 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         report(f"polished shape and pose together on the mesh ({before:.2f} → {after:.2f})")
     result.seconds = time.perf_counter() - started
     return result
+
+
+@dataclass(frozen=True)
+class _StartPlan:
+    """What every start searches from: the session and model, the frames, whether 2D
+    keypoints are used, the linearised rings, where and how tall the masks show the
+    subject (``hull``: the height read from the masks' hull), the shape of that height,
+    and the searches' sizes and levels."""
+
+    session: object
+    model: object
+    frames: list
+    keypoints: bool
+    rings: object
+    centre: np.ndarray
+    hull: float | None
+    beta: np.ndarray
+    height: float | None
+    rounds: int
+    n_particles: int
+    n_layers: int
+    search_level: int
+    refine_level: int
+
+    def run(self, observations: dict, seed: int, report) -> tuple[InitialisationResult, float]:
+        """One start from the random stream of ``seed``: the subject found, and its score."""
+        search = _StartSearch(self.session, self.model, self.frames, observations, self.rings,
+                              self.centre, self.hull, np.random.default_rng(seed), report,
+                              self.n_particles, self.n_layers, self.search_level,
+                              self.refine_level)
+        return search.run(self.beta, self.height, self.rounds)
+
+
+def _run_starts(plan: _StartPlan, observations: dict, seeds: list[int], report,
+                workers: int | None) -> list[tuple[InitialisationResult, float]]:
+    """Every start's (subject, score), in the order of ``seeds``: in ``workers`` processes
+    of one thread where more than one (:func:`pfmocap.parallel.run_in_processes`; each
+    start's stream its own, so the outcome is the same as one after another), else here,
+    one after another — as also where the processes fail."""
+    import numba
+
+    from pfmocap.parallel import WorkersFailed, run_in_processes
+
+    workers = min(len(seeds), numba.get_num_threads() if workers is None else workers)
+    if workers > 1:
+        report(f"{len(seeds)} starts in {workers} processes")
+        try:
+            return run_in_processes(_start_in_worker, [(plan, seed) for seed in seeds],
+                                    workers)
+        except (OSError, WorkersFailed) as error:
+            report(f"the processes failed ({str(error).splitlines()[0]}); the starts run "
+                   "one after another here")
+    found = []
+    for k, seed in enumerate(seeds):
+        if len(seeds) > 1:
+            report(f"start {k + 1} of {len(seeds)}")
+        found.append(plan.run(observations, seed, report))
+    return found
+
+
+#: a worker's observations of the frames it searched, kept for its next start
+_worker_observations: dict = {}
+
+
+def _start_in_worker(plan: _StartPlan, seed: int) -> tuple[InitialisationResult, float]:
+    """One start in a worker process (its observations made once for all its starts)."""
+    key = (str(plan.session.path), tuple(plan.frames), plan.keypoints)
+    if key not in _worker_observations:
+        _worker_observations.clear()
+        _worker_observations[key] = {t: observe(plan.session, t, keypoints=plan.keypoints)
+                                     for t in plan.frames}
+    return plan.run(_worker_observations[key], seed, _progress(False, 0.0))
 
 
 class _StartSearch:
