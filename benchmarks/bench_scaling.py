@@ -78,6 +78,7 @@ def slope(work: list[float], seconds: list[float]) -> float:
 
 def plot(path: Path, axes: list[tuple[str, str, list, list]]) -> None:
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -89,8 +90,13 @@ def plot(path: Path, axes: list[tuple[str, str, list, list]]) -> None:
                    label="linear from the first")
         panel.set_xscale("log")
         panel.set_yscale("log")
-        panel.set_xticks(work, [f"{w:g}" for w in work])
+        panel.set_xticks(work, [f"{w:.2f}" if w < 10 and w != int(w) else f"{w:.0f}"
+                                for w in work])
         panel.minorticks_off()
+        panel.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%.2g"))
+        low, high = min(seconds), max(seconds)
+        panel.set_yticks(sorted({*np.geomspace(low, high, 4 if high > 1.2 * low else 1)
+                                .round(2)}))
         panel.set_xlabel(unit)
         panel.set_ylabel("seconds a frame")
         panel.set_title(title)
@@ -130,7 +136,7 @@ def main() -> None:
     pixels = [656 * 490, 1080 * 1920]
     seconds = [seconds_a_frame(session, 800, args.frames, args.rounds) for session in (base, hd)]
     rows += [("image size", "humaneva4, 4 cameras, 800 particles", size, s,
-              f"{s / p * 1e9:.0f} ns a pixel")
+              f"{s / p * 1e6:.2f} s a megapixel")
              for size, p, s in zip(("656×490", "1080×1920"), pixels, seconds, strict=True)]
     axes.append(("image size (4 cameras, 800 particles)", "megapixels a camera",
                  [p / 1e6 for p in pixels], seconds))
