@@ -624,6 +624,12 @@ def _run_track(args) -> int:
                          args.leave_out, args.smooth, args.overwrite, not args.quiet)
     print(f"wrote {run.path}: {run.frames} frames in {run.seconds:.1f} s "
           f"({run.seconds / run.frames:.2f} s a frame), {len(run.recoveries)} recoveries")
+    tracked = run.frames - (run.resumed_after or 0)
+    steps = [(step, seconds / tracked) for step, seconds in run.seconds_by_step.items()
+             if tracked and seconds >= 0.01 * run.seconds]
+    if steps:
+        print("  a frame's time: " + ", ".join(f"{step} {seconds:.2f} s"
+                                             for step, seconds in steps))
     for note in run.notes:
         print(f"  warning: {note}")
     return 0

@@ -108,6 +108,8 @@ class TrackRun:
     resumed_after: int | None = None
     #: what the track says of its cameras (:func:`pfmocap.checks.camera_notes`)
     notes: list[str] = field(default_factory=list)
+    #: seconds in each step of the frames this run tracked (:data:`pfmocap.tracking.STEPS`)
+    seconds_by_step: dict[str, float] = field(default_factory=dict)
 
 
 def track(session: PathLike, out: PathLike, subject=None,
@@ -176,10 +178,11 @@ def track(session: PathLike, out: PathLike, subject=None,
                          "session": str(Path(session).resolve()),
                          "cameras": loaded.cameras.names, "left_out_camera": leave_out,
                          "subject": subject.to_json(), "seconds": seconds, "fps": loaded.fps,
-                         "seconds_per_frame": seconds / len(frames)},
+                         "seconds_per_frame": seconds / len(frames),
+                         "seconds_by_step": {k: round(v, 3) for k, v in result.seconds.items()}},
                         overwrite=overwrite)
     return TrackRun(path, len(frames), seconds, list(result.recoveries),
-                    None if resume is None else resume.done, notes)
+                    None if resume is None else resume.done, notes, dict(result.seconds))
 
 
 class _WorkInProgress:

@@ -188,3 +188,24 @@ def test_the_floor_option_costs_only_poses_below_the_floor(setup):
     poses[2, 2] -= 3.0 * floored.floor.sigma  # 2σ below
     difference = floored._score(poses, observation) - plain._score(poses, observation)
     np.testing.assert_allclose(difference, [0.0, -0.5, -2.0], atol=1e-9)
+
+
+def test_every_step_of_a_frame_is_timed(setup):
+    import time
+
+    from pfmocap.tracking import STEPS
+
+    session, model, likelihood = setup
+    truth = session.truth
+    tracker = Tracker(model, truth["shape"], likelihood,
+                      TrackerSettings(n_particles=60, n_layers=2, refine_evaluations=96,
+                                      heading_check=2))
+    started = time.perf_counter()
+    result = tracker.track(session, truth["states"][0], frames=range(4), progress=False)
+    wall = time.perf_counter() - started
+    assert list(result.seconds) == list(STEPS) and min(result.seconds.values()) >= 0.0
+    for step in ("observation", "annealing", "refinement", "arm recovery", "heading check",
+                 "summary"):
+        assert result.seconds[step] > 0.0, step
+    # the steps are the frame: together all but the loop's own few milliseconds
+    assert 0.9 * wall < sum(result.seconds.values()) <= wall

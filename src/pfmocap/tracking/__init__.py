@@ -3,7 +3,7 @@ interface, its outputs by collectors) and automatic initialisation."""
 
 from pfmocap.likelihood.protocol import TRACKING_LEVEL, tracking_likelihood
 from pfmocap.tracking.collectors import Collector, TrackedFrame
-from pfmocap.tracking.tracker import Tracker, TrackerSettings, TrackResult
+from pfmocap.tracking.tracker import STEPS, Tracker, TrackerSettings, TrackResult
 
-__all__ = ["TRACKING_LEVEL", "Collector", "TrackResult", "TrackedFrame", "Tracker",
+__all__ = ["STEPS", "TRACKING_LEVEL", "Collector", "TrackResult", "TrackedFrame", "Tracker",
            "TrackerSettings", "tracking_likelihood"]

@@ -46,7 +46,9 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from collections.abc import Callable, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -81,6 +83,32 @@ RECOVERY_DROP = 10.0  # a best log-likelihood this far under the running median 
 #: the front-to-back check: the reflected pose's refinement (evaluations, in steps of this
 #: many × the motion model's σ), and how much better it must score to be taken
 HEADING_EVALUATIONS, HEADING_STEP, HEADING_MARGIN = 400, 2.0, 2.0
+#: a frame's steps, as :attr:`TrackResult.seconds` times them
+STEPS = ("observation", "centroid", "annealing", "refinement", "search again", "arm recovery",
+         "foot recovery", "heading check", "summary")
+
+
+class StepClock:
+    """Seconds spent in each named step (:data:`STEPS`), summed: ``with clock("annealing"):
+    …``; a step timed inside another counts for itself alone."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(STEPS, 0.0)
+        self._open: list[list] = []  # [step, start, seconds of the steps inside]
+
+    @contextmanager
+    def __call__(self, step: str):
+        self._open.append([step, time.perf_counter(), 0.0])
+        try:
+            yield
+        finally:
+            _, started, inner = self._open.pop()
+            spent = time.perf_counter() - started
+            self.seconds[step] += spent - inner
+            if self._open:
+                self._open[-1][2] += spent
+
+
 @dataclass(frozen=True)
 class TrackerSettings:
     """How the tracker searches each frame (the module's docstring has the method; the
@@ -142,6 +170,8 @@ class TrackResult:
     #: after :func:`pfmocap.tracking.smoothing.smooth_result`: the means before smoothing
     filtered_states: np.ndarray | None = None
     filtered_joints: np.ndarray | None = None
+    #: seconds spent in each step of the frames tracked by this run (:data:`STEPS`)
+    seconds: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -263,6 +293,7 @@ class Tracker:
                                               strict=True) if joint.kind == "free"]
         self._translation = slice(free[0].start, free[0].start + 3) if free else None
         self._heading = heading_dof(self.skeleton) if free else None
+        self.clock = StepClock()  # each track's steps timed afresh
 
     def _centre(self, session, observation) -> np.ndarray | None:
         """The masks' centroid this frame (None if not followed or not found)."""
@@ -354,9 +385,11 @@ class Tracker:
         return PoseModel(motion, self.posterior, first_pose, spread=0.5)
 
     def _search(self, particles, model: PoseModel, observation, rng, noise_scale: float = 1.0,
-                layer_scale: int = 1, move=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                layer_scale: int = 1, move=None, steps=("annealing", "refinement")
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Weighted particles after this frame's search: (particles, weights, best).
-        ``move``, for the hierarchical strategy, applies the motion model group by group."""
+        ``move``, for the hierarchical strategy, applies the motion model group by group;
+        ``steps``: the clock's names of the search and of its refinement."""
         s = self.settings
         d = self.skeleton.layout.size
         motion = model.motion
@@ -367,8 +400,9 @@ class Tracker:
         if s.strategy == "sir":
             ll = log_likelihood(particles)
             weights = Weights.from_log(ll - ll.max(), where=f" at frame {observation.t}").W
-            return self._refine(particles, weights, particles[int(np.argmax(ll))], motion,
-                                observation, rng)
+            with self.clock(steps[1]):
+                return self._refine(particles, weights, particles[int(np.argmax(ll))],
+                                    motion, observation, rng)
         bounds = model.bounds()
         sigma = np.zeros(motion.state_size)
         groups = [np.arange(d)] if s.strategy == "annealed" else self.groups
@@ -397,7 +431,8 @@ class Tracker:
             particles, weights = result.particles, result.weights
             if result.best_log_likelihood > best_ll:
                 best, best_ll = result.best, result.best_log_likelihood
-        return self._refine(particles, weights, best, motion, observation, rng)
+        with self.clock(steps[1]):
+            return self._refine(particles, weights, best, motion, observation, rng)
 
     def _refine(self, particles, weights, best, motion, observation, rng):
         """The weighted mean refined on the finer likelihood; every particle moved by as
@@ -436,22 +471,28 @@ class Tracker:
                      rng) -> None:
         """One frame, in named steps: predict, search, recover (a lost frame, an arm, a
         foot, the heading), summarise."""
-        observation = observe(session, t, keypoints=self.settings.keypoints)
-        mask_centre = self._centre(session, observation)
+        clock = self.clock
+        with clock("observation"):
+            observation = observe(session, t, keypoints=self.settings.keypoints)
+        with clock("centroid"):
+            mask_centre = self._centre(session, observation)
         shift = None if mask_centre is None or state.centre is None \
             else mask_centre - state.centre
         motion = model.motion
-        moved, move = self._predict(state, model, shift, rng)
-        particles, weights, best = self._search(moved, model, observation, rng, move=move)
-        best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
-                                                       observation)[0])
+        with clock("annealing"):
+            moved, move = self._predict(state, model, shift, rng)
+            particles, weights, best = self._search(moved, model, observation, rng, move=move)
+            best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
+                                                           observation)[0])
         if self._frame_lost(state, best_ll):
-            particles, weights, best, best_ll = self._search_again(moved, model, observation,
-                                                                   shift, rng, state)
+            with clock("search again"):
+                particles, weights, best, best_ll = self._search_again(
+                    moved, model, observation, shift, rng, state)
         particles, weights, best, best_ll = self._recover(particles, weights, best, best_ll,
                                                           motion, observation, rng, state)
-        self._summarise(state, particles, weights, best, best_ll, motion, observation,
-                        mask_centre, rng)
+        with clock("summary"):
+            self._summarise(state, particles, weights, best, best_ll, motion, observation,
+                            mask_centre, rng)
 
     def _predict(self, state: TrackState, model: PoseModel, shift, rng):
         """The particles moved by the motion model — for the hierarchical strategy, a
@@ -490,7 +531,8 @@ class Tracker:
         if motion.state_size > len(last_good):  # keep the velocities
             start[:, len(last_good):] = moved[:, len(last_good):]
         particles, weights, best = self._search(start, model, observation, rng,
-                                                noise_scale=3.0, layer_scale=2)
+                                                noise_scale=3.0, layer_scale=2,
+                                                steps=("search again", "search again"))
         best_ll = float(self.likelihood.log_likelihood(motion.pose(best[None]),
                                                        observation)[0])
         state.recoveries.append(int(observation.t))
@@ -504,16 +546,19 @@ class Tracker:
         s = self.settings
         recover = s.recover_arms if s.recover_arms is not None else s.strategy == "hierarchical"
         if recover:
-            particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
-                                                         observation, rng, state)
+            with self.clock("arm recovery"):
+                particles, best, best_ll = self._recover_arm(particles, best, best_ll, motion,
+                                                             observation, rng, state)
         if s.recover_feet and observation.keypoints is not None:
-            for side in ("l", "r"):
-                particles, best, best_ll = self._recover_foot(side, particles, best, best_ll,
-                                                              motion, observation, rng, state)
+            with self.clock("foot recovery"):
+                for side in ("l", "r"):
+                    particles, best, best_ll = self._recover_foot(
+                        side, particles, best, best_ll, motion, observation, rng, state)
         if s.heading_check and self._heading is not None \
                 and state.done % s.heading_check == 0:
-            particles, turned = self._check_heading(particles, best, motion, observation, rng,
-                                                    state)
+            with self.clock("heading check"):
+                particles, turned = self._check_heading(particles, best, motion, observation,
+                                                        rng, state)
             if turned is not best:
                 best = turned
                 weights = np.full(len(particles), 1.0 / len(particles))
@@ -561,6 +606,7 @@ class Tracker:
 
             iterator = tqdm(iterator, desc=f"tracking ({s.strategy})", unit="frame",
                             initial=state.done, total=len(frames))
+        self.clock = StepClock()
         for t in iterator:
             self._track_frame(session, int(t), model, state, rng)
             if on_frame is not None:
@@ -571,7 +617,8 @@ class Tracker:
                            joints=self.skeleton.joint_positions(states),
                            log_likelihood=out.pop("log_likelihood"), ess=out.pop("ess"),
                            spread_mm=out.pop("spread"), recoveries=list(state.recoveries),
-                           settings=self._settings(), extra=out)
+                           settings=self._settings(), extra=out,
+                           seconds=dict(self.clock.seconds))
 
     def _settings(self) -> dict:
         """The tracker's settings, with its likelihood's (level, extra levels, weights) where
