@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: install install-bench install-blender test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-batch bench-opensim bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
+.PHONY: install install-bench install-blender test test-all fuzz demo-real bench bench-smc bench-kinematics bench-retarget bench-body bench-render bench-likelihood bench-compile bench-init bench-frame bench-scaling bench-speed bench-batch bench-opensim bench-tracking bench-real-frame bench-real-footage bench-demo-tracking demo lint clean
 
 install: $(STAMP)
 
@@ -80,6 +80,19 @@ bench-likelihood: install
 
 bench-compile: install  # numba's compile time per kernel: a short demo cold against warm, ~3 min
 	$(PY) benchmarks/bench_compile.py
+
+bench-init: install  # the initialiser alone on the 7 benchmark clips' first frames, clean and realistic: ~12 min
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_init.py
+
+bench-frame: install  # where a tracked frame's time goes and what each step buys in mm: ~35 min
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_frame.py
+
+bench-scaling: install  # seconds a frame against particles, cameras, image size (scaling.png): ~10 min
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_scaling.py --plot scaling.png
+
+# the README's speed figures, one after another (~30 min): kernels, compile, init, scaling
+bench-speed: bench-likelihood bench-compile bench-scaling
+	NUMBA_NUM_THREADS=$${NUMBA_NUM_THREADS:-2} $(PY) benchmarks/bench_init.py --noise realistic
 
 bench-batch: install  # pfmocap batch: one after another against a 2-worker LocalCluster, ~10 min
 	$(PY) benchmarks/bench_batch.py

@@ -37,6 +37,7 @@ VARIANTS = {
     "default": {},
     "no refinement": {"refine_evaluations": 0},
     "refinement 1,000": {"refine_evaluations": 1000},
+    "refinement at level 2": {"refine_level": 2},
     "no coupling layers": {"coupling_layers": 0},
     "no exploration": {"explore": 0.0},
     "no arm recovery": {"recover_arms": False},
