@@ -64,11 +64,18 @@ def seconds_a_frame(session, n_particles: int, frames: int, rounds: int) -> floa
 
 
 def rendered(rig: str, folder: Path, frames: int):
+    """``frames`` frames at 60 Hz of the clip on ``rig`` (reused where ``folder`` has them)."""
+    from pfmocap.io.bvh import read_bvh
+
     out = folder / rig
     if not (out / "session.toml").exists():
-        synthesise(CLIP, out, rig=rig, frames=slice(0, frames), fps=60.0, noise="realistic",
+        stop = int(np.ceil(frames / 60.0 * read_bvh(CLIP).fps))  # the clip's own frames
+        synthesise(CLIP, out, rig=rig, frames=slice(0, stop), fps=60.0, noise="realistic",
                    progress=False)
-    return load_session(out)
+    session = load_session(out)
+    if session.n_frames < frames:
+        raise SystemExit(f"{out} has {session.n_frames} frames, {frames} needed: remove it")
+    return session
 
 
 def slope(work: list[float], seconds: list[float]) -> float:

@@ -34,7 +34,7 @@ likelihood over the frames plus the shape prior — is kept. It writes nothing i
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -308,6 +308,10 @@ def _run_starts(plan: _StartPlan, observations: dict, seeds: list[int], report,
 
     workers = min(len(seeds), numba.get_num_threads() if workers is None else workers)
     if workers > 1:
+        # a tiny start here first: numba's cache then holds every kernel a start runs, which
+        # the workers read rather than each compiling them again (a cold start's minute)
+        replace(plan, n_particles=4, n_layers=1, rounds=1).run(observations, seeds[0],
+                                                              _progress(False, 0.0))
         report(f"{len(seeds)} starts in {workers} processes")
         try:
             return run_in_processes(_start_in_worker, [(plan, seed) for seed in seeds],
