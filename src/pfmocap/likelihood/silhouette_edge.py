@@ -46,6 +46,10 @@ from pfmocap.vision.raster import fill_quad_bits, rasterise_quads_numpy
 #: particles from which the scores are shared between threads: two threads score even
 #: two poses in 0.11 ms against one's 0.15 (01_01, level 1)
 PARALLEL_FROM = 2
+#: poses in a batch from which the part of the body they have alike is drawn once
+#: (:meth:`SilhouetteEdgeLikelihood._moving_part`), and the largest share of the frusta
+#: the moving part may hold for that to pay
+STILL_FROM, STILL_SHARE = 4, 0.6
 
 
 #: the scale every tuned level assumes, pixels a metre where the cameras look: the
@@ -299,16 +303,16 @@ def _or(value, default):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _reach_extremes(S, points, n_frusta, n_points, i):
-    """Each frustum's lowest and highest reach of ring ``i`` along the outline's direction
-    there (``i`` a constant where inlined: the rows are then too, and the loop
+def _reach_extremes(S, points, lo, hi, n_points, i):
+    """Frusta lo … hi − 1's lowest and highest reach of ring ``i`` along the outline's
+    direction there (``i`` a constant where inlined: the rows are then too, and the loop
     vectorises)."""
     C, M = _CENTRES + 3 * i, _DIRECTION + 3 * i
-    for p in range(n_frusta):
+    for p in range(lo, hi):
         S[_LOW + i, p], S[_HIGH + i, p] = np.inf, -np.inf
     for k in range(n_points):
         row = (i * MAX_RING_POINTS + k) * 3
-        for p in range(n_frusta):
+        for p in range(lo, hi):
             reach = ((points[row, p] - S[C, p]) * S[M, p]
                      + (points[row + 1, p] - S[C + 1, p]) * S[M + 1, p]
                      + (points[row + 2, p] - S[C + 2, p]) * S[M + 2, p])
@@ -325,10 +329,12 @@ def _corner_pixel(S, camera, p, i, reach, mx, my, mz):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _outline_pixels(S, points, n_frusta, n_points, shared, K, dist, R, t, eye, scale):
-    """Every frustum's outline quadrilateral seen from ``eye`` (as
+def _outline_pixels(S, points, n_frusta, lo, hi, n_points, shared, K, dist, R, t, eye,
+                    scale):
+    """Frusta lo … hi − 1's outline quadrilaterals seen from ``eye`` (as
     :func:`pfmocap.body.rings.outline_quads`, the pairs ``shared`` taking their ring's
-    chord along the mean of their directions), projected: S's pixel and box rows."""
+    chord along the mean of their directions: every frustum's direction is found),
+    projected: S's pixel and box rows."""
     C = _CENTRES
     camera = camera_scalars(K, dist, R, t, scale)
     ex, ey, ez = eye[0], eye[1], eye[2]  # scalars: the loops then read S and points alone
@@ -351,10 +357,10 @@ def _outline_pixels(S, points, n_frusta, n_points, shared, K, dist, R, t, eye, s
         mx, my, mz = mx / norm, my / norm, mz / norm
         S[_DIRECTION + 3, p], S[_DIRECTION + 4, p], S[_DIRECTION + 5, p] = mx, my, mz
         S[_DIRECTION, q], S[_DIRECTION + 1, q], S[_DIRECTION + 2, q] = mx, my, mz
-    _reach_extremes(S, points, n_frusta, n_points, 0)
-    _reach_extremes(S, points, n_frusta, n_points, 1)
+    _reach_extremes(S, points, lo, hi, n_points, 0)
+    _reach_extremes(S, points, lo, hi, n_points, 1)
     M = _DIRECTION
-    for p in range(n_frusta):
+    for p in range(lo, hi):
         # ring 0 low, ring 1 low, ring 1 high, ring 0 high
         x0, y0 = _corner_pixel(S, camera, p, 0, S[_LOW, p], S[M, p], S[M + 1, p], S[M + 2, p])
         x1, y1 = _corner_pixel(S, camera, p, 1, S[_LOW + 1, p], S[M + 3, p], S[M + 4, p],
@@ -442,16 +448,58 @@ def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
     return area, covered, contour, chamfer
 
 
+#: the kernel's modes: score every pose on its own; score poses that differ only in the
+#: frusta lo … hi − 1 (and the links that touch them) on the rest drawn once, ``still``;
+#: draw that rest of pose ``first`` into ``still``
+_ALONE, _ON_STILL, _DRAW_STILL = 0, 1, 2
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _window(left, right, top, bottom, width, height):
+    """The pixel box (x0, x1, y0, y1) of a silhouette's corners' extremes, in the picture
+    (empty where x1 < x0 or y1 < y0)."""
+    x0, y0, x1, y1 = width, height, -1, -1
+    if right >= left:  # some corner in front of the camera
+        # clamped first: a corner near the camera's plane projects anywhere
+        x0 = int(np.ceil(min(max(left, -1.0), width)))
+        x1 = int(np.floor(max(min(right, width), -1.0)))
+        y0 = int(np.ceil(min(max(top, -1.0), height)))
+        y1 = int(np.floor(max(min(bottom, height), -1.0)))
+    return max(x0, 0), min(x1, width - 1), max(y0, 0), min(y1, height - 1)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _fill_quads(rows, S, quads, n_frusta, links, x0, x1, y0, y1):
+    """The ``quads`` into ``rows`` within the box: k < n_frusta frustum k's quadrilateral
+    (its corners 0 1 2 3), otherwise link k − n_frusta's, between p's ring-1 chord and q's
+    ring-0 chord (p's 1, q's 0, q's 3, p's 2): one loop, so that the filler is inlined (and
+    compiled) once."""
+    P = _PIXELS
+    for j in range(quads.shape[0]):
+        k = quads[j]
+        if k < n_frusta:
+            p = q = k
+            i0, i1, i2, i3 = P, P + 2, P + 4, P + 6
+        else:
+            p, q = links[k - n_frusta, 0], links[k - n_frusta, 1]
+            i0, i1, i2, i3 = P + 2, P, P + 6, P + 4
+        fill_quad_bits(rows, S[i0, p], S[i0 + 1, p], S[i1, q], S[i1 + 1, q], S[i2, q],
+                       S[i2 + 1, q], S[i3, p], S[i3 + 1, p], x0, x1, y0, y1)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks, dists,
                             Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
-                            has_mask, silhouette_weight, edge_weight, cap, sharpness, out,
-                            first=0, last=-1):
+                            has_mask, silhouette_weight, edge_weight, cap, sharpness, lo, hi,
+                            quads, still, still_boxes, mode, out, first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``; ``shared`` (S, 2)
     and ``links`` (L, 2): the ring chain's links whose frusta share their ring (one chord)
     and the others (a quadrilateral between); ``scales`` (C,): 2 to the power of each
     camera's level; ``sizes`` (C, 2): each camera's own width and height (the maps are
-    padded to the largest)."""
+    padded to the largest). Each pose draws frusta lo … hi − 1's outlines and the
+    ``quads`` (see :func:`_fill_quads`); ``mode`` (``_ALONE``, ``_ON_STILL``,
+    ``_DRAW_STILL``) says on what: nothing, or ``still`` (C, rows, words) with its boxes
+    ``still_boxes`` (C, 4), or into ``still`` itself (zeros given, pose ``first`` alone)."""
     n_cameras, max_height = edge_distance.shape[0], edge_distance.shape[1]
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
@@ -467,40 +515,31 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
             if not has_mask[c]:
                 continue
             width, height = sizes[c, 0], sizes[c, 1]
-            _outline_pixels(S, points, n_frusta, n_points, shared, Ks[c], dists[c], Rs[c], ts[c],
-                            eyes[c], scales[c])
+            _outline_pixels(S, points, n_frusta, lo, hi, n_points, shared, Ks[c], dists[c],
+                            Rs[c], ts[c], eyes[c], scales[c])
             left, right, top, bottom = np.inf, -np.inf, np.inf, -np.inf
-            for p in range(n_frusta):
+            if mode == _ON_STILL:
+                left, right = still_boxes[c, 0], still_boxes[c, 1]
+                top, bottom = still_boxes[c, 2], still_boxes[c, 3]
+            for p in range(lo, hi):
                 left, right = min(left, S[_BOX, p]), max(right, S[_BOX + 1, p])
                 top, bottom = min(top, S[_BOX + 2, p]), max(bottom, S[_BOX + 3, p])
-            x0, y0, x1, y1 = width, height, -1, -1
-            if right >= left:  # some corner in front of the camera
-                # clamped first: a corner near the camera's plane projects anywhere
-                x0 = int(np.ceil(min(max(left, -1.0), width)))
-                x1 = int(np.floor(max(min(right, width), -1.0)))
-                y0 = int(np.ceil(min(max(top, -1.0), height)))
-                y1 = int(np.floor(max(min(bottom, height), -1.0)))
-            x0, y0 = max(x0, 0), max(y0, 0)
-            x1, y1 = min(x1, width - 1), min(y1, height - 1)
+            x0, x1, y0, y1 = _window(left, right, top, bottom, width, height)
+            if mode == _DRAW_STILL:
+                still_boxes[c, 0], still_boxes[c, 1] = left, right
+                still_boxes[c, 2], still_boxes[c, 3] = top, bottom
+                if x1 >= x0 and y1 >= y0:
+                    _fill_quads(still[c], S, quads, n_frusta, links, x0, x1, y0, y1)
+                continue
             area, outside, covered, contour, chamfer = 0, 0, 0, 0, 0.0
             if x1 >= x0 and y1 >= y0:
-                # clear a row and a word more all round: the contour test reads neighbours
+                # a row and a word more all round: the contour test reads neighbours
                 k0, k1 = (x0 >> 6) + 1, (x1 >> 6) + 1
-                rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
-                P = _PIXELS
-                # each frustum's quadrilateral (its corners 0 1 2 3), then each
-                # link's between p's ring-1 chord and q's ring-0 chord (p's 1, q's 0, q's 3,
-                # p's 2): one loop, so that the filler is inlined (and compiled) once
-                for k in range(n_frusta + links.shape[0]):
-                    if k < n_frusta:
-                        p = q = k
-                        i0, i1, i2, i3 = P, P + 2, P + 4, P + 6
-                    else:
-                        p, q = links[k - n_frusta, 0], links[k - n_frusta, 1]
-                        i0, i1, i2, i3 = P + 2, P, P + 6, P + 4
-                    fill_quad_bits(rows, S[i0, p], S[i0 + 1, p], S[i1, q], S[i1 + 1, q],
-                                   S[i2, q], S[i2 + 1, q], S[i3, p], S[i3 + 1, p], x0, x1, y0,
-                                   y1)
+                if mode == _ON_STILL:
+                    rows[y0:y1 + 3, k0 - 1:k1 + 2] = still[c, y0:y1 + 3, k0 - 1:k1 + 2]
+                else:
+                    rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
+                _fill_quads(rows, S, quads, n_frusta, links, x0, x1, y0, y1)
                 area, covered, contour, chamfer = _count_pixels(rows, mask_bits[c],
                                                                 edge_distance[c], y0, y1, k0,
                                                                 k1, cap)
@@ -554,6 +593,10 @@ class SilhouetteEdgeLikelihood:
         self._shared = np.ascontiguousarray(links[shared])  # chords in common
         self._links = np.ascontiguousarray(links[~shared])  # quadrilaterals between
         self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
+        n_frusta = rings.shape[0]
+        self._every_quad = np.arange(n_frusta + len(self._links))
+        self._chain_joints = np.unique(self.chain.joints)
+        self._no_still = (np.zeros((1, 1, 1), dtype=np.uint64), np.zeros((1, 4)))
 
     @property
     def level(self) -> int:
@@ -583,11 +626,23 @@ class SilhouetteEdgeLikelihood:
         maps = self.maps(observation)
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
-        arguments = (transforms, chain.joints, chain.rings, chain.centres, self._shared,
-                     self._links, self._Ks, self._dists, self._Rs, self._ts, self._eyes,
-                     self._scales, maps.mask_bits, maps.sizes, maps.areas,
-                     maps.edge_distance, maps.has_mask, s.silhouette_weight, s.edge_weight,
-                     s.edge_cap_px, s.sharpness, out)
+        common = (chain.joints, chain.rings, chain.centres, self._shared, self._links,
+                  self._Ks, self._dists, self._Rs, self._ts, self._eyes, self._scales,
+                  maps.mask_bits, maps.sizes, maps.areas, maps.edge_distance, maps.has_mask,
+                  s.silhouette_weight, s.edge_weight, s.edge_cap_px, s.sharpness)
+        part = self._moving_part(transforms)
+        if part is None:
+            arguments = (transforms, *common, 0, chain.rings.shape[0], self._every_quad,
+                         *self._no_still, _ALONE, out)
+        else:
+            lo, hi, moving, resting = part
+            still = np.zeros((len(self.cameras), maps.edge_distance.shape[1] + 2,
+                              maps.mask_bits.shape[2]), dtype=np.uint64)
+            still_boxes = np.empty((len(self.cameras), 4))
+            _silhouette_edge_kernel(transforms, *common, 0, chain.rings.shape[0], resting,
+                                    still, still_boxes, _DRAW_STILL, out, 0, 1)
+            arguments = (transforms, *common, lo, hi, moving, still, still_boxes, _ON_STILL,
+                         out)
         threads = numba.get_num_threads()
         if threads > 1 and len(transforms) >= PARALLEL_FROM:
             _in_threads(_silhouette_edge_kernel, arguments, len(transforms), threads)
@@ -595,3 +650,34 @@ class SilhouetteEdgeLikelihood:
             # first and last given: numba's dispatch of omitted arguments costs 0.25 ms a call
             _silhouette_edge_kernel(*arguments, 0, len(transforms))
         return out
+
+    def _moving_part(self, transforms: np.ndarray):
+        """Where the poses (N, J, 4, 4) differ only in a few frusta (the initialiser's limb
+        searches: one limb varied, the rest of the body alike to the bit), (lo, hi, quads
+        drawn each pose, quads of the rest): frusta lo … hi − 1 cover those whose joint
+        moves and their linked neighbours; the rest is then drawn once. None where it
+        would not pay."""
+        n_frusta = self.chain.rings.shape[0]
+        root = self.chain.joints[0]
+        if len(transforms) < STILL_FROM or not (transforms[:, root] == transforms[0, root]).all():
+            return None
+        used = self._chain_joints
+        alike = np.ones(transforms.shape[1], dtype=bool)
+        alike[used] = (transforms[:, used] == transforms[:1, used]).all(axis=(0, 2, 3))
+        redrawn = ~alike[self.chain.joints]
+        # a ring-sharing neighbour's chord follows the moving frustum's, and a link's
+        # quadrilateral between a moving frustum and another needs the other's corners
+        pairs = np.asarray(self.chain.links, dtype=np.int64).reshape(-1, 2)
+        redrawn[pairs[redrawn[pairs].any(axis=1)].ravel()] = True
+        if not redrawn.any():
+            lo = hi = 0
+        else:
+            lo, hi = int(np.argmax(redrawn)), n_frusta - int(np.argmax(redrawn[::-1]))
+        if hi - lo > STILL_SHARE * n_frusta:
+            return None
+        inside = (self._links >= lo) & (self._links < hi)
+        link_moves = inside.any(axis=1)
+        frusta = np.arange(n_frusta)
+        moving = np.r_[frusta[lo:hi], n_frusta + np.flatnonzero(link_moves)]
+        resting = np.r_[frusta[:lo], frusta[hi:], n_frusta + np.flatnonzero(~link_moves)]
+        return lo, hi, moving, resting
