@@ -44,6 +44,21 @@ def test_fitted_to_pca_bodies_the_silhouettes_agree(pca):
             assert min(iou) >= 0.95, iou
 
 
+def test_the_topology_kept_between_fits_changes_nothing(pca, monkeypatch):
+    """Fits on one topology reuse its outer surface and parts (``needle._PARTS``): the same
+    needles as fits that find them afresh."""
+    from pfmocap.body import needle as needle_module
+
+    beta = np.random.default_rng(3).normal(size=pca.n_shape)
+    fit = (lambda: fit_needles((pca.rest_vertices(beta), pca.faces), pca.skeleton_for(beta),
+                               pca.owners, stations=5, directions=8).needles)
+    monkeypatch.setattr(needle_module, "_PARTS", {})
+    fresh = fit()
+    assert len(needle_module._PARTS) == 1
+    np.testing.assert_array_equal(fit(), fresh)
+    assert len(needle_module._PARTS) == 1
+
+
 def test_fitting_without_owners_uses_the_nearest_bone(pca):
     beta = pca.default_shape()
     model = fit_needles(trimesh.Trimesh(pca.rest_vertices(beta), pca.faces, process=False),

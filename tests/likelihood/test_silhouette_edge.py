@@ -77,7 +77,7 @@ def test_threads_score_as_one_thread_does(session, likelihood):
 @pytest.mark.parametrize("level", [0, 2, 3])
 def test_poses_alike_but_a_part_score_as_they_do_alone(session, likelihood, level):
     """A batch varied in one limb, in the neck and head, or not at all draws the rest of
-    the body once (``_moving_part``) and scores each pose as it scores alone, to the bit;
+    the body once (``_part_alike``) and scores each pose as it scores alone, to the bit;
     a batch varied everywhere is drawn pose by pose."""
     from pfmocap.body.skeletons import LIMBS, TORSO
 
@@ -92,17 +92,17 @@ def test_poses_alike_but_a_part_score_as_they_do_alone(session, likelihood, leve
         states[:, dofs] += rng.normal(0.0, 0.4, (12, len(dofs)))
         states = skeleton.layout.clip(states)
         transforms, _ = skeleton.forward_kinematics(states)
-        part = at_level._moving_part(transforms)
+        part = at_level._part_alike(transforms)
         assert part is not None, group
-        lo, hi, moving, resting = part
         n_frusta = at_level.chain.rings.shape[0]
-        assert hi - lo <= 0.3 * n_frusta  # a limb's frusta and its neighbours'
-        assert sorted(np.r_[moving, resting]) == list(range(n_frusta + len(at_level._links)))
+        assert part.n_drawn <= 0.3 * n_frusta  # a limb's frusta and its neighbours'
+        assert sorted(np.r_[part.moving, part.resting]) == list(
+            range(n_frusta + len(at_level._links)))
         together = at_level.log_likelihood(states, observation)
         alone = np.concatenate([at_level.log_likelihood(s[None], observation) for s in states])
         np.testing.assert_array_equal(together, alone)
     varied = perturbed(at_level, state, rng, 12)
-    assert at_level._moving_part(skeleton.forward_kinematics(varied)[0]) is None
+    assert at_level._part_alike(skeleton.forward_kinematics(varied)[0]) is None
 
 
 def test_the_true_pose_beats_poses_30_mm_away(session, likelihood):

@@ -23,6 +23,7 @@ Shape β, the low-dimensional view of the needles used by optimisation:
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -362,6 +363,29 @@ def outer_surface(faces: np.ndarray, fraction: float = 0.1) -> np.ndarray:
     return faces[counts[labels] >= fraction * counts.max()]
 
 
+#: the outer surface and each joint's faces of the last few (faces, owners) seen: a body
+#: model fits the needles of many shapes on one topology (the initialiser: ~100 a subject,
+#: the topology's share 40 % of each fit)
+_PARTS: dict[bytes, tuple[np.ndarray, dict[int, np.ndarray]]] = {}
+_PARTS_KEPT = 4
+
+
+def _surface_parts(faces: np.ndarray, owners: np.ndarray) -> tuple[np.ndarray,
+                                                                   dict[int, np.ndarray]]:
+    """(the outer surface's faces, each joint's faces among them: those touching a vertex
+    it owns), kept for the last few topologies."""
+    key = hashlib.blake2b(faces.tobytes() + b"|" + owners.tobytes(), digest_size=16).digest()
+    if key not in _PARTS:
+        outer = outer_surface(faces)
+        joints = np.unique(owners)
+        touching = owners[outer]  # (F, 3) the owner of each face's corners
+        parts = {int(j): outer[(touching == j).any(axis=1)] for j in joints}
+        if len(_PARTS) >= _PARTS_KEPT:
+            _PARTS.pop(next(iter(_PARTS)))
+        _PARTS[key] = (outer, parts)
+    return _PARTS[key]
+
+
 def _fill_misses(r: np.ndarray) -> np.ndarray:
     """Replace inf needles (S, K) by periodic interpolation around each ring; a ring that
     meets nothing closes the tube to a point if it is an end ring (the needles graze the
@@ -406,7 +430,8 @@ def fit_needles(mesh, skeleton: Skeleton, owners: np.ndarray | None = None,
         raise InputError(f"owners must give one joint per vertex ({len(vertices)}), "
                          f"got shape {owners.shape}")
     joints = skeleton.joint_positions(skeleton.rest_state(1))[0]
-    faces = outer_surface(faces)
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    _, faces_of = _surface_parts(faces, np.ascontiguousarray(owners, dtype=np.int64))
     segments, needles = [], []
     u = np.linspace(0.0, 1.0, stations)
     for j, child, axis in standard_segments(skeleton, joints):
@@ -420,7 +445,7 @@ def fit_needles(mesh, skeleton: Skeleton, owners: np.ndarray | None = None,
         t = start + u * (end - start)
         segment = Segment(j, child, axis, _across(axis), start, end, child if child >= 0 else j,
                           _slice_centres(relative - along[:, None] * axis, along, t, axis))
-        own_faces = faces[own[faces].any(axis=1)]
+        own_faces = faces_of[int(j)]
         origins = np.repeat(joints[j] + t[:, None] * axis + segment.centres, directions, axis=0)
         rays = np.tile(segment.directions(directions), (stations, 1))
         hits = first_hits(origins, rays, vertices, own_faces, last=True)

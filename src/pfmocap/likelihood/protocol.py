@@ -10,6 +10,7 @@ too; it is not a pose likelihood.
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager, nullcontext
 from typing import Protocol
 
 import numpy as np
@@ -41,6 +42,15 @@ class PoseLikelihood(Protocol):
 
     def at_level(self, level: int) -> PoseLikelihood:
         """The same likelihood at pyramid ``level`` (itself where it has one resolution)."""
+
+
+def varying(likelihood, dofs: np.ndarray) -> AbstractContextManager:
+    """A block of scores in which the poses differ from others scored in it in ``dofs``
+    alone, for the likelihoods that draw the rest of the body once there (the
+    silhouette+edge one: :mod:`pfmocap.likelihood.rests`); nothing for the others. The
+    scores are the same either way."""
+    block = getattr(likelihood, "varying", None)
+    return nullcontext() if block is None else block(dofs)
 
 
 def Likelihood(model, beta: np.ndarray, cameras, kind: str = "silhouette+edge",  # noqa: N802

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import functools
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import cv2
@@ -38,6 +39,7 @@ import numpy as np
 from pfmocap.body.rings import link_quads, outline_quads
 from pfmocap.errors import InputError
 from pfmocap.geometry.camera import CameraRig, camera_scalars, pixel_of
+from pfmocap.likelihood.rests import MovingPart, Rests, moving_part
 from pfmocap.vision.bits import pack_rows, popcount, trailing_zeros
 from pfmocap.vision.edges import canny_edges, distance_to, mask_boundary, mask_pyramid
 from pfmocap.vision.observation import Observation
@@ -47,9 +49,8 @@ from pfmocap.vision.raster import fill_quad_bits, rasterise_quads_numpy
 #: two poses in 0.11 ms against one's 0.15 (01_01, level 1)
 PARALLEL_FROM = 2
 #: poses in a batch from which the part of the body they have alike is drawn once
-#: (:meth:`SilhouetteEdgeLikelihood._moving_part`), and the largest share of the frusta
-#: the moving part may hold for that to pay
-STILL_FROM, STILL_SHARE = 4, 0.6
+#: (:mod:`pfmocap.likelihood.rests`)
+STILL_FROM = 4
 
 
 #: the scale every tuned level assumes, pixels a metre where the cameras look: the
@@ -303,16 +304,16 @@ def _or(value, default):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _reach_extremes(S, points, lo, hi, n_points, i):
-    """Frusta lo … hi − 1's lowest and highest reach of ring ``i`` along the outline's
-    direction there (``i`` a constant where inlined: the rows are then too, and the loop
-    vectorises)."""
+def _reach_extremes(S, points, n_drawn, n_points, i):
+    """The first ``n_drawn`` frusta's lowest and highest reach of ring ``i`` along the
+    outline's direction there (``i`` a constant where inlined: the rows are then too, and
+    the loop vectorises — it does not from a frustum other than the first)."""
     C, M = _CENTRES + 3 * i, _DIRECTION + 3 * i
-    for p in range(lo, hi):
+    for p in range(n_drawn):
         S[_LOW + i, p], S[_HIGH + i, p] = np.inf, -np.inf
     for k in range(n_points):
         row = (i * MAX_RING_POINTS + k) * 3
-        for p in range(lo, hi):
+        for p in range(n_drawn):
             reach = ((points[row, p] - S[C, p]) * S[M, p]
                      + (points[row + 1, p] - S[C + 1, p]) * S[M + 1, p]
                      + (points[row + 2, p] - S[C + 2, p]) * S[M + 2, p])
@@ -329,9 +330,9 @@ def _corner_pixel(S, camera, p, i, reach, mx, my, mz):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _outline_pixels(S, points, n_frusta, lo, hi, n_points, shared, K, dist, R, t, eye,
+def _outline_pixels(S, points, n_frusta, n_drawn, n_points, shared, K, dist, R, t, eye,
                     scale):
-    """Frusta lo … hi − 1's outline quadrilaterals seen from ``eye`` (as
+    """The first ``n_drawn`` frusta's outline quadrilaterals seen from ``eye`` (as
     :func:`pfmocap.body.rings.outline_quads`, the pairs ``shared`` taking their ring's
     chord along the mean of their directions: every frustum's direction is found),
     projected: S's pixel and box rows."""
@@ -357,10 +358,10 @@ def _outline_pixels(S, points, n_frusta, lo, hi, n_points, shared, K, dist, R, t
         mx, my, mz = mx / norm, my / norm, mz / norm
         S[_DIRECTION + 3, p], S[_DIRECTION + 4, p], S[_DIRECTION + 5, p] = mx, my, mz
         S[_DIRECTION, q], S[_DIRECTION + 1, q], S[_DIRECTION + 2, q] = mx, my, mz
-    _reach_extremes(S, points, lo, hi, n_points, 0)
-    _reach_extremes(S, points, lo, hi, n_points, 1)
+    _reach_extremes(S, points, n_drawn, n_points, 0)
+    _reach_extremes(S, points, n_drawn, n_points, 1)
     M = _DIRECTION
-    for p in range(lo, hi):
+    for p in range(n_drawn):
         # ring 0 low, ring 1 low, ring 1 high, ring 0 high
         x0, y0 = _corner_pixel(S, camera, p, 0, S[_LOW, p], S[M, p], S[M + 1, p], S[M + 2, p])
         x1, y1 = _corner_pixel(S, camera, p, 1, S[_LOW + 1, p], S[M + 3, p], S[M + 4, p],
@@ -448,9 +449,8 @@ def _count_pixels(rows, mask, distance, y0, y1, k0, k1, cap):
     return area, covered, contour, chamfer
 
 
-#: the kernel's modes: score every pose on its own; score poses that differ only in the
-#: frusta lo … hi − 1 (and the links that touch them) on the rest drawn once, ``still``;
-#: draw that rest of pose ``first`` into ``still``
+#: the kernel's modes: score every pose on its own; score poses on rests drawn before
+#: (the body but its first frusta and the links that touch them); draw the poses' rests
 _ALONE, _ON_STILL, _DRAW_STILL = 0, 1, 2
 
 
@@ -490,16 +490,17 @@ def _fill_quads(rows, S, quads, n_frusta, links, x0, x1, y0, y1):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks, dists,
                             Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
-                            has_mask, silhouette_weight, edge_weight, cap, sharpness, lo, hi,
-                            quads, still, still_boxes, mode, out, first=0, last=-1):
+                            has_mask, silhouette_weight, edge_weight, cap, sharpness, n_drawn,
+                            quads, still, still_boxes, still_of, mode, out, first=0, last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``; ``shared`` (S, 2)
     and ``links`` (L, 2): the ring chain's links whose frusta share their ring (one chord)
     and the others (a quadrilateral between); ``scales`` (C,): 2 to the power of each
     camera's level; ``sizes`` (C, 2): each camera's own width and height (the maps are
-    padded to the largest). Each pose draws frusta lo … hi − 1's outlines and the
+    padded to the largest). Each pose draws the first ``n_drawn`` frusta's outlines and the
     ``quads`` (see :func:`_fill_quads`); ``mode`` (``_ALONE``, ``_ON_STILL``,
-    ``_DRAW_STILL``) says on what: nothing, or ``still`` (C, rows, words) with its boxes
-    ``still_boxes`` (C, 4), or into ``still`` itself (zeros given, pose ``first`` alone)."""
+    ``_DRAW_STILL``) says on what: nothing; or its rest, ``still[still_of[n]]`` (C, rows,
+    words) with its boxes ``still_boxes[still_of[n]]`` (C, 4); or into that rest itself
+    (given zeros), which is then all it does."""
     n_cameras, max_height = edge_distance.shape[0], edge_distance.shape[1]
     n_frusta, n_points = rings.shape[0], rings.shape[2]
     S = np.empty((_ROWS, MAX_FRUSTA))
@@ -515,31 +516,35 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
             if not has_mask[c]:
                 continue
             width, height = sizes[c, 0], sizes[c, 1]
-            _outline_pixels(S, points, n_frusta, lo, hi, n_points, shared, Ks[c], dists[c],
+            _outline_pixels(S, points, n_frusta, n_drawn, n_points, shared, Ks[c], dists[c],
                             Rs[c], ts[c], eyes[c], scales[c])
             left, right, top, bottom = np.inf, -np.inf, np.inf, -np.inf
+            r = still_of[n] if mode != _ALONE else 0
             if mode == _ON_STILL:
-                left, right = still_boxes[c, 0], still_boxes[c, 1]
-                top, bottom = still_boxes[c, 2], still_boxes[c, 3]
-            for p in range(lo, hi):
+                left, right = still_boxes[r, c, 0], still_boxes[r, c, 1]
+                top, bottom = still_boxes[r, c, 2], still_boxes[r, c, 3]
+            for p in range(n_drawn):
                 left, right = min(left, S[_BOX, p]), max(right, S[_BOX + 1, p])
                 top, bottom = min(top, S[_BOX + 2, p]), max(bottom, S[_BOX + 3, p])
             x0, x1, y0, y1 = _window(left, right, top, bottom, width, height)
+            drawn = x1 >= x0 and y1 >= y0
+            # a row and a word more all round: the contour test reads neighbours
+            k0, k1 = (x0 >> 6) + 1, (x1 >> 6) + 1
+            target = rows
             if mode == _DRAW_STILL:
-                still_boxes[c, 0], still_boxes[c, 1] = left, right
-                still_boxes[c, 2], still_boxes[c, 3] = top, bottom
-                if x1 >= x0 and y1 >= y0:
-                    _fill_quads(still[c], S, quads, n_frusta, links, x0, x1, y0, y1)
+                still_boxes[r, c, 0], still_boxes[r, c, 1] = left, right
+                still_boxes[r, c, 2], still_boxes[r, c, 3] = top, bottom
+                target = still[r, c]
+            elif drawn and mode == _ON_STILL:
+                rows[y0:y1 + 3, k0 - 1:k1 + 2] = still[r, c, y0:y1 + 3, k0 - 1:k1 + 2]
+            elif drawn:
+                rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
+            if drawn:  # one call, so that the filler is inlined (and compiled) once
+                _fill_quads(target, S, quads, n_frusta, links, x0, x1, y0, y1)
+            if mode == _DRAW_STILL:
                 continue
             area, outside, covered, contour, chamfer = 0, 0, 0, 0, 0.0
-            if x1 >= x0 and y1 >= y0:
-                # a row and a word more all round: the contour test reads neighbours
-                k0, k1 = (x0 >> 6) + 1, (x1 >> 6) + 1
-                if mode == _ON_STILL:
-                    rows[y0:y1 + 3, k0 - 1:k1 + 2] = still[c, y0:y1 + 3, k0 - 1:k1 + 2]
-                else:
-                    rows[y0:y1 + 3, k0 - 1:k1 + 2] = 0
-                _fill_quads(rows, S, quads, n_frusta, links, x0, x1, y0, y1)
+            if drawn:
                 area, covered, contour, chamfer = _count_pixels(rows, mask_bits[c],
                                                                 edge_distance[c], y0, y1, k0,
                                                                 k1, cap)
@@ -549,6 +554,17 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
             chamfer_mean = chamfer / contour / cap if contour > 0 else 1.0
             total += silhouette_weight * (outside_fraction + uncovered) + edge_weight * chamfer_mean
         out[n] = -sharpness * total
+
+
+def _score(kernel, arguments: tuple) -> None:
+    """``kernel(*arguments, 0, n)`` over the n poses (``arguments[0]``), in threads where
+    there are several."""
+    n, threads = len(arguments[0]), numba.get_num_threads()
+    if threads > 1 and n >= PARALLEL_FROM:
+        _in_threads(kernel, arguments, n, threads)
+    else:
+        # first and last given: numba's dispatch of omitted arguments costs 0.25 ms a call
+        kernel(*arguments, 0, n)
 
 
 def _in_threads(kernel, arguments: tuple, n: int, threads: int) -> None:
@@ -596,7 +612,9 @@ class SilhouetteEdgeLikelihood:
         n_frusta = rings.shape[0]
         self._every_quad = np.arange(n_frusta + len(self._links))
         self._chain_joints = np.unique(self.chain.joints)
-        self._no_still = (np.zeros((1, 1, 1), dtype=np.uint64), np.zeros((1, 4)))
+        self._no_rests = (np.zeros((1, 1, 1, 1), dtype=np.uint64), np.zeros((1, 1, 4)),
+                          np.zeros(1, dtype=np.int64))
+        self._block, self._block_rests = None, None
 
     @property
     def level(self) -> int:
@@ -626,58 +644,73 @@ class SilhouetteEdgeLikelihood:
         maps = self.maps(observation)
         out = np.empty(len(transforms))
         s, chain = self.settings, self.chain
-        common = (chain.joints, chain.rings, chain.centres, self._shared, self._links,
-                  self._Ks, self._dists, self._Rs, self._ts, self._eyes, self._scales,
+        common = (self._Ks, self._dists, self._Rs, self._ts, self._eyes, self._scales,
                   maps.mask_bits, maps.sizes, maps.areas, maps.edge_distance, maps.has_mask,
                   s.silhouette_weight, s.edge_weight, s.edge_cap_px, s.sharpness)
-        part = self._moving_part(transforms)
-        if part is None:
-            arguments = (transforms, *common, 0, chain.rings.shape[0], self._every_quad,
-                         *self._no_still, _ALONE, out)
+        rests = self._rests_of(transforms, maps)
+        if rests is None:
+            arguments = (transforms, chain.joints, chain.rings, chain.centres, self._shared,
+                         self._links, *common, chain.rings.shape[0], self._every_quad,
+                         *self._no_rests, _ALONE, out)
         else:
-            lo, hi, moving, resting = part
-            still = np.zeros((len(self.cameras), maps.edge_distance.shape[1] + 2,
-                              maps.mask_bits.shape[2]), dtype=np.uint64)
-            still_boxes = np.empty((len(self.cameras), 4))
-            _silhouette_edge_kernel(transforms, *common, 0, chain.rings.shape[0], resting,
-                                    still, still_boxes, _DRAW_STILL, out, 0, 1)
-            arguments = (transforms, *common, lo, hi, moving, still, still_boxes, _ON_STILL,
-                         out)
-        threads = numba.get_num_threads()
-        if threads > 1 and len(transforms) >= PARALLEL_FROM:
-            _in_threads(_silhouette_edge_kernel, arguments, len(transforms), threads)
-        else:
-            # first and last given: numba's dispatch of omitted arguments costs 0.25 ms a call
-            _silhouette_edge_kernel(*arguments, 0, len(transforms))
+            rests, slots, new = rests
+            part = rests.part
+            ordered = part.chain(chain.joints, chain.rings, chain.centres)
+            if len(new):  # each new rest drawn from one of its poses, the whole outline
+                _score(_silhouette_edge_kernel, (transforms[new], *ordered, *common,
+                                                 chain.rings.shape[0], part.resting,
+                                                 rests.still, rests.boxes, slots[new],
+                                                 _DRAW_STILL, np.empty(len(new))))
+            arguments = (transforms, *ordered, *common, part.n_drawn, part.moving,
+                         rests.still, rests.boxes, slots, _ON_STILL, out)
+        _score(_silhouette_edge_kernel, arguments)
         return out
 
-    def _moving_part(self, transforms: np.ndarray):
-        """Where the poses (N, J, 4, 4) differ only in a few frusta (the initialiser's limb
-        searches: one limb varied, the rest of the body alike to the bit), (lo, hi, quads
-        drawn each pose, quads of the rest): frusta lo … hi − 1 cover those whose joint
-        moves and their linked neighbours; the rest is then drawn once. None where it
-        would not pay."""
-        n_frusta = self.chain.rings.shape[0]
+    @contextmanager
+    def varying(self, dofs: np.ndarray):
+        """A block of scores in which the poses differ from others scored in it in the
+        state's ``dofs`` alone (partitioned sampling's group, say): each rest of the body
+        (what those DOFs do not move) is drawn once in the block, under the exact
+        transforms of its joints. The scores are the same whatever the poses."""
+        moved = np.zeros(self.skeleton.n_joints, dtype=bool)
+        layout, parents = self.skeleton.layout, self.skeleton.parents
+        for j in range(self.skeleton.n_joints):  # parents first
+            owns = np.isin(np.arange(layout.slices[j].start, layout.slices[j].stop), dofs)
+            moved[j] = owns.any() or (parents[j] >= 0 and moved[parents[j]])
+        part = moving_part(moved[self.chain.joints], self._shared, self._links)
+        previous = self._block
+        self._block = None if part is None else (np.flatnonzero(~moved), part)
+        try:
+            yield
+        finally:
+            self._block = previous
+
+    def _rests_of(self, transforms: np.ndarray, maps: LevelMaps):
+        """(the rests, each pose's rest (N,), the poses whose rest is new), where the poses
+        share rests: in a :meth:`varying` block, or a batch alike but in a part (the
+        initialiser's limb searches: the rest of the body alike to the bit); else None."""
+        picture = (len(self.cameras), maps.edge_distance.shape[1] + 2, maps.mask_bits.shape[2])
+        if self._block is not None:
+            still_joints, part = self._block
+            rests = self._block_rests
+            if rests is None or rests.part is not part or rests.picture != picture:
+                rests = self._block_rests = Rests(still_joints, part, picture)
+            found = rests.slots(transforms)
+            if found is not None:
+                return rests, *found
+        part = self._part_alike(transforms)
+        if part is None:
+            return None
+        rests = Rests(np.zeros(0, dtype=np.int64), part, picture)
+        return rests, *rests.slots(transforms)
+
+    def _part_alike(self, transforms: np.ndarray) -> MovingPart | None:
+        """The part (:func:`~pfmocap.likelihood.rests.moving_part`) of a batch of poses
+        (N, J, 4, 4) alike elsewhere to the bit, or None."""
         root = self.chain.joints[0]
         if len(transforms) < STILL_FROM or not (transforms[:, root] == transforms[0, root]).all():
             return None
         used = self._chain_joints
         alike = np.ones(transforms.shape[1], dtype=bool)
         alike[used] = (transforms[:, used] == transforms[:1, used]).all(axis=(0, 2, 3))
-        redrawn = ~alike[self.chain.joints]
-        # a ring-sharing neighbour's chord follows the moving frustum's, and a link's
-        # quadrilateral between a moving frustum and another needs the other's corners
-        pairs = np.asarray(self.chain.links, dtype=np.int64).reshape(-1, 2)
-        redrawn[pairs[redrawn[pairs].any(axis=1)].ravel()] = True
-        if not redrawn.any():
-            lo = hi = 0
-        else:
-            lo, hi = int(np.argmax(redrawn)), n_frusta - int(np.argmax(redrawn[::-1]))
-        if hi - lo > STILL_SHARE * n_frusta:
-            return None
-        inside = (self._links >= lo) & (self._links < hi)
-        link_moves = inside.any(axis=1)
-        frusta = np.arange(n_frusta)
-        moving = np.r_[frusta[lo:hi], n_frusta + np.flatnonzero(link_moves)]
-        resting = np.r_[frusta[:lo], frusta[hi:], n_frusta + np.flatnonzero(~link_moves)]
-        return lo, hi, moving, resting
+        return moving_part(~alike[self.chain.joints], self._shared, self._links)

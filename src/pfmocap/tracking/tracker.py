@@ -57,7 +57,7 @@ import numpy as np
 from pfmocap.body.skeletons import LEFT_ARM, LEFT_LEG, RIGHT_ARM, RIGHT_LEG, TORSO
 from pfmocap.errors import InputError
 from pfmocap.files import read_npz, write_npz
-from pfmocap.likelihood.protocol import PoseLikelihood
+from pfmocap.likelihood.protocol import PoseLikelihood, varying
 from pfmocap.smc.annealing import anneal
 from pfmocap.smc.resampling import resample
 from pfmocap.smc.weights import Weights
@@ -426,8 +426,9 @@ class Tracker:
                                                   self._cameras, observation.masks)
             sigma[:] = 0.0
             sigma[group] = noise_scale * scale * motion.sigma[group]
-            result = anneal(log_likelihood, particles, sigma, layers * layer_scale,
-                            s.survival_rate, bounds=bounds, rng=rng)
+            with varying(self.likelihood, group):  # the rest of each body drawn once
+                result = anneal(log_likelihood, particles, sigma, layers * layer_scale,
+                                s.survival_rate, bounds=bounds, rng=rng)
             particles, weights = result.particles, result.weights
             if result.best_log_likelihood > best_ll:
                 best, best_ll = result.best, result.best_log_likelihood
