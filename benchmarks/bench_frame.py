@@ -23,11 +23,8 @@ import numpy as np
 
 from pfmocap.body import load_body_model
 from pfmocap.evaluate import motion_errors
-from pfmocap.io.session import load_session
-from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import STEPS, Tracker, TrackerSettings, tracking_likelihood
-from pfmocap.vision.keypoints import FILE_NAME as KEYPOINTS
-from pfmocap.vision.keypoints import detect_keypoints
+from sessions import clip_frames, rendered_session
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 CLIPS = ("131_01.bvh", "01_01.bvh", "dataset-1_byebye_normal_001.bvh")
@@ -51,18 +48,8 @@ VARIANTS = {
 
 def rendered(clip: Path, k: int, seconds: float, folder: Path):
     """The clip's session (as the tracking benchmark renders its clip k), with keypoints."""
-    from pfmocap.io.bvh import read_bvh
-
-    out = folder / clip.stem
-    if not (out / "session.toml").exists():
-        stop = int(round(seconds * read_bvh(clip).fps))
-        synthesise(clip, out, frames=slice(0, stop), fps=60.0, noise="realistic",
-                   shape_seed=k, seed=k, progress=False)
-    session = load_session(out)
-    if session.keypoints is None:
-        detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
-        session.forget_keypoints()
-    return session
+    return rendered_session(clip, folder / clip.stem, clip_frames(clip, seconds), seed=k,
+                            keypoints=True)
 
 
 def run(session, model, changes: dict) -> tuple[float, float, dict]:

@@ -26,11 +26,8 @@ import numpy as np
 
 from pfmocap.body import load_body_model
 from pfmocap.evaluate import motion_errors
-from pfmocap.io.session import load_session
-from pfmocap.synth.generate import synthesise
 from pfmocap.tracking.init import POLISH, STARTS, initialise
-from pfmocap.vision.keypoints import FILE_NAME as KEYPOINTS
-from pfmocap.vision.keypoints import detect_keypoints
+from sessions import rendered_session
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 RENDERED_FRAMES = 3
@@ -39,15 +36,8 @@ RENDERED_FRAMES = 3
 def session_for(clip: Path, k: int, noise: str, folder: Path, keypoints: bool):
     """The clip's first frames rendered as the tracking benchmark renders its session k
     (reused where ``folder`` has it), with its 2D keypoints if asked."""
-    out = folder / f"{clip.stem}-{noise}"
-    if not (out / "session.toml").exists():
-        synthesise(clip, out, frames=slice(0, RENDERED_FRAMES), fps=60.0, noise=noise,
-                   shape_seed=k, seed=k, progress=False)
-    session = load_session(out)
-    if keypoints and session.keypoints is None:
-        detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
-        session.forget_keypoints()
-    return session
+    return rendered_session(clip, folder / f"{clip.stem}-{noise}", slice(0, RENDERED_FRAMES),
+                            seed=k, noise=noise, keypoints=keypoints)
 
 
 def main() -> None:

@@ -33,9 +33,8 @@ import numpy as np
 from pfmocap.body import load_body_model
 from pfmocap.checks import session_without
 from pfmocap.geometry.rigs import RIG_LAYOUTS
-from pfmocap.io.session import load_session
-from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import Tracker, TrackerSettings, tracking_likelihood
+from sessions import clip_frames, rendered_session
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 CLIP = MOCAP / "131_01.bvh"
@@ -65,14 +64,8 @@ def seconds_a_frame(session, n_particles: int, frames: int, rounds: int) -> floa
 
 def rendered(rig: str, folder: Path, frames: int):
     """``frames`` frames at 60 Hz of the clip on ``rig`` (reused where ``folder`` has them)."""
-    from pfmocap.io.bvh import read_bvh
-
     out = folder / rig
-    if not (out / "session.toml").exists():
-        stop = int(np.ceil(frames / 60.0 * read_bvh(CLIP).fps))  # the clip's own frames
-        synthesise(CLIP, out, rig=rig, frames=slice(0, stop), fps=60.0, noise="realistic",
-                   progress=False)
-    session = load_session(out)
+    session = rendered_session(CLIP, out, clip_frames(CLIP, frames / 60.0), rig=rig)
     if session.n_frames < frames:
         raise SystemExit(f"{out} has {session.n_frames} frames, {frames} needed: remove it")
     return session

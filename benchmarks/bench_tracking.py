@@ -32,13 +32,10 @@ import numpy as np
 
 from pfmocap.body import load_body_model
 from pfmocap.evaluate import motion_errors
-from pfmocap.io.session import load_session
-from pfmocap.synth.generate import synthesise
 from pfmocap.tracking import TRACKING_LEVEL, Tracker, TrackerSettings, tracking_likelihood
 from pfmocap.tracking.init import initialise
 from pfmocap.tracking.smoothing import smooth_states
-from pfmocap.vision.keypoints import FILE_NAME as KEYPOINTS
-from pfmocap.vision.keypoints import detect_keypoints
+from sessions import clip_frames, rendered_session
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 
@@ -115,26 +112,17 @@ def longest_loss(joints: np.ndarray, truth: np.ndarray, limit: float = 0.15) -> 
 def run_clip(args, k: int, clip: Path, folder: Path, configs: list) -> list:
     """Render one clip's sessions (one a noise preset) and run every cue and
     configuration on them; the rows (printed as they come, by whichever process runs it)."""
-    from pfmocap.io.bvh import read_bvh
-
     model = load_body_model("pca")
     rows = []
-    clip_fps = read_bvh(clip).fps
-    stop = int(round(args.seconds * clip_fps))
     for noise in args.noise:
         out = folder / f"{clip.stem}-{noise}"
-        if args.reuse and (out / "session.toml").exists():
-            session = load_session(out)
-        else:
-            session = load_session(synthesise(clip, out, frames=slice(0, stop),
-                                              fps=args.fps, noise=noise, shape_seed=k,
-                                              seed=k, progress=False))
+        if not args.reuse and out.exists():
+            raise SystemExit(f"{out} exists: pass --reuse to track it again, or remove it")
+        session = rendered_session(clip, out, clip_frames(clip, args.seconds), seed=k,
+                                   noise=noise, fps=args.fps,
+                                   keypoints="keypoints" in args.cues)
         truth = session.truth
         for cue in args.cues:
-            with_keypoints = cue == "keypoints"
-            if with_keypoints and session.keypoints is None:
-                detect_keypoints(session, progress=False).write(session.path / KEYPOINTS)
-                session.forget_keypoints()
             rows += run_cue(args, model, session, truth, k, clip, noise, cue, configs)
         if args.save is None:
             shutil.rmtree(out)
