@@ -42,6 +42,8 @@ VARIANTS = {
     "no heading check": {"heading_check": 0},
     "no centroid following": {"follow_centroid": False},
     "400 particles": {"n_particles": 400},
+    "400 particles, refinement at level 2": {"n_particles": 400, "refine_level": 2},
+    "400 particles, no coupling layers": {"n_particles": 400, "coupling_layers": 0},
     "3 layers": {"n_layers": 3},
 }
 

@@ -50,8 +50,11 @@ def test_the_topology_kept_between_fits_changes_nothing(pca, monkeypatch):
     from pfmocap.body import needle as needle_module
 
     beta = np.random.default_rng(3).normal(size=pca.n_shape)
-    fit = (lambda: fit_needles((pca.rest_vertices(beta), pca.faces), pca.skeleton_for(beta),
-                               pca.owners, stations=5, directions=8).needles)
+
+    def fit():
+        return fit_needles((pca.rest_vertices(beta), pca.faces), pca.skeleton_for(beta),
+                           pca.owners, stations=5, directions=8).needles
+
     monkeypatch.setattr(needle_module, "_PARTS", {})
     fresh = fit()
     assert len(needle_module._PARTS) == 1

@@ -90,18 +90,52 @@ def test_rests_restart_when_full_and_stand_aside_on_a_shared_hash(session, likel
         np.testing.assert_array_equal(a, c)
 
 
+def moving_links_have_their_corners(part) -> bool:
+    """Every link drawn each pose joins frusta drawn each pose (their corners computed)."""
+    n_frusta = len(part.order)
+    moving = part.moving[part.moving >= n_frusta] - n_frusta
+    return bool((part.links[moving] < part.n_drawn).all())
+
+
 def test_the_part_drawn_holds_the_moved_frusta_and_their_neighbours():
-    # a chain 0-1-2-3 sharing rings, 3 linked to 4 by a quadrilateral, 4-5 sharing
-    shared, links = np.array([[0, 1], [1, 2], [2, 3], [4, 5]]), np.array([[3, 4]])
-    moved = np.zeros(6, dtype=bool)
+    # a chain 0-1-2-3 sharing rings, 3 linked to 4 and 4 to 5 by quadrilaterals, 5-6 sharing
+    shared, links = np.array([[0, 1], [1, 2], [2, 3], [5, 6]]), np.array([[3, 4], [4, 5]])
+    moved = np.zeros(7, dtype=bool)
     moved[3] = True
     part = moving_part(moved, shared, links)
     assert sorted(part.order[:part.n_drawn]) == [2, 3, 4]
-    assert sorted(part.order[part.moving[part.moving < 6]]) == [2, 3, 4]
-    assert list(part.moving[part.moving >= 6]) == [6]  # the link, drawn each pose
-    assert sorted(part.order[part.resting[part.resting < 6]]) == [0, 1, 5]
-    # the new numbering keeps every pair
+    assert sorted(part.order[part.moving[part.moving < 7]]) == [2, 3, 4]
+    assert list(part.moving[part.moving >= 7]) == [7]  # link 3-4 drawn each pose, 4-5 not
+    assert sorted(part.order[part.resting[part.resting < 7]]) == [0, 1, 5, 6]
+    assert moving_links_have_their_corners(part)
     renumbered = {tuple(sorted(part.order[pair])) for pair in part.shared}
-    assert renumbered == {(0, 1), (1, 2), (2, 3), (4, 5)}
+    assert renumbered == {(0, 1), (1, 2), (2, 3), (5, 6)}  # the new numbering keeps them
     moved[:] = True
     assert moving_part(moved, shared, links) is None  # all of it: drawn whole
+
+
+@pytest.mark.parametrize("stations", [2, 5])
+def test_every_group_of_chains_coarse_and_fine_scores_as_whole(session, stations):
+    """One frustum a segment (stations=2: a frustum linked at both ends) and the default."""
+    import numba
+
+    model = load_body_model("pca")
+    beta = model.default_shape()  # (the session's shape: a two-station wrist meets no mesh)
+    likelihood = SilhouetteEdgeLikelihood(model, beta, session.cameras,
+                                          chain=model.ring_chain(beta, stations=stations))
+    observation = observe(session, 0)
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)  # stale corners showed on one thread
+        for group in (TORSO[3:], LEFT_ARM, RIGHT_LEG, LEFT_ARM + RIGHT_ARM):
+            dofs, clouds = layers(likelihood, session.truth["states"][0], group,
+                                  np.random.default_rng(4), n=20, count=2)
+            whole = [likelihood.log_likelihood(x, observation) for x in clouds]
+            with varying(likelihood, dofs):
+                if likelihood._block is not None:
+                    assert moving_links_have_their_corners(likelihood._block[1])
+                blocked = [likelihood.log_likelihood(x, observation) for x in clouds]
+            for a, b in zip(whole, blocked, strict=True):
+                np.testing.assert_array_equal(a, b)
+    finally:
+        numba.set_num_threads(threads)

@@ -56,9 +56,11 @@ def moving_part(moved: np.ndarray, shared: np.ndarray, links: np.ndarray
     ``shared`` (S, 2) the chain's ring-sharing pairs and ``links`` (L, 2) its links drawn
     as quadrilaterals between frusta. None where it would not pay (over MOVING_SHARE)."""
     n_frusta = len(moved)
-    drawn = moved.copy()
-    for pairs in (shared, links):
-        drawn[pairs[moved[pairs].any(axis=1)].ravel()] = True
+    changed = moved.copy()  # the frusta whose corners move
+    changed[shared[moved[shared].any(axis=1)].ravel()] = True
+    link_moves = changed[links].any(axis=1)
+    drawn = changed.copy()  # and those whose corners a moving link needs
+    drawn[links[link_moves].ravel()] = True
     if drawn.sum() > MOVING_SHARE * n_frusta:
         return None
     order = np.r_[np.flatnonzero(drawn), np.flatnonzero(~drawn)]
@@ -66,7 +68,6 @@ def moving_part(moved: np.ndarray, shared: np.ndarray, links: np.ndarray
     number[order] = np.arange(n_frusta)
     n_drawn = int(drawn.sum())
     new_links = np.ascontiguousarray(number[links]).reshape(-1, 2)
-    link_moves = (new_links < n_drawn).any(axis=1)
     frusta = np.arange(n_frusta)
     return MovingPart(order, n_drawn, np.ascontiguousarray(number[shared]).reshape(-1, 2),
                       new_links,
@@ -80,8 +81,9 @@ class Rests:
     on, compared exactly."""
 
     def __init__(self, still_joints: np.ndarray, part: MovingPart,
-                 picture: tuple[int, int, int]) -> None:
+                 picture: tuple[int, int, int], has_mask: np.ndarray) -> None:
         self.still_joints, self.part, self.picture = still_joints, part, picture
+        self.has_mask = has_mask.copy()  # a camera without a mask draws no rest
         self.capacity = max(1, RESTS_BYTES // (8 * int(np.prod(picture))))
         self.still = np.zeros((0, *picture), dtype=np.uint64)
         self.boxes = np.zeros((0, picture[0], 4))
@@ -94,8 +96,8 @@ class Rests:
     def slots(self, transforms: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Each pose's rest (N,) and the poses (M,) whose rest is new, one a rest (its slot
         cleared, to be drawn); None where the rests do not fit or two keys share a hash."""
-        keys = np.ascontiguousarray(transforms[:, self.still_joints, :3, :]).reshape(
-            len(transforms), -1)
+        keys = np.ascontiguousarray(transforms[:, self.still_joints, :3, :],
+                                    dtype=np.float64).reshape(len(transforms), -1)
         hashes = (keys.view(np.uint64) * self._weights).sum(axis=1)
         unique, first, inverse = np.unique(hashes, return_index=True, return_inverse=True)
         known = [self._slot_of.get(int(h), -1) for h in unique]
@@ -121,7 +123,7 @@ class Rests:
     def _grow(self, size: int) -> None:
         if size <= len(self.still):
             return
-        size = min(self.capacity, max(size, 2 * len(self.still), 16))
+        size = min(self.capacity, max(size, 2 * len(self.still)))
         for name in ("still", "boxes", "keys"):
             old = getattr(self, name)
             grown = np.zeros((size, *old.shape[1:]), dtype=old.dtype)

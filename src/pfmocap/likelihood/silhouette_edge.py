@@ -23,6 +23,10 @@ pixel centres inside or on its edges, any other those of its two triangles);
 :class:`SilhouetteEdgeLikelihood` runs one numba pass per particle and camera, filling
 the same pixels a span a row into bit-packed rows (:mod:`pfmocap.vision.bits`) over the
 silhouette's bounding box, then counting area, coverage and contour 64 pixels at a time.
+Poses alike but in one part (a limb searched, partitioned sampling's arm and leg stages)
+draw what they share once and their moving frusta on a copy of it
+(:mod:`pfmocap.likelihood.rests`; :meth:`SilhouetteEdgeLikelihood.varying`): the same
+scores.
 """
 
 from __future__ import annotations
@@ -684,6 +688,8 @@ class SilhouetteEdgeLikelihood:
             yield
         finally:
             self._block = previous
+            if previous is None:
+                self._block_rests = None  # their memory back
 
     def _rests_of(self, transforms: np.ndarray, maps: LevelMaps):
         """(the rests, each pose's rest (N,), the poses whose rest is new), where the poses
@@ -693,15 +699,16 @@ class SilhouetteEdgeLikelihood:
         if self._block is not None:
             still_joints, part = self._block
             rests = self._block_rests
-            if rests is None or rests.part is not part or rests.picture != picture:
-                rests = self._block_rests = Rests(still_joints, part, picture)
+            if rests is None or rests.part is not part or rests.picture != picture \
+                    or not np.array_equal(rests.has_mask, maps.has_mask):
+                rests = self._block_rests = Rests(still_joints, part, picture, maps.has_mask)
             found = rests.slots(transforms)
             if found is not None:
                 return rests, *found
         part = self._part_alike(transforms)
         if part is None:
             return None
-        rests = Rests(np.zeros(0, dtype=np.int64), part, picture)
+        rests = Rests(np.zeros(0, dtype=np.int64), part, picture, maps.has_mask)
         return rests, *rests.slots(transforms)
 
     def _part_alike(self, transforms: np.ndarray) -> MovingPart | None:
