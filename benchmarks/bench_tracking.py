@@ -7,7 +7,8 @@ strategy. Prints one row per (clip, noise, strategy) and a summary per (noise,
 strategy): mean MPJPE, its spread over the clips, frames over 100 mm, seconds per frame,
 and the initialisation's height error, first-pose MPJPE and time. Several values of
 ``--particles`` and ``--layers`` give the curve of error against particles × layers
-(every combination, from the same initialisation). ``--set wide`` takes the fourteen
+(every combination, from the same initialisation), ``--coupling-layers`` the worth of
+the annealing layers over the coupled joints. ``--set wide`` takes the fourteen
 takes of ../shared/data/mocap/wide instead (raised and waving arms, turns, backwards and
 sideways walks…), ``--set all`` both. ``--cues silhouettes keypoints`` runs each session
 twice: silhouettes and edges alone, and with the 2D keypoints MediaPipe's landmark model
@@ -67,10 +68,10 @@ def run_cue(args, model, session, truth, k: int, clip: Path, noise: str, cue: st
                                 model.skeleton.joint_names)["mpjpe_mm"]
     likelihood = tracking_likelihood(model, subject.shape, session.cameras, args.level)
     for config in configs:
-        strategy, n_particles, n_layers = config
+        strategy, n_particles, n_layers, coupling = config
         tracker = Tracker(model, subject.shape, likelihood,
                           TrackerSettings(strategy=strategy, n_particles=n_particles,
-                                          n_layers=n_layers, seed=k,
+                                          n_layers=n_layers, coupling_layers=coupling, seed=k,
                                           explore=args.explore,
                                           refine_evaluations=args.refine,
                                           keypoints=with_keypoints))
@@ -85,12 +86,12 @@ def run_cue(args, model, session, truth, k: int, clip: Path, noise: str, cue: st
             truth["positions"], model.skeleton.joint_names)["mpjpe_mm"]
         if args.save is not None:
             save_run(args.save / f"{clip.stem}-{noise}-{cue}-{strategy}-{n_particles}x"
-                     f"{n_layers}.npz", result, truth, subject)
+                     f"{n_layers}+{coupling}.npz", result, truth, subject)
         lost = longest_loss(result.joints, truth["positions"])
         rows.append((noise, (cue, *config), errors["mpjpe_mm"], errors["frames_over_100mm"],
                      per_frame, height_error, first_error, smoothed, lost))
-        print(f"| {clip.stem} | {noise} | {cue} | {strategy} | {n_particles} × {n_layers} "
-              f"| {errors['frames']} "
+        print(f"| {clip.stem} | {noise} | {cue} | {strategy} "
+              f"| {n_particles} × {n_layers} + {coupling} | {errors['frames']} "
               f"| {errors['mpjpe_mm']:.1f} | {smoothed:.1f} | {errors['pa_mpjpe_mm']:.1f} "
               f"| {errors['frames_over_100mm']} | {per_frame:.2f} | {height_error:.0f} "
               f"| {first_error:.0f} | {subject.seconds:.1f} | {lost} |", flush=True)
@@ -159,6 +160,9 @@ def main() -> None:
     parser.add_argument("--particles", type=int, nargs="+",
                         default=[TrackerSettings().n_particles])
     parser.add_argument("--layers", type=int, nargs="+", default=[TrackerSettings().n_layers])
+    parser.add_argument("--coupling-layers", type=int, nargs="+",
+                        default=[TrackerSettings().coupling_layers],
+                        help="annealing layers over the coupled joints after the partitions")
     parser.add_argument("--explore", type=float, default=TrackerSettings().explore)
     parser.add_argument("--refine", type=int, default=TrackerSettings().refine_evaluations,
                         help="evaluations of each frame's last refinement (0: none)")
@@ -191,9 +195,10 @@ def main() -> None:
              if not args.clips or c.name in args.clips]
     folder = args.save / "sessions" if args.save is not None else Path(tempfile.mkdtemp())
     rows = []
-    configs = [(strategy, n, layers) for strategy in args.strategies for n in args.particles
-               for layers in args.layers]
-    print("| clip | noise | cues | strategy | particles × layers | frames | MPJPE (mm) "
+    configs = [(strategy, n, layers, coupling) for strategy in args.strategies
+               for n in args.particles for layers in args.layers
+               for coupling in args.coupling_layers]
+    print("| clip | noise | cues | strategy | particles × layers + coupling | frames | MPJPE (mm) "
           "| smoothed (mm) | PA-MPJPE (mm) | >100 mm | s/frame | init height error (mm) "
           "| init first pose (mm) | init (s) | longest joint loss > 150 mm (frames) |")
     print("|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -203,7 +208,7 @@ def main() -> None:
             rows += run_clip(*item)
     else:
         rows = [row for found in _on_dask(work, args) for row in found]
-    print("\n| noise | cues | strategy | particles × layers | clips | mean MPJPE (mm) "
+    print("\n| noise | cues | strategy | particles × layers + coupling | clips | mean MPJPE (mm) "
           "| sd over clips | worst clip | frames >100 mm | s/frame | init height error (mm) "
           "| init first pose (mm) | smoothed offline (mm) | longest joint loss (frames) |")
     print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
@@ -212,8 +217,9 @@ def main() -> None:
             chosen = np.array([r[2:] for r in rows if r[0] == noise and r[1] == config])
             if len(chosen) == 0:
                 continue
-            cue, strategy, n_particles, n_layers = config
-            print(f"| {noise} | {cue} | {strategy} | {n_particles} × {n_layers} | {len(chosen)} "
+            cue, strategy, n_particles, n_layers, coupling = config
+            print(f"| {noise} | {cue} | {strategy} | {n_particles} × {n_layers} + {coupling} "
+                  f"| {len(chosen)} "
                   f"| {chosen[:, 0].mean():.1f} "
                   f"| {chosen[:, 0].std():.1f} | {chosen[:, 0].max():.1f} "
                   f"| {int(chosen[:, 1].sum())} | {np.median(chosen[:, 2]):.2f} "
