@@ -9,6 +9,7 @@ import pytest
 
 from pfmocap.body import load_body_model
 from pfmocap.body.skinning import skin_kernel
+from pfmocap.errors import InputError
 
 FIXTURE = Path(__file__).with_name("fixtures") / "anny_bodies.npz"
 BUILDER = Path(__file__).resolve().parents[2] / "tools" / "build_body_model.py"
@@ -156,3 +157,20 @@ def test_compiled_skinning_agrees_with_the_numpy_reference(model):
     states = rng.normal(0.0, 0.3, (3, model.skeleton.layout.size))
     np.testing.assert_allclose(model.vertices(beta, states), model.vertices_numpy(beta, states),
                                atol=1e-12)
+
+
+def test_surfaces_of_many_shapes_at_once_are_each_shape_posed_alone(model):
+    """The batched blend (one pass over the components for all shapes) against posing each
+    shape alone with the readable skinning reference."""
+    rng = np.random.default_rng(3)
+    skeleton = model.skeleton
+    betas = rng.normal(0.0, 1.0, (5, model.n_shape))
+    states = np.clip(rng.normal(0.0, 0.3, (5, skeleton.layout.size)), skeleton.layout.lower,
+                     skeleton.layout.upper)
+    together = model.vertices_of_shapes(betas, states)
+    alone = np.stack([model.vertices_numpy(beta, state[None])[0]
+                      for beta, state in zip(betas, states, strict=True)])
+    assert together.shape == (5, model.mean_vertices.shape[0], 3)
+    np.testing.assert_allclose(together, alone, atol=1e-12)
+    with pytest.raises(InputError, match="betas must be"):
+        model.vertices_of_shapes(betas[:, :3], states)

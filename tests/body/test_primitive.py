@@ -33,6 +33,16 @@ def test_shape_vector_and_mesh(model):
         model.vertices(beta[:10], np.zeros((1, 31)))
 
 
+def test_surfaces_of_several_shapes_are_each_shape_posed_alone(model, initial_state):
+    betas = np.stack([model.default_shape(), model.default_shape()])
+    betas[1, 0] += 0.02
+    states = np.concatenate([np.atleast_2d(initial_state), np.zeros((1, 31))])
+    together = model.vertices_of_shapes(betas, states)
+    for k in range(2):
+        np.testing.assert_array_equal(together[k], model.vertices(betas[k], states[k:k + 1])[0])
+    assert not np.allclose(together[0], together[1])
+
+
 def test_surface_is_closed_and_faces_outwards(model, initial_state):
     trimesh = pytest.importorskip("trimesh")
     for state in (np.zeros(31), initial_state[0]):

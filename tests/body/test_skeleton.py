@@ -122,6 +122,25 @@ def test_with_offsets_scales_the_bones(skeleton):
     np.testing.assert_allclose(bigger.joint_positions(state), 1.1 * skeleton.joint_positions(state))
 
 
+def test_new_offsets_pose_as_a_skeleton_built_afresh(skeleton):
+    """with_offsets keeps the layout and the compiled tables but for the offsets: its
+    kinematics equal a skeleton built from the same joints, before and after the
+    original's tables were made."""
+    rng = np.random.default_rng(2)
+    states = np.clip(rng.normal(0.0, 0.4, (20, skeleton.layout.size)), skeleton.layout.lower,
+                     skeleton.layout.upper)
+    offsets = skeleton.offsets * rng.uniform(0.8, 1.2, skeleton.offsets.shape)
+    before = skeleton.with_offsets(offsets)
+    skeleton.forward_kinematics(states)  # the tables made and kept
+    after = skeleton.with_offsets(offsets)
+    afresh = Skeleton(after.joints)
+    for moved in (before, after):
+        np.testing.assert_array_equal(moved.forward_kinematics(states)[0],
+                                      afresh.forward_kinematics(states)[0])
+        np.testing.assert_array_equal(moved.offsets, offsets)
+    assert not np.allclose(skeleton.forward_kinematics(states)[1], after.joint_positions(states))
+
+
 def test_bad_skeletons_and_states_raise():
     with pytest.raises(InputError, match="parents must come first"):
         Skeleton([Joint("root", -1, (0, 0, 0), "free", tuple("abcdef"), (0,) * 6, (1,) * 6),

@@ -84,6 +84,12 @@ class BodyModel(ABC):
     def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """Posed surface (N, V, 3) in metres for shape β and states (N, D)."""
 
+    def vertices_of_shapes(self, betas: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Posed surfaces (N, V, 3), each of its own shape: βₙ (N, n_shape) in state
+        xₙ (N, D)."""
+        return np.stack([self.vertices(beta, state[None])[0]
+                         for beta, state in zip(betas, states, strict=True)])
+
     @abstractmethod
     def measurements(self, beta: np.ndarray) -> dict[str, float]:
         """Height, segment lengths and girths (metres) of shape β."""

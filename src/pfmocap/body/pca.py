@@ -16,12 +16,19 @@ from importlib import resources
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from pfmocap.body._kinematics_kernel import forward_kinematics_kernel
 from pfmocap.body.model import BodyModel, GaussianShapePrior, SurfaceProxy
 from pfmocap.body.needle import NeedleBodyModel, fit_needles
 from pfmocap.body.rings import rings_from_needles
 from pfmocap.body.skeleton import Skeleton
 from pfmocap.body.skeletons import standard
-from pfmocap.body.skinning import as_homogeneous, joint_motions, skin_kernel, skin_numpy
+from pfmocap.body.skinning import (
+    as_homogeneous,
+    joint_motions,
+    motions_from_rest,
+    skin_kernel,
+    skin_numpy,
+)
 from pfmocap.errors import InputError
 
 DATA_FILE = "pca_body.npz"
@@ -128,6 +135,38 @@ class PcaBodyModel(BodyModel):
                 raise InputError(f"offsets must be ({points.shape[0]}, 3), got {offsets.shape}")
             points = np.ascontiguousarray(points + offsets[:, None, :])
         return skin_kernel(points, weights, joints, rotation, translation)
+
+    def vertices_of_shapes(self, betas: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Posed surfaces (N, V, 3), each of its own shape βₙ in state xₙ: the rest
+        surfaces' blend of the shape components done for all at once (one pass over
+        the components rather than one a shape)."""
+        betas = np.asarray(betas, dtype=np.float64)
+        states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        if betas.ndim != 2 or betas.shape[1] != self.n_shape or len(betas) != len(states):
+            raise InputError(f"betas must be (N, {self.n_shape}) beside states (N, D), got "
+                             f"{betas.shape} and {states.shape}")
+        n, (n_vertices, n_slots) = len(betas), self.skin_weights.shape
+        rest = self.mean_vertices + (betas @ self.components.reshape(self.n_shape, -1)
+                                     ).reshape(n, n_vertices, 3)
+        slot_offsets = self.offset_mean + (betas @ self.offset_components.reshape(
+            self.n_shape, -1)).reshape(n, -1, 3)
+        joints = self.joint_mean + (betas @ self.joint_components.reshape(self.n_shape, -1)
+                                    ).reshape(n, -1, 3)
+        parents = self.template.parents
+        offsets = joints - np.where(parents[:, None] >= 0, joints[:, np.maximum(parents, 0)], 0.0)
+        template = self.template
+        states = template.checked_states(states)
+        out = np.empty((n, n_vertices, 3))
+        transforms = np.empty((1, template.n_joints, 4, 4))
+        for k in range(n):  # each shape's skin points made and used while in the cache
+            points = np.repeat(rest[k][:, None, :], n_slots, axis=1)
+            points.reshape(-1, 3)[self.offset_slots] += slot_offsets[k]
+            tables = list(template.kernel_tables)
+            tables[1] = np.ascontiguousarray(offsets[k])
+            forward_kinematics_kernel(states[k:k + 1], *tables, transforms)
+            out[k] = skin_kernel(points, self.skin_weights, self.skin_joints,
+                                 *motions_from_rest(transforms, joints[k]))[0]
+        return out
 
     def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """The readable reference of :meth:`vertices`."""

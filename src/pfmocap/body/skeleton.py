@@ -11,6 +11,7 @@ is aligned with the world's.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -271,8 +272,13 @@ class Skeleton:
         offsets = np.asarray(offsets, dtype=np.float64)
         if offsets.shape != (self.n_joints, 3):
             raise InputError(f"offsets must have shape ({self.n_joints}, 3), got {offsets.shape}")
-        return Skeleton([replace(joint, offset=tuple(float(v) for v in offset))
-                         for joint, offset in zip(self.joints, offsets, strict=True)])
+        out = copy.copy(self)  # only the offsets differ: the layout and the checks stand
+        out.joints = [replace(joint, offset=tuple(float(v) for v in offset))
+                      for joint, offset in zip(self.joints, offsets, strict=True)]
+        if "_kernel_tables" in self.__dict__:
+            tables = self.__dict__["_kernel_tables"]
+            out.__dict__["_kernel_tables"] = (tables[0], out.offsets, *tables[2:])
+        return out
 
     def local_rotations(self, states: np.ndarray) -> np.ndarray:
         """Each joint's rotation relative to its parent, (N, J, 3, 3)."""

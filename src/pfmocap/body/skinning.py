@@ -50,6 +50,12 @@ def joint_motions(skeleton: Skeleton, rest_joints: np.ndarray,
     """Each joint's rigid motion from the rest pose, as rotations (N, J, 3, 3) and
     translations (N, J, 3): G G⁰⁻¹ x = R (x − j⁰) + g, with −R j⁰ folded into t."""
     transforms, _ = skeleton.forward_kinematics(np.atleast_2d(states))
+    return motions_from_rest(transforms, rest_joints)
+
+
+def motions_from_rest(transforms: np.ndarray, rest_joints: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`joint_motions` of world joint transforms (N, J, 4, 4) already posed."""
     rotation = np.ascontiguousarray(transforms[..., :3, :3])
     translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation, rest_joints)
     return rotation, np.ascontiguousarray(translation)

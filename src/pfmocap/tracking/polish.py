@@ -51,9 +51,9 @@ def polish_subject(session, model, beta: np.ndarray, states: dict, observations:
         unpacked = [unpack(np.asarray(x)) for x in candidates]
         total = np.array([-0.5 * float(shape[:n_shape] @ shape[:n_shape])
                           for shape, _ in unpacked])
+        shapes = np.stack([shape for shape, _ in unpacked])
         for t in frames:
-            surfaces = np.stack([model.vertices(shape, poses[t][None])[0]
-                                 for shape, poses in unpacked])
+            surfaces = model.vertices_of_shapes(shapes, np.stack([p[t] for _, p in unpacked]))
             total += likelihood.log_likelihood_of_surfaces(surfaces, observations[t])
         return total
 
