@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -112,8 +113,6 @@ class NeedleBodyModel(BodyModel):
                                            np.full(CONTROLS, PRIOR_SD["ellipticity"])],
                                      len(segments))])
         self.shape_prior = GaussianShapePrior(np.zeros(sd.size), sd)
-        self._faces = self._build_faces()
-        self._skin_weights, self._skin_joints = self._build_skin()
         self._last_shape: tuple[bytes, tuple] | None = None
 
     # shape parameters -------------------------------------------------------------------
@@ -200,9 +199,15 @@ class NeedleBodyModel(BodyModel):
                       np.stack([np.full(k_count, end_cap), last, last - ring + after], 1)]
         return np.concatenate(faces).astype(np.int64)
 
-    @property
+    @cached_property
     def faces(self) -> np.ndarray:
-        return self._faces
+        """Triangles (F, 3), made when first asked (the initialiser fits ~100 needle models
+        a subject for their rings alone)."""
+        return self._build_faces()
+
+    @cached_property
+    def _skin(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._build_skin()
 
     def _build_skin(self) -> tuple[np.ndarray, np.ndarray]:
         """Three slots a vertex: its joint, its parent (near the segment's start) and its
@@ -238,7 +243,7 @@ class NeedleBodyModel(BodyModel):
     def vertices(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         skeleton, joints, points = self._skin_inputs(beta)
         rotation, translation = joint_motions(skeleton, joints, states)
-        return skin_kernel(points, self._skin_weights, self._skin_joints, rotation, translation)
+        return skin_kernel(points, *self._skin, rotation, translation)
 
     # the low-dimensional views ----------------------------------------------------------
     def resampled(self, stations: int, directions: int) -> NeedleBodyModel:
