@@ -35,15 +35,14 @@ VARIANTS = {
     "no refinement": {"refine_evaluations": 0},
     "refinement 1,000": {"refine_evaluations": 1000},
     "refinement at level 2": {"refine_level": 2},
-    "no coupling layers": {"coupling_layers": 0},
+    "3 coupling layers": {"coupling_layers": 3},
     "no exploration": {"explore": 0.0},
     "no arm recovery": {"recover_arms": False},
     "no foot recovery": {"recover_feet": False},
     "no heading check": {"heading_check": 0},
     "no centroid following": {"follow_centroid": False},
-    "400 particles": {"n_particles": 400},
-    "400 particles, refinement at level 2": {"n_particles": 400, "refine_level": 2},
-    "400 particles, no coupling layers": {"n_particles": 400, "coupling_layers": 0},
+    "800 particles": {"n_particles": 800},
+    "800 particles, 3 coupling layers": {"n_particles": 800, "coupling_layers": 3},
     "3 layers": {"n_layers": 3},
 }
 

@@ -5,9 +5,9 @@ with the default tracker, from the true first pose and shape) is rendered three 
 tracked:
 
 * particles 250 → 4,000 on humaneva4 (4 cameras, 656 × 490);
-* cameras 2, 4, 8 of ring8 (640 × 480), 800 particles (the default);
-* image size 656 × 490 against 1080 × 1920 (humaneva4's corners, portrait HD phones), 800
-  particles: the likelihood compares each camera at the level where the subject is as
+* cameras 2, 4, 8 of ring8 (640 × 480), the default particles;
+* image size 656 × 490 against 1080 × 1920 (humaneva4's corners, portrait HD phones), the
+  default particles: the likelihood compares each camera at the level where the subject is as
   many pixels as on humaneva4 (``extra_levels``), so what grows is building each frame's
   observation (decoding, the pyramids, Canny, distance maps).
 
@@ -39,6 +39,7 @@ from sessions import clip_frames, rendered_session
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "mocap"
 CLIP = MOCAP / "131_01.bvh"
 PARTICLES = (250, 500, 1000, 2000, 4000)
+DEFAULT_PARTICLES = TrackerSettings().n_particles
 CAMERAS = (2, 4, 8)
 #: humaneva4's corners with portrait full-HD phones (9:16), as the Pose2Sim demo's
 RIG_LAYOUTS.setdefault("humaneva4-hd", dict(RIG_LAYOUTS["humaneva4"], size=(1080, 1920)))
@@ -129,16 +130,18 @@ def main() -> None:
         session = ring
         for camera in ring.cameras.names[n:]:
             session = session_without(session, camera)
-        seconds.append(seconds_a_frame(session, 800, args.frames, args.rounds))
-    rows += [("cameras", "ring8, 640×480, 800 particles", n, s, f"{s / n:.3f} s a camera")
+        seconds.append(seconds_a_frame(session, DEFAULT_PARTICLES, args.frames, args.rounds))
+    rows += [("cameras", f"ring8, 640×480, {DEFAULT_PARTICLES} particles", n, s,
+              f"{s / n:.3f} s a camera")
              for n, s in zip(CAMERAS, seconds, strict=True)]
-    axes.append(("cameras (800 particles)", "cameras", list(CAMERAS), seconds))
+    axes.append((f"cameras ({DEFAULT_PARTICLES} particles)", "cameras", list(CAMERAS), seconds))
     pixels = [656 * 490, 1080 * 1920]
-    seconds = [seconds_a_frame(session, 800, args.frames, args.rounds) for session in (base, hd)]
-    rows += [("image size", "humaneva4, 4 cameras, 800 particles", size, s,
+    seconds = [seconds_a_frame(session, DEFAULT_PARTICLES, args.frames, args.rounds)
+               for session in (base, hd)]
+    rows += [("image size", f"humaneva4, 4 cameras, {DEFAULT_PARTICLES} particles", size, s,
               f"{s / p * 1e6:.2f} s a megapixel")
              for size, p, s in zip(("656×490", "1080×1920"), pixels, seconds, strict=True)]
-    axes.append(("image size (4 cameras, 800 particles)", "megapixels a camera",
+    axes.append((f"image size (4 cameras, {DEFAULT_PARTICLES} particles)", "megapixels a camera",
                  [p / 1e6 for p in pixels], seconds))
     print(f"131_01, realistic, silhouettes and edges, default tracker; medians of "
           f"{args.rounds} runs of {args.frames} frames\n")

@@ -170,9 +170,11 @@ def test_a_camera_left_out_is_recorded_and_checked_as_the_cross_view(session, mo
     result = tmp_path / "result"
     left = session.cameras.names[-1]
     assert cli.main(["track", str(copy), "--subject", str(subject), "--frames", "0:2",
-                     "--particles", "24", "--layers", "1", "--refine", "0", "--leave-out",
-                     left, "--out", str(result), "--quiet"]) == 0
+                     "--particles", "24", "--layers", "1", "--coupling-layers", "1",
+                     "--refine", "0", "--leave-out", left, "--out", str(result),
+                     "--quiet"]) == 0
     saved = read_result(result)
+    assert saved.settings["tracker"]["coupling_layers"] == 1
     assert saved.settings["left_out_camera"] == left and checks.left_out_camera(saved) == left
     assert saved.settings["cameras"] == session.cameras.names[:-1]
     capsys.readouterr()

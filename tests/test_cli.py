@@ -64,6 +64,8 @@ def test_a_reader_that_stops_listening_ends_the_command_quietly():
     (["track", "s", "--out", "r", "--level", "30"], "--level: must be from 0 to 6, got 30"),
     (["track", "s", "--out", "r", "--seed", "-1"], "--seed: must be 0 or more, got -1"),
     (["track", "s", "--out", "r", "--particles", "1"], "--particles: must be 2 or more"),
+    (["track", "s", "--out", "r", "--coupling-layers", "-1"],
+     "--coupling-layers: must be 0 or more"),
     (["init", "s", "--out", "r", "--particles", "0"], "--particles: must be 1 or more"),
     (["init", "s", "--out", "r", "--starts", "x"], "--starts: 'x' is not a whole number"),
     (["export", "r", "--format", "bvh", "--fps", "nan"], "--fps: must be a finite number"),

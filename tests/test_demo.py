@@ -5,6 +5,7 @@ import json
 import pytest
 
 from pfmocap import cli
+from pfmocap.tracking import TrackerSettings
 
 
 def test_a_short_demo_leaves_every_output(tmp_path, capsys):
@@ -51,4 +52,4 @@ def test_the_real_demo_runs_from_import_to_report(tmp_path, capsys):
     # 100 frames: 40 mm; the landmarks are not the joint centres
     assert summary["limbs_from_triangulated_keypoints_mm"] < 80
     settings = json.loads((out / "result" / "settings.json").read_text())
-    assert settings["tracker"]["n_particles"] == 300
+    assert settings["tracker"]["n_particles"] == TrackerSettings().n_particles

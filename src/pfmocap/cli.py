@@ -361,7 +361,8 @@ def _add_demo(commands) -> None:
                       help="with --real: only the first N frames (default all 100)")
     demo.add_argument("--out", default="demo", help="the folder for everything (demo)")
     demo.add_argument("--seconds", type=positive_number, default=2.5, help="of the clip (2.5)")
-    demo.add_argument("--particles", type=whole(2), default=300)
+    demo.add_argument("--particles", type=whole(2), default=None,
+                      help="of the tracker (default: track's)")
     demo.add_argument("--layers", type=whole(1), default=5)
     demo.add_argument("--starts", type=whole(1), default=None,
                       help="the initialisation's independent searches (default: init's)")
@@ -573,6 +574,10 @@ def _add_track(commands) -> None:
                        help=f"particles ({defaults.n_particles})")
     track.add_argument("--layers", type=whole(1), default=defaults.n_layers,
                        help=f"annealing layers ({defaults.n_layers})")
+    track.add_argument("--coupling-layers", type=whole(0), default=defaults.coupling_layers,
+                       metavar="N",
+                       help="hierarchical: N layers more over the root, spine and hips "
+                            f"together ({defaults.coupling_layers})")
     track.add_argument("--self-intersection", action="store_true",
                        help="penalise poses with a limb through the body")
     track.add_argument("--floor", action="store_true",
@@ -613,8 +618,9 @@ def _run_track(args) -> int:
     from pfmocap.tracking import TrackerSettings
 
     settings = TrackerSettings(strategy=args.strategy, n_particles=args.particles,
-                               n_layers=args.layers, seed=args.seed,
-                               self_intersection=args.self_intersection, floor=args.floor,
+                               n_layers=args.layers, coupling_layers=args.coupling_layers,
+                               seed=args.seed, self_intersection=args.self_intersection,
+                               floor=args.floor,
                                refine_evaluations=args.refine, keypoints=args.keypoints,
                                heading_check=args.heading_check)
     pipeline.check_track_settings(settings, args.level)

@@ -21,12 +21,14 @@ from pfmocap.files import atomic_output, check_replaceable
 CLIP = "131_01.bvh"
 
 
-def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles: int = 300,
-             layers: int = 5, overwrite: bool = False, starts: int | None = None,
-             polish: int | None = None, refine: int | None = None) -> dict:
+def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0,
+             particles: int | None = None, layers: int = 5, overwrite: bool = False,
+             starts: int | None = None, polish: int | None = None,
+             refine: int | None = None) -> dict:
     """Run every step into ``out`` and return the summary (also printed); ``starts`` and
-    ``polish`` of the initialisation default to :mod:`pfmocap.tracking.init`'s, ``refine``
-    (each frame's last refinement, evaluations) to the tracker's."""
+    ``polish`` of the initialisation default to :mod:`pfmocap.tracking.init`'s,
+    ``particles`` and ``refine`` (each frame's last refinement, evaluations) to the
+    tracker's."""
 
     from pfmocap.body import load_body_model
     from pfmocap.evaluate import motion_errors
@@ -54,7 +56,9 @@ def run_demo(out: str | Path, seconds: float = 2.5, fps: float = 60.0, particles
                          polish=POLISH if polish is None else polish)
     print("3/6 tracking …", flush=True)
     likelihood = tracking_likelihood(model, subject.shape, session.cameras)
-    settings = TrackerSettings(strategy="hierarchical", n_particles=particles, n_layers=layers)
+    settings = TrackerSettings(strategy="hierarchical", n_layers=layers)
+    if particles is not None:
+        settings = replace(settings, n_particles=particles)
     if refine is not None:
         settings = replace(settings, refine_evaluations=refine)
     tracking_started = time.perf_counter()
@@ -91,24 +95,23 @@ REAL_FOOTAGE = "pose2sim_demo"
 
 
 def run_real_demo(out: str | Path, frames: int | None = None, overwrite: bool = False,
-                  starts: int = 1, polish: int = 0, particles: int = 300,
+                  starts: int = 1, polish: int = 0, particles: int | None = None,
                   refine: int | None = None) -> dict:
     """The whole chain on the shipped real footage (Pose2Sim's demo, 4 cameras, 100 frames),
     each step by the :mod:`pfmocap.pipeline` function that its command runs: import (with
     the segmenter's masks and keypoints), the calibration refined from the keypoints, init,
     track, eval (checks without truth), export, render and report, into ``out``. On real
     footage one start without the polish does as well as the default initialisation
-    (issue 26), hence ``starts`` 1 and ``polish`` 0; and 300 particles, as the synthetic
-    demo, track its 100 frames as well as the default 800 by the checks without truth
-    (mask IoU 0.827 against 0.825, limbs 40.4 mm from the joints triangulated from the
-    keypoints against 39.9) in 2.3 s a frame against 3.8. Returns the summary (also
-    printed)."""
+    (issue 26), hence ``starts`` 1 and ``polish`` 0; ``particles`` and ``refine`` default
+    to the tracker's. Returns the summary (also printed)."""
     import shutil
 
     from pfmocap.io.subject import write_subject
     from pfmocap.tracking import TrackerSettings
 
-    tracking = TrackerSettings(n_particles=particles)
+    tracking = TrackerSettings()
+    if particles is not None:
+        tracking = replace(tracking, n_particles=particles)
     if refine is not None:
         tracking = replace(tracking, refine_evaluations=refine)
     out = _fresh_folder(out, overwrite)

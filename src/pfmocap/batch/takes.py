@@ -15,9 +15,9 @@ exports = ["bvh", "trc"]     # formats written beside each result
 [init]                       # pfmocap.pipeline.InitOptions
 starts = 4
 [track]                      # pfmocap.tracking.TrackerSettings, and level, frames = "A:B"
-n_particles = 800
+n_particles = 400
 [folders."P01/walk".track]
-n_particles = 1200
+n_particles = 800
 ```
 """
 

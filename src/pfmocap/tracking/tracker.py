@@ -9,10 +9,11 @@ Strategies, all on :mod:`pfmocap.smc`:
 * ``hierarchical``: annealing over subsets of the DOFs down the kinematic tree —
   root and torso (with the head) first, then the arms, then the legs — each group
   diffused alone while the others keep the values of their particles
-  (partitioned sampling); ``n_layers`` layers per group; then ``coupling_layers``
-  layers over the root, spine and hips together (``COUPLED``), with half the
-  motion noise: partitioned sampling cannot shift the pelvis while bending the
-  spine and hips back, which the silhouettes allow, and drifted there.
+  (partitioned sampling); ``n_layers`` layers per group; then, if asked,
+  ``coupling_layers`` layers over the root, spine and hips together (``COUPLED``), with
+  half the motion noise: partitioned sampling cannot shift the pelvis while bending the
+  spine and hips back, which the silhouettes allow, and drifted there before the root
+  followed the masks' centroid (off by default since).
 
 Per frame it keeps the weighted-mean and the best pose, their joints, the
 log-likelihood of the mean, the ESS and each joint's spread over the particles
@@ -115,7 +116,10 @@ class TrackerSettings:
     design notes what each default measured)."""
 
     strategy: str = "hierarchical"  # one of STRATEGIES
-    n_particles: int = 800  # particles of the cloud
+    #: particles of the cloud: 400 without coupling layers tracked the 14 wide takes as 800
+    #: with 3 did (21.7 against 21.5 mm, longest loss 9 frames against 8) in 0.37× the
+    #: time a frame (design notes)
+    n_particles: int = 400
     n_layers: int = 5  # annealing layers a group of DOFs (the annealed strategy: in all)
     motion: str = "random_walk"  # or "constant_velocity"
     motion_scale: float = 0.5  # × the RATES of tracking.motion
@@ -130,8 +134,9 @@ class TrackerSettings:
     #: where three cameras' keypoints agree on a foot's heel and toe tip, far from the
     #: foot's, try the ankle angles that reach them (tracking.exploration.keypoint_foot)
     recover_feet: bool = True
-    #: layers of a last annealing, hierarchical only, over COUPLED together (0: none)
-    coupling_layers: int = 3
+    #: layers of a last annealing, hierarchical only, over COUPLED together (0: none; since
+    #: the root follows the masks' centroid, 3 bought 0.1 mm at 800 particles: design notes)
+    coupling_layers: int = 0
     #: move every particle's root by how far the masks' centroid moved since the last
     #: frame, before the motion model (tracking.centroids)
     follow_centroid: bool = True
