@@ -25,9 +25,9 @@ from pfmocap.body.skeletons import standard
 from pfmocap.body.skinning import (
     as_homogeneous,
     joint_motions,
-    motions_from_rest,
     skin_kernel,
     skin_numpy,
+    skin_shapes_kernel,
 )
 from pfmocap.errors import InputError
 
@@ -145,28 +145,32 @@ class PcaBodyModel(BodyModel):
         if betas.ndim != 2 or betas.shape[1] != self.n_shape or len(betas) != len(states):
             raise InputError(f"betas must be (N, {self.n_shape}) beside states (N, D), got "
                              f"{betas.shape} and {states.shape}")
-        n, (n_vertices, n_slots) = len(betas), self.skin_weights.shape
+        n, n_vertices = len(betas), self.skin_weights.shape[0]
         rest = self.mean_vertices + (betas @ self.components.reshape(self.n_shape, -1)
                                      ).reshape(n, n_vertices, 3)
         slot_offsets = self.offset_mean + (betas @ self.offset_components.reshape(
             self.n_shape, -1)).reshape(n, -1, 3)
         joints = self.joint_mean + (betas @ self.joint_components.reshape(self.n_shape, -1)
                                     ).reshape(n, -1, 3)
-        parents = self.template.parents
+        parents, template = self.template.parents, self.template
         offsets = joints - np.where(parents[:, None] >= 0, joints[:, np.maximum(parents, 0)], 0.0)
-        template = self.template
         states = template.checked_states(states)
-        out = np.empty((n, n_vertices, 3))
-        transforms = np.empty((1, template.n_joints, 4, 4))
-        for k in range(n):  # each shape's skin points made and used while in the cache
-            points = np.repeat(rest[k][:, None, :], n_slots, axis=1)
-            points.reshape(-1, 3)[self.offset_slots] += slot_offsets[k]
-            tables = list(template.kernel_tables)
+        transforms = np.empty((n, template.n_joints, 4, 4))
+        tables = list(template.kernel_tables)
+        for k in range(n):  # each shape's own bones (the kinematics' tables but the offsets)
             tables[1] = np.ascontiguousarray(offsets[k])
-            forward_kinematics_kernel(states[k:k + 1], *tables, transforms)
-            out[k] = skin_kernel(points, self.skin_weights, self.skin_joints,
-                                 *motions_from_rest(transforms, joints[k]))[0]
-        return out
+            forward_kinematics_kernel(states[k:k + 1], *tables, transforms[k:k + 1])
+        rotation = np.ascontiguousarray(transforms[..., :3, :3])
+        translation = transforms[..., :3, 3] - np.einsum("njab,njb->nja", rotation, joints)
+        return skin_shapes_kernel(rest, slot_offsets, self._offset_of, self.skin_weights,
+                                  self.skin_joints, rotation, np.ascontiguousarray(translation))
+
+    @cached_property
+    def _offset_of(self) -> np.ndarray:
+        """Each (vertex, skin slot)'s row of the blend offsets (V, S), −1 where none."""
+        out = np.full(self.skin_weights.size, -1, dtype=np.int64)
+        out[self.offset_slots] = np.arange(len(self.offset_slots))
+        return out.reshape(self.skin_weights.shape)
 
     def vertices_numpy(self, beta: np.ndarray, states: np.ndarray) -> np.ndarray:
         """The readable reference of :meth:`vertices`."""

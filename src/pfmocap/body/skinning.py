@@ -14,6 +14,14 @@ import numpy as np
 from pfmocap.body.skeleton import Skeleton
 
 
+@numba.njit(cache=True, inline="always")
+def _add_skinned(out, n, v, w, rotation, translation, j, x, y, z):
+    """out[n, v] += w (R[n, j] p + t[n, j]), p = (x, y, z)."""
+    for a in range(3):
+        out[n, v, a] += w * (rotation[n, j, a, 0] * x + rotation[n, j, a, 1] * y
+                             + rotation[n, j, a, 2] * z + translation[n, j, a])
+
+
 @numba.njit(cache=True)
 def skin_kernel(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
                 rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
@@ -25,12 +33,33 @@ def skin_kernel(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
         for v in range(n_vertices):
             for k in range(n_slots):
                 w, j = weights[v, k], joints[v, k]
+                if w != 0.0:
+                    _add_skinned(out, n, v, w, rotation, translation, j, points[v, k, 0],
+                                 points[v, k, 1], points[v, k, 2])
+    return out
+
+
+@numba.njit(cache=True)
+def skin_shapes_kernel(rest: np.ndarray, slot_offsets: np.ndarray, offset_of: np.ndarray,
+                       weights: np.ndarray, joints: np.ndarray, rotation: np.ndarray,
+                       translation: np.ndarray) -> np.ndarray:
+    """:func:`skin_kernel` of N bodies each of its own rest surface ``rest`` (N, V, 3): the
+    rest point of vertex v for its k-th joint is the vertex, moved by
+    ``slot_offsets[n, offset_of[v, k]]`` (N, M, 3) where ``offset_of[v, k]`` ≥ 0."""
+    n_bodies, n_vertices, n_slots = rest.shape[0], rest.shape[1], weights.shape[1]
+    out = np.zeros((n_bodies, n_vertices, 3))
+    for n in range(n_bodies):
+        for v in range(n_vertices):
+            for k in range(n_slots):
+                w, j, o = weights[v, k], joints[v, k], offset_of[v, k]
                 if w == 0.0:
                     continue
-                x, y, z = points[v, k, 0], points[v, k, 1], points[v, k, 2]
-                for a in range(3):
-                    out[n, v, a] += w * (rotation[n, j, a, 0] * x + rotation[n, j, a, 1] * y
-                                         + rotation[n, j, a, 2] * z + translation[n, j, a])
+                x, y, z = rest[n, v, 0], rest[n, v, 1], rest[n, v, 2]
+                if o >= 0:
+                    x += slot_offsets[n, o, 0]
+                    y += slot_offsets[n, o, 1]
+                    z += slot_offsets[n, o, 2]
+                _add_skinned(out, n, v, w, rotation, translation, j, x, y, z)
     return out
 
 
