@@ -346,11 +346,12 @@ def _slice_centres(across: np.ndarray, along: np.ndarray, t: np.ndarray,
     """The middle (S, 3) of the part's cross-section at each station: the centre of the
     bounding box, in the ring's plane, of the vertices within half a station spacing."""
     half = 0.5 * (t[1] - t[0]) if len(t) > 1 else np.inf
+    near = np.abs(along[None, :] - t[:, None]) <= half  # (S, N): every station at once
+    lowest = np.where(near[..., None], across[None], np.inf).min(axis=1)
+    highest = np.where(near[..., None], across[None], -np.inf).max(axis=1)
+    enough = near.sum(axis=1) >= 3
     centres = np.full((len(t), 3), np.nan)
-    for s, station in enumerate(t):
-        near = np.abs(along - station) <= half
-        if near.sum() >= 3:
-            centres[s] = 0.5 * (across[near].min(axis=0) + across[near].max(axis=0))
+    centres[enough] = 0.5 * (lowest[enough] + highest[enough])
     known = np.flatnonzero(np.isfinite(centres[:, 0]))
     for k in range(3):
         centres[:, k] = np.interp(t, t[known], centres[known, k])
