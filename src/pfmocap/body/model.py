@@ -87,6 +87,9 @@ class BodyModel(ABC):
     def vertices_of_shapes(self, betas: np.ndarray, states: np.ndarray) -> np.ndarray:
         """Posed surfaces (N, V, 3), each of its own shape: βₙ (N, n_shape) in state
         xₙ (N, D)."""
+        betas, states = np.atleast_2d(betas), np.atleast_2d(states)
+        if len(betas) != len(states):
+            raise InputError(f"{len(betas)} shapes for {len(states)} states")
         return np.stack([self.vertices(beta, state[None])[0]
                          for beta, state in zip(betas, states, strict=True)])
 
