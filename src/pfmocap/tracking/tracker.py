@@ -117,7 +117,7 @@ class TrackerSettings:
 
     strategy: str = "hierarchical"  # one of STRATEGIES
     #: particles of the cloud: 400 without coupling layers tracked the 14 wide takes as 800
-    #: with 3 did (21.7 against 21.5 mm, longest loss 9 frames against 8) in 0.37× the
+    #: with 3 did (21.7 against 21.5 mm, longest loss 9 frames against 8) in 0.4–0.6× the
     #: time a frame (design notes)
     n_particles: int = 400
     n_layers: int = 5  # annealing layers a group of DOFs (the annealed strategy: in all)
