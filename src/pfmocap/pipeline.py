@@ -272,7 +272,8 @@ def _subject_and_start(subject, session, first: int, settings: TrackerSettings):
 
 
 def check_track_settings(settings: TrackerSettings, level: int) -> None:
-    """An InputError for a pyramid level, refinement or heading check out of range."""
+    """An InputError for a pyramid level, refinement or heading check out of range, or
+    coupling layers asked of a strategy that has none."""
     if not 0 <= level <= MAX_LEVEL:
         raise InputError(f"--level is a pyramid level from 0 to {MAX_LEVEL}, got {level}")
     if settings.refine_evaluations < 0:
@@ -281,6 +282,10 @@ def check_track_settings(settings: TrackerSettings, level: int) -> None:
     if settings.heading_check < 0:
         raise InputError(f"--heading-check is a number of frames (0: never), got "
                          f"{settings.heading_check}")
+    if settings.coupling_layers > 0 and settings.strategy != "hierarchical":
+        raise InputError(f"--coupling-layers {settings.coupling_layers}: coupling layers "
+                         f"follow the hierarchical strategy's groups, not "
+                         f"--strategy {settings.strategy}")
 
 
 def _subject_source(subject) -> str | None:

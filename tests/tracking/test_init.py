@@ -183,6 +183,9 @@ def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):
         assert not (tmp_path / "refused").exists()
     with pytest.raises(InputError, match="--refine is a number of evaluations"):
         pipeline.check_track_settings(TrackerSettings(refine_evaluations=-1), 2)
+    with pytest.raises(InputError, match="not --strategy sir"):  # they would go unused
+        pipeline.check_track_settings(TrackerSettings(strategy="sir", coupling_layers=2), 2)
+    pipeline.check_track_settings(TrackerSettings(strategy="sir"), 2)
 
 
 def test_an_interrupted_track_command_resumes(session, tmp_path, monkeypatch, capsys):
