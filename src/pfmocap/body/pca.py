@@ -25,6 +25,7 @@ from pfmocap.body.skeletons import standard
 from pfmocap.body.skinning import (
     as_homogeneous,
     joint_motions,
+    motions_from_rest,
     skin_kernel,
     skin_numpy,
     skin_shapes_kernel,
@@ -107,10 +108,13 @@ class PcaBodyModel(BodyModel):
         return self.joint_mean + np.tensordot(beta, self.joint_components, axes=1)
 
     def skeleton_for(self, beta: np.ndarray) -> Skeleton:
-        joints = self.rest_joints(beta)
+        return self.template.with_offsets(self._bone_offsets(self.rest_joints(beta)))
+
+    def _bone_offsets(self, joints: np.ndarray) -> np.ndarray:
+        """Each joint's rest offset from its parent, of rest joints (…, J, 3)."""
         parents = self.template.parents
-        offsets = joints - np.where(parents[:, None] >= 0, joints[np.maximum(parents, 0)], 0.0)
-        return self.template.with_offsets(offsets)
+        return joints - np.where(parents[:, None] >= 0, joints[..., np.maximum(parents, 0), :],
+                                 0.0)
 
     def _skinning(self, beta: np.ndarray,
                   states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -152,18 +156,14 @@ class PcaBodyModel(BodyModel):
             self.n_shape, -1)).reshape(n, -1, 3)
         joints = self.joint_mean + (betas @ self.joint_components.reshape(self.n_shape, -1)
                                     ).reshape(n, -1, 3)
-        parents, template = self.template.parents, self.template
-        offsets = joints - np.where(parents[:, None] >= 0, joints[:, np.maximum(parents, 0)], 0.0)
+        template, offsets = self.template, self._bone_offsets(joints)
         states = template.checked_states(states)
         transforms = np.empty((n, template.n_joints, 4, 4))
-        tables = list(template.kernel_tables)
-        for k in range(n):  # each shape's own bones (the kinematics' tables but the offsets)
-            tables[1] = np.ascontiguousarray(offsets[k])
-            forward_kinematics_kernel(states[k:k + 1], *tables, transforms[k:k + 1])
-        rotation = np.ascontiguousarray(transforms[..., :3, :3])
-        translation = transforms[..., :3, 3] - np.einsum("njab,njb->nja", rotation, joints)
+        for k in range(n):  # each shape's own bones
+            forward_kinematics_kernel(states[k:k + 1], *template.kernel_tables_with(offsets[k]),
+                                      transforms[k:k + 1])
         return skin_shapes_kernel(rest, slot_offsets, self._offset_of, self.skin_weights,
-                                  self.skin_joints, rotation, np.ascontiguousarray(translation))
+                                  self.skin_joints, *motions_from_rest(transforms, joints))
 
     @cached_property
     def _offset_of(self) -> np.ndarray:

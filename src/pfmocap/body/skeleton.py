@@ -276,8 +276,7 @@ class Skeleton:
         out.joints = [replace(joint, offset=tuple(float(v) for v in offset))
                       for joint, offset in zip(self.joints, offsets, strict=True)]
         if "_kernel_tables" in self.__dict__:
-            tables = self.__dict__["_kernel_tables"]
-            out.__dict__["_kernel_tables"] = (tables[0], out.offsets, *tables[2:])
+            out.__dict__["_kernel_tables"] = self.kernel_tables_with(out.offsets)
         return out
 
     def local_rotations(self, states: np.ndarray) -> np.ndarray:
@@ -331,6 +330,12 @@ class Skeleton:
         """The compiled forward kinematics' tables (for kernels that run it inline:
         :func:`pfmocap.body._kinematics_kernel.pose_frames`)."""
         return self._kernel_tables
+
+    def kernel_tables_with(self, offsets: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:attr:`kernel_tables` with other rest offsets (J, 3): the kinematics of this
+        tree with other bone lengths, without building its skeleton."""
+        tables = self._kernel_tables
+        return (tables[0], np.ascontiguousarray(offsets, dtype=np.float64), *tables[2:])
 
     @cached_property
     def _kernel_tables(self) -> tuple[np.ndarray, ...]:

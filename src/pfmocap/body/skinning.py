@@ -84,9 +84,10 @@ def joint_motions(skeleton: Skeleton, rest_joints: np.ndarray,
 
 def motions_from_rest(transforms: np.ndarray, rest_joints: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`joint_motions` of world joint transforms (N, J, 4, 4) already posed."""
+    """:func:`joint_motions` of world joint transforms (N, J, 4, 4) already posed, the rest
+    joints (J, 3) or each body's own (N, J, 3)."""
     rotation = np.ascontiguousarray(transforms[..., :3, :3])
-    translation = transforms[..., :3, 3] - np.einsum("njab,jb->nja", rotation, rest_joints)
+    translation = transforms[..., :3, 3] - np.einsum("...ab,...b->...a", rotation, rest_joints)
     return rotation, np.ascontiguousarray(translation)
 
 
