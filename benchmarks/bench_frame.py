@@ -35,6 +35,10 @@ VARIANTS = {
     "no refinement": {"refine_evaluations": 0},
     "refinement 1,000": {"refine_evaluations": 1000},
     "refinement at level 2": {"refine_level": 2},
+    "refinement 1,500 in 24s": {"refine_evaluations": 1500, "refine_population": 24},
+    "refinement 2,000 in 24s": {"refine_evaluations": 2000, "refine_population": 24},
+    "refinement 1,000 in 16s": {"refine_evaluations": 1000, "refine_population": 16},
+    "refinement 1,500 in 16s": {"refine_evaluations": 1500, "refine_population": 16},
     "3 coupling layers": {"coupling_layers": 3},
     "no exploration": {"explore": 0.0},
     "no arm recovery": {"recover_arms": False},
@@ -44,6 +48,7 @@ VARIANTS = {
     "800 particles": {"n_particles": 800},
     "800 particles, 3 coupling layers": {"n_particles": 800, "coupling_layers": 3},
     "3 layers": {"n_layers": 3},
+    "rings of 3 stations": {"ring_stations": 3},
 }
 
 
@@ -54,9 +59,14 @@ def rendered(clip: Path, k: int, seconds: float, folder: Path):
 
 
 def run(session, model, changes: dict) -> tuple[float, float, dict]:
-    """(MPJPE mm, seconds a frame, seconds a frame by step) of one tracked session."""
+    """(MPJPE mm, seconds a frame, seconds a frame by step) of one tracked session;
+    ``changes``: of the tracker's settings, and ``ring_stations`` those of the likelihood's
+    ring chain."""
     truth = session.truth
-    likelihood = tracking_likelihood(model, truth["shape"], session.cameras)
+    changes = dict(changes)
+    stations = changes.pop("ring_stations", None)
+    chain = None if stations is None else model.ring_chain(truth["shape"], stations=stations)
+    likelihood = tracking_likelihood(model, truth["shape"], session.cameras, chain=chain)
     tracker = Tracker(model, truth["shape"], likelihood, TrackerSettings(**changes))
     started = time.perf_counter()
     result = tracker.track(session, truth["states"][0], progress=False)

@@ -135,6 +135,33 @@ def test_the_best_scoring_start_is_kept(session, monkeypatch):
         initialise(session, model, starts=0, progress=False)
 
 
+@pytest.mark.parametrize(("excesses", "fits"), [((0.05, 0.001), 1), ((0.05, 0.03), 2),
+                                                ((0.0015,), 0)])
+def test_the_height_corrections_stop_once_the_tops_agree(excesses, fits):
+    """Each correction fits the first pose again, unless the masks' tops and the posed
+    model's are within HEIGHT_TOLERANCE; at most HEIGHT_ROUNDS corrections."""
+    from pfmocap.tracking import init as init_module
+
+    model = load_body_model("pca")
+    search = object.__new__(init_module._StartSearch)  # the stages stubbed: no session
+    search.model, search.first, search.hull, search.refine_level = model, 0, 1.7, 1
+    search.observations = {0: None}
+    measured = iter(excesses)
+    search._posed_excess = lambda beta, state, seen: (next(measured), 1.7)
+    search.likelihood_for = lambda beta, level=None: ("likelihood", beta)
+    fitted = []
+    search.fit_pose = lambda likelihood, t, state: fitted.append(likelihood) or state
+    search.report = lambda message: None
+    start = init_module.shape_for_height(model, 1.70)
+    beta, likelihood = search.fit_height(start, {0: np.zeros(3)}, "before")
+    assert len(fitted) == fits
+    assert init_module.HEIGHT_TOLERANCE == 0.002 and init_module.HEIGHT_ROUNDS == 2
+    if fits == 0:
+        assert likelihood == "before" and np.array_equal(beta, start)
+    else:  # taller by the first correction's share, and the likelihood of that shape
+        assert model.measurements(beta)["height"] > 1.70 and likelihood[1] is beta
+
+
 def test_starts_in_processes_find_what_they_find_one_after_another(session):
     model = load_body_model("pca")
     settings = dict(frames=[0], n_particles=40, n_layers=3, n_shape=4, rounds=1, starts=2,

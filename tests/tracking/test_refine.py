@@ -168,3 +168,22 @@ def test_bad_refinement_settings_are_refused(frame):
                 TrackerSettings(refine_evaluations=-1))
     with pytest.raises(InputError, match="refine_step"):
         Tracker(model, session.truth["shape"], likelihood, TrackerSettings(refine_step=0.0))
+    with pytest.raises(InputError, match="refine_population"):
+        Tracker(model, session.truth["shape"], likelihood, TrackerSettings(refine_population=3))
+
+
+def test_the_refinement_scores_generations_of_the_population_asked(frame):
+    session, model, likelihood = frame
+    truth = session.truth
+    tracker = Tracker(model, truth["shape"], likelihood,
+                      TrackerSettings(refine_evaluations=40, refine_population=8))
+    sizes = []
+    fine = tracker.fine_likelihood
+    score = fine.log_likelihood
+    fine.log_likelihood = lambda poses, observation: (sizes.append(len(poses)),
+                                                      score(poses, observation))[1]
+    motion = tracker.state_space_model(session.fps, truth["states"][0]).motion
+    particles = np.repeat(truth["states"][:1], 6, axis=0)
+    tracker._refine(particles, np.full(6, 1 / 6), particles[0], motion, observe(session, 0),
+                    np.random.default_rng(0))
+    assert sizes == [1] + [8] * 5  # the start, then whole generations until 40 are spent

@@ -45,7 +45,7 @@ from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import facing_alike, heading_dof, turned_round
-from pfmocap.tracking.polish import polish_subject
+from pfmocap.tracking.polish import import_cma_in_background, polish_subject
 from pfmocap.tracking.posterior import PosePosterior
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.vision.hull import hull_top
@@ -63,6 +63,9 @@ STARTS = 4
 START_SEED_STEP = 1000  # seeds of the starts: seed, seed + 1000, …
 ON_FLOOR = True  # the poses searched stand on the floor (tracking.floor)
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
+#: m: the masks' tops this near the posed model's end the corrections (the pose is not
+#: fitted again for less)
+HEIGHT_TOLERANCE = 0.002
 SHAPE_PARTICLES, SHAPE_LAYERS = 40, 6  # the annealing of the shape components, each round
 SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its diffusion
 #: evaluations of the last polish of the kept subject, shape and pose together on the whole
@@ -239,6 +242,8 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         beta = shape_for_height(model, height)
         report(f"measured a height of {height:.3f} m"
                + (" (the top of the masks' hull)" if hull is not None else ""))
+    if estimate_shape and polish > 0:
+        import_cma_in_background()  # while the starts run
     plan = _StartPlan(session, model, frames, keypoints, rings, centre, hull, beta, height,
                       rounds, n_particles, n_layers, search_level, refine_level)
     found = _run_starts(plan, observations, [seed + START_SEED_STEP * k for k in range(starts)],
@@ -398,14 +403,15 @@ class _StartSearch:
 
     def fit_height(self, beta: np.ndarray, states: dict, likelihood):
         """The shape whose posed silhouettes reach as high as the masks (HEIGHT_ROUNDS
-        rounds, the first pose fitted again each time), and the likelihood of its shape
-        (``likelihood`` where nothing changed)."""
+        rounds, the first pose fitted again each time; none once they are within
+        HEIGHT_TOLERANCE), and the likelihood of its shape (``likelihood`` where nothing
+        changed)."""
         first, observation = self.first, self.observations[self.first]
         seen = mask_heights(self.session, observation, self.centre) if self.hull is None \
             else {}
         for _ in range(HEIGHT_ROUNDS):
             compared = self._posed_excess(beta, states[first], seen)
-            if compared is None:
+            if compared is None or abs(compared[0]) < HEIGHT_TOLERANCE:
                 break
             excess, posed_top = compared
             stature = self.model.measurements(beta)["height"]

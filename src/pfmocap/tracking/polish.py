@@ -12,6 +12,9 @@ floor. ~2 ms an evaluation at level 0 (a generation's in threads).
 
 from __future__ import annotations
 
+import importlib
+import threading
+
 import numpy as np
 
 from pfmocap.likelihood.mesh import MeshLikelihood
@@ -23,6 +26,23 @@ SHAPE_STEP = 0.15
 POSE_STEPS = (0.006, 0.009, 0.024)
 POLISH_LEVEL = 0  # the full pictures: at level 1 the mesh hardly tells the truth apart
 POPULATION = 16
+
+
+def import_cma_in_background() -> threading.Thread:
+    """Start importing ``cma`` in a thread (1.2 s: it imports scipy.stats and matplotlib),
+    so that the import is done by the time :func:`polish_subject` needs it — the
+    initialiser's starts run meanwhile in worker processes. A failed import is left for
+    :func:`polish_subject` to raise. Returns the thread."""
+
+    def load() -> None:
+        try:
+            importlib.import_module("cma")
+        except ImportError:
+            pass
+
+    thread = threading.Thread(target=load, name="pfmocap-import-cma", daemon=True)
+    thread.start()
+    return thread
 
 
 def polish_subject(session, model, beta: np.ndarray, states: dict, observations: dict,

@@ -70,6 +70,7 @@ from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import front_to_back, heading_dof
 from pfmocap.tracking.motion import ConstantVelocity, RandomWalk
 from pfmocap.tracking.posterior import PoseModel, PosePosterior
+from pfmocap.tracking.refine import POPULATION as REFINE_POPULATION
 from pfmocap.tracking.refine import refine_pose
 from pfmocap.vision.observation import observe
 
@@ -142,10 +143,12 @@ class TrackerSettings:
     follow_centroid: bool = True
     #: likelihood evaluations of each frame's last refinement (0: none), at pyramid level
     #: ``refine_level`` where the likelihood has levels (or the search's own, if finer),
-    #: in steps of ``refine_step`` × the motion model's σ
+    #: in steps of ``refine_step`` × the motion model's σ, ``refine_population`` candidates
+    #: a generation
     refine_evaluations: int = 3000
     refine_level: int = 1
     refine_step: float = 1.0
+    refine_population: int = REFINE_POPULATION
     #: the session's 2D keypoints in the likelihood, where it has them (likelihood.keypoints)
     keypoints: bool = True
     #: every this many frames (from the first; 0: never), the best pose turned front to
@@ -270,6 +273,9 @@ class Tracker:
         if settings.refine_evaluations < 0 or settings.refine_step <= 0:
             raise InputError(f"refine_evaluations must be 0 or more and refine_step positive, "
                              f"got {settings.refine_evaluations} and {settings.refine_step}")
+        if settings.refine_population < 4:
+            raise InputError(f"refine_population must be 4 or more, got "
+                             f"{settings.refine_population}")
         self.model, self.beta, self.likelihood = model, model.check_shape(beta), likelihood
         self.settings = settings
         self.skeleton = model.skeleton_for(self.beta)
@@ -452,7 +458,7 @@ class Tracker:
         refined, _, _ = refine_pose(
             lambda x: self._score(x, observation, self.fine_likelihood), mean,
             s.refine_step * motion.sigma, layout.lower, layout.upper, s.refine_evaluations,
-            seed=int(rng.integers(1, 2 ** 31)))
+            seed=int(rng.integers(1, 2 ** 31)), population=s.refine_population)
         particles = particles.copy()
         particles[:, :d] = np.clip(particles[:, :d] + (refined - mean), layout.lower,
                                    layout.upper)
