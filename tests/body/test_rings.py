@@ -42,6 +42,26 @@ def test_linear_rings_keep_the_links():
     np.testing.assert_array_equal(rings.at(beta).links, model.ring_chain(beta).links)
 
 
+def test_rings_linearised_about_a_shape_are_exact_there_and_near_it():
+    """About β₀ the chain is β₀'s own; a small step away, nearer the exact rings than the
+    chain linearised about the mean is."""
+    model = load_body_model("pca")
+    about = model.default_shape()
+    about[:3] = [1.2, -0.8, 0.6]
+    local = LinearRings(model, 3, about=about, step=0.3)
+    exact = model.ring_chain(about)
+    np.testing.assert_array_equal(local.at(about).rings, exact.rings)
+    np.testing.assert_array_equal(local.at(about).centres, exact.centres)
+    near = about.copy()
+    near[:3] += [0.25, -0.2, 0.15]
+    truth = model.ring_chain(near).rings
+    local_error = np.abs(local.at(near).rings - truth).max()
+    global_error = np.abs(LinearRings(model, 3).at(near).rings - truth).max()
+    print(f"ring points off by {1000 * local_error:.2f} mm about β₀, "
+          f"{1000 * global_error:.2f} mm about the mean")
+    assert local_error < 0.5 * global_error
+
+
 def test_outline_and_link_corners_lie_on_the_rings():
     """Each outline corner is its ring centre moved along m by the ring's extreme reach,
     so a link's corners lie within the shared ring's reach of its centre."""

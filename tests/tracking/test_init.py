@@ -340,7 +340,7 @@ def taller_than_the_truth(session, model, first: float):
     return wrong, model.measurements(truth["shape"])["height"], {0: observe(session, 0)}
 
 
-def test_the_kept_shape_is_refined_on_its_exact_rings(session):
+def test_the_kept_shape_is_refined_on_rings_linearised_about_it(session):
     from pfmocap.tracking import init as init_module
 
     model = load_body_model("pca")
@@ -350,7 +350,7 @@ def test_the_kept_shape_is_refined_on_its_exact_rings(session):
         "pca", wrong, model.measurements(wrong), truth["states"][0], {0: truth["states"][0]})
     score = init_module.subject_score(session, model, wrong, subject.frame_states,
                                       observations, 10)
-    refined = init_module.refine_shape_exactly(session, model, subject, observations, 10,
+    refined = init_module.refine_shape_locally(session, model, subject, observations, 10,
                                                score, np.random.default_rng(0), 60, 3, 1)
     before = abs(subject.measurements["height"] - true_height)
     after = abs(refined.measurements["height"] - true_height)
@@ -360,7 +360,7 @@ def test_the_kept_shape_is_refined_on_its_exact_rings(session):
                                      observations, 10) > score
     np.testing.assert_array_equal(refined.shape[10:], wrong[10:])  # only the first 10
     # kept only where the score rises: against an unbeatable score the subject stays
-    assert init_module.refine_shape_exactly(session, model, subject, observations, 10,
+    assert init_module.refine_shape_locally(session, model, subject, observations, 10,
                                             np.inf, np.random.default_rng(0), 60, 3,
                                             1) is subject
 

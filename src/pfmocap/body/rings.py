@@ -125,28 +125,30 @@ def rings_from_needles(model, beta: np.ndarray,
 
 class LinearRings:
     """A model's ring chain as a linear function of its first ``n_components`` shape
-    coefficients, ring points (in their joints' frames) r(β) = r₀ + Σₖ βₖ Δₖ, from one
-    exact fit at β = 0 and one a unit step along each component — for shape searches
-    that try hundreds of shapes."""
+    coefficients about the shape ``about`` (default the mean, β = 0), ring points (in
+    their joints' frames) r(β) = r(β₀) + Σₖ (βₖ − β₀ₖ) Δₖ, from one exact fit at β₀ and
+    one a ``step`` along each component (Δₖ per unit) — for shape searches that try
+    hundreds of shapes; the rest of β is β₀'s."""
 
-    def __init__(self, model, n_components: int) -> None:
-        zero = model.default_shape()
-        base = model.ring_chain(zero)
+    def __init__(self, model, n_components: int, about: np.ndarray | None = None,
+                 step: float = 1.0) -> None:
+        self.about = model.default_shape() if about is None else model.check_shape(about)
+        base = model.ring_chain(self.about)
         self.n_components = int(n_components)
         self.joints, self.rings, self.centres = base.joints, base.rings, base.centres
         self.links = base.links
         self.ring_steps, self.centre_steps = [], []
         for k in range(self.n_components):
-            beta = zero.copy()
-            beta[k] += 1.0
+            beta = self.about.copy()
+            beta[k] += step
             chain = model.ring_chain(beta)
-            self.ring_steps.append(chain.rings - base.rings)
-            self.centre_steps.append(chain.centres - base.centres)
+            self.ring_steps.append((chain.rings - base.rings) / step)
+            self.centre_steps.append((chain.centres - base.centres) / step)
         self.ring_steps, self.centre_steps = np.array(self.ring_steps), np.array(
             self.centre_steps)
 
     def at(self, beta: np.ndarray) -> RingChain:
         """The ring chain of shape β (its first ``n_components`` coefficients)."""
-        b = np.asarray(beta, dtype=float)[:self.n_components]
+        b = np.asarray(beta, dtype=float)[:self.n_components] - self.about[:self.n_components]
         return RingChain(self.joints, self.rings + np.tensordot(b, self.ring_steps, axes=1),
                          self.centres + np.tensordot(b, self.centre_steps, axes=1), self.links)

@@ -20,8 +20,9 @@ Hierarchical, as the thesis describes:
    annealed under its prior N(0, I) with the pose fixed, alternating with pose
    refinement, over the chosen frames (the pose of the later ones starts from
    the first's);
-5. for the pca model (``polish`` evaluations, 0 for none), the kept subject's shape and
-   poses searched together on the whole mesh at full resolution
+5. for the pca model (``polish`` evaluations, 0 for none), the kept subject's shape once
+   more on rings linearised about it, then its shape and poses searched together on the
+   whole mesh at full resolution
    (:mod:`pfmocap.tracking.polish`), where the rings' approximation no longer blurs the
    truth.
 
@@ -74,10 +75,12 @@ SHAPE_SPREAD, SHAPE_NOISE = 0.7, 0.3  # its first cloud round the shape, and its
 #: (clean / realistic) and tracking from 20.1 / 25.5 mm to 19.0 / 24.3 (worst clip 43.5 →
 #: 37.1), the initialisations taking 38–54 s (design notes)
 POLISH = 1200
-#: with a polish, a last round on the kept start's shape scored on its exact rings (a ring
-#: fit a candidate, ~5 s)
-EXACT_SHAPE_PARTICLES, EXACT_SHAPE_LAYERS = 20, 5
-EXACT_SHAPE_SPREAD, EXACT_SHAPE_NOISE = 0.3, 0.15
+#: with a polish, a last round on the kept start's shape, on rings linearised about it (a
+#: step of LOCAL_SHAPE_SPREAD along each component: 11 ring fits, where scoring each
+#: candidate on its own exact rings took 100 and 5.6 s against 1.5; the 7 realistic
+#: benchmark sessions' heights 12.1 → 10.6 mm off, first poses 27.9 → 28.0; design notes)
+LOCAL_SHAPE_PARTICLES, LOCAL_SHAPE_LAYERS = 20, 5
+LOCAL_SHAPE_SPREAD, LOCAL_SHAPE_NOISE = 0.3, 0.15
 PLAUSIBLE_HEIGHT = (0.8, 2.5)  # m: a mask's top read outside these is not the head's
 #: pyramid levels here are at the reference scale: each camera adds its own extra levels
 #: (likelihood.silhouette_edge.extra_levels; 0 on the benchmark's rigs)
@@ -208,7 +211,8 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). The starts run in
     ``workers`` processes at once (default: one a numba thread, at most one a start; 1:
     one after another here), each on one thread — the same subject either way. With ``polish``
-    > 0 (pca model), the kept shape gets one more round on its exact rings, then shape
+    > 0 (pca model), the kept shape gets one more round on rings linearised about it
+    (the starts' are linearised about the mean shape), then shape
     and poses are searched together on the whole mesh for ``polish`` evaluations
     (:mod:`pfmocap.tracking.polish`, ~3 ms each). The session's 2D keypoints, where it has
     them, enter every pose search's likelihood unless ``keypoints`` is off."""
@@ -255,10 +259,10 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     result = found[best][0]
     if estimate_shape and polish > 0:  # 5. the kept subject polished
         rng = np.random.default_rng(seed + START_SEED_STEP * starts)
-        result = refine_shape_exactly(session, model, result, observations,
+        result = refine_shape_locally(session, model, result, observations,
                                       rings.n_components, found[best][1], rng, n_particles,
                                       n_layers, refine_level)
-        report("refined the kept shape on its exact rings")
+        report("refined the kept shape on rings linearised about it")
         shape, states, before, after = polish_subject(
             session, model, result.shape, result.frame_states, observations,
             rings.n_components, polish, seed)
@@ -567,26 +571,31 @@ def refine_pose(likelihood, observation, state: np.ndarray, rng, n_particles: in
     return _fit_limbs(search, state, coarse=False)
 
 
-def refine_shape_exactly(session, model, subject: InitialisationResult, observations: dict,
+def refine_shape_locally(session, model, subject: InitialisationResult, observations: dict,
                          n_shape: int, score: float, rng, n_particles: int, n_layers: int,
                          level: int) -> InitialisationResult:
     """One more round of the shape (its first ``n_shape`` components) round ``subject``'s,
-    each candidate scored on its own exact rings rather than the linearised ones, the poses
-    refined after; kept only if :func:`subject_score` rises above ``score``."""
+    each candidate scored on rings linearised about ``subject``'s shape (nearer its exact
+    rings than the starts' linearisation about the mean), the poses refined after; kept
+    only if :func:`subject_score` on the exact rings rises above ``score``."""
+    from pfmocap.body.rings import LinearRings
+
     states = dict(subject.frame_states)
     k = n_shape
+    local = LinearRings(model, k, about=subject.shape, step=LOCAL_SHAPE_SPREAD)
 
     def shape_score(candidates: np.ndarray) -> np.ndarray:
         out = np.empty(len(candidates))
         for i, candidate in enumerate(candidates):
             shape = subject.shape.copy()
             shape[:k] = candidate
-            out[i] = subject_score(session, model, shape, states, observations, k, level)
+            out[i] = subject_score(session, model, shape, states, observations, k, level,
+                                   chain=local.at(shape))
         return out
 
-    start = subject.shape[:k] + rng.normal(0.0, EXACT_SHAPE_SPREAD, (EXACT_SHAPE_PARTICLES, k))
+    start = subject.shape[:k] + rng.normal(0.0, LOCAL_SHAPE_SPREAD, (LOCAL_SHAPE_PARTICLES, k))
     start[0] = subject.shape[:k]
-    found = anneal(shape_score, start, EXACT_SHAPE_NOISE, EXACT_SHAPE_LAYERS, 0.5, rng=rng,
+    found = anneal(shape_score, start, LOCAL_SHAPE_NOISE, LOCAL_SHAPE_LAYERS, 0.5, rng=rng,
                    variance_decay=0.6)
     beta = subject.shape.copy()
     beta[:k] = found.best
@@ -602,12 +611,12 @@ def refine_shape_exactly(session, model, subject: InitialisationResult, observat
 
 
 def subject_score(session, model, beta: np.ndarray, states: dict, observations: dict,
-                  n_shape: int, level: int = SELECT_LEVEL) -> float:
+                  n_shape: int, level: int = SELECT_LEVEL, chain=None) -> float:
     """The score that picks among the starts: the log-likelihood of each frame's pose
     (``states``, by frame) with the exact rings of ``beta`` (not the linearised) at
     ``level``, standing on the floor when ON_FLOOR, summed, plus the shape prior
     N(0, I) of its first ``n_shape`` components."""
-    likelihood = tracking_likelihood(model, beta, session.cameras, level)
+    likelihood = tracking_likelihood(model, beta, session.cameras, level, chain=chain)
     total = sum(float(standing_score(likelihood, state[None], observations[t])[0])
                 for t, state in states.items())
     return total - 0.5 * float(beta[:n_shape] @ beta[:n_shape])
