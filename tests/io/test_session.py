@@ -1,5 +1,7 @@
 """Session folders: written by hand here, and PARSEC bodytrack's real sequence folder."""
 
+import pickle
+
 import cv2
 import numpy as np
 import pytest
@@ -64,6 +66,11 @@ def test_frames_from_a_video(session_folder):
     session = load_session(session_folder)
     assert abs(session.frame(2, "cam1").mean() - 120) <= 5  # lossy codec
     assert abs(session.frame(0, "cam1").mean() - 100) <= 5  # seeking back
+    # pickled with its video open (the initialiser's worker processes get the session),
+    # the copy opens its own
+    again = pickle.loads(pickle.dumps(session))
+    assert abs(again.frame(2, "cam1").mean() - 120) <= 5
+    assert abs(session.frame(1, "cam1").mean() - 110) <= 5
 
 
 def test_bad_sessions_are_named(session_folder, tmp_path_factory):

@@ -72,6 +72,11 @@ class ImageSequence:
         self._video: cv2.VideoCapture | None = None
         self._next = 0
 
+    def __getstate__(self) -> dict:
+        """Pickled without the open video (the initialiser's worker processes get the
+        session): a copy opens its own on first read."""
+        return {**self.__dict__, "_video": None, "_next": 0}
+
     def __contains__(self, number: int) -> bool:
         if self._images is not None:
             return number in self._images
