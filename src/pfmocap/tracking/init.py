@@ -613,7 +613,8 @@ def refine_shape_locally(session, model, subject: InitialisationResult, observat
 def subject_score(session, model, beta: np.ndarray, states: dict, observations: dict,
                   n_shape: int, level: int = SELECT_LEVEL, chain=None) -> float:
     """The score that picks among the starts: the log-likelihood of each frame's pose
-    (``states``, by frame) with the exact rings of ``beta`` (not the linearised) at
+    (``states``, by frame) with the exact rings of ``beta`` (not the linearised; or the
+    ring ``chain`` given, as :func:`refine_shape_locally`'s candidates are scored) at
     ``level``, standing on the floor when ON_FLOOR, summed, plus the shape prior
     N(0, I) of its first ``n_shape`` components."""
     likelihood = tracking_likelihood(model, beta, session.cameras, level, chain=chain)
