@@ -75,3 +75,59 @@ def test_surfaces_of_different_shapes_score_together_as_alone(session):
              for shape in shapes]
     np.testing.assert_array_equal(together, alone)
     assert together[0] > max(together[1:])  # the true shape scores best
+
+
+def test_the_edges_of_a_tetrahedron():
+    from pfmocap.likelihood.mesh import mesh_edges
+
+    faces = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]])  # wound outwards
+    vertices, across = mesh_edges(faces)
+    assert len(vertices) == 6  # each of the six edges once
+    assert {tuple(sorted(e)) for e in vertices.tolist()} == \
+        {(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)}
+    for (a, b), (f, g) in zip(vertices, across, strict=True):
+        runs = {(faces[k, i], faces[k, (i + 1) % 3]) for k in (f, g) for i in range(3)}
+        assert (a, b) in {(faces[f, i], faces[f, (i + 1) % 3]) for i in range(3)}
+        assert (b, a) in {(faces[g, i], faces[g, (i + 1) % 3]) for i in range(3)}
+        assert f != g and len(runs) == 6
+
+
+@pytest.mark.parametrize("faces", [
+    [[0, 2, 1], [0, 1, 3], [1, 2, 3]],  # a face missing: open
+    [[0, 1, 2], [0, 1, 3], [1, 2, 3], [2, 0, 3]],  # one face wound the other way
+], ids=["open", "inconsistent"])
+def test_an_open_or_inconsistent_mesh_is_refused(faces):
+    from pfmocap.errors import InputError
+    from pfmocap.likelihood.mesh import mesh_edges
+
+    with pytest.raises(InputError, match="closed, consistently wound"):
+        mesh_edges(np.array(faces))
+
+
+def test_the_outline_winding_fills_the_triangles_turned_one_way():
+    # two boxes overlapping in the picture (and in space): the winding number of the
+    # outline is nonzero exactly on the pixels of the triangles facing the camera
+    import trimesh
+    from scipy.spatial.transform import Rotation
+
+    from pfmocap.likelihood.mesh import _wind_outline, mesh_edges
+
+    rng = np.random.default_rng(4)
+    first, second = trimesh.creation.box((30, 18, 12)), trimesh.creation.icosphere(2, 11.0)
+    for trial in range(5):
+        turn = Rotation.random(random_state=trial)
+        points = np.concatenate([turn.apply(first.vertices), second.vertices + [9.0, 4.0, 0.0]])
+        faces = np.concatenate([first.faces, second.faces + len(first.vertices)])
+        pixels = points[:, :2] + rng.uniform(20, 22, 2)  # seen along z
+        edges, across = mesh_edges(faces)
+        u0, v0, w, h = 3, 2, 60, 50
+        winding = np.zeros((h, w + 1), dtype=np.int32)
+        front = np.empty(len(faces), dtype=np.bool_)
+        _wind_outline(winding, pixels[:, 0].copy(), pixels[:, 1].copy(), faces, edges, across,
+                      front, u0, v0)
+        a, b, c = (pixels[faces[:, k]] for k in range(3))
+        facing = ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]) > 0
+        np.testing.assert_array_equal(front, facing)
+        expected = rasterise(pixels - [u0, v0], faces[facing], (w, h))
+        np.testing.assert_array_equal(winding[:, :w] != 0, expected.astype(bool))
+        assert expected.sum() > 500
