@@ -174,3 +174,10 @@ def test_surfaces_of_many_shapes_at_once_are_each_shape_posed_alone(model):
     np.testing.assert_allclose(together, alone, atol=1e-12)
     with pytest.raises(InputError, match="betas must be"):
         model.vertices_of_shapes(betas[:, :3], states)
+    with pytest.raises(InputError, match="states must be"):
+        model.vertices_of_shapes(betas, states[:3])
+    # blended once, posed a block at a time (as the mesh likelihood's threads do)
+    blends = model.blend_shapes(betas)
+    blocks = [model.pose_blends([part[k:k + 2] for part in blends], states[k:k + 2])
+              for k in (0, 2, 4)]
+    np.testing.assert_array_equal(np.concatenate(blocks), together)

@@ -41,6 +41,9 @@ def test_surfaces_of_several_shapes_are_each_shape_posed_alone(model, initial_st
     for k in range(2):
         np.testing.assert_array_equal(together[k], model.vertices(betas[k], states[k:k + 1])[0])
     assert not np.allclose(together[0], together[1])
+    blends = model.blend_shapes(betas)  # the generic blend: the shapes, a row each
+    np.testing.assert_array_equal(model.pose_blends([p[1:] for p in blends], states[1:]),
+                                  together[1:])
 
 
 def test_surface_is_closed_and_faces_outwards(model, initial_state):

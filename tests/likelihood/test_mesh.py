@@ -75,6 +75,9 @@ def test_surfaces_of_different_shapes_score_together_as_alone(session):
              for shape in shapes]
     np.testing.assert_array_equal(together, alone)
     assert together[0] > max(together[1:])  # the true shape scores best
+    posed_in_threads = likelihood.log_likelihood_of_shapes(
+        shapes, np.repeat(truth["states"][0][None], len(shapes), axis=0), observation)
+    np.testing.assert_allclose(posed_in_threads, together, rtol=1e-12)
 
 
 def test_the_edges_of_a_tetrahedron():

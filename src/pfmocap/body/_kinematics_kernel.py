@@ -94,7 +94,7 @@ def pose_frames(x: np.ndarray, parents: np.ndarray, offsets: np.ndarray, kinds: 
                         + R[p, a, 2] * L[2, b]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # the mesh likelihood poses shapes in threads
 def forward_kinematics_kernel(states: np.ndarray, parents: np.ndarray, offsets: np.ndarray,
                               kinds: np.ndarray, starts: np.ndarray, orders: np.ndarray,
                               factor_dofs: np.ndarray, factor_signs: np.ndarray,

@@ -93,6 +93,16 @@ class BodyModel(ABC):
         return np.stack([self.vertices(beta, state[None])[0]
                          for beta, state in zip(betas, states, strict=True)])
 
+    def blend_shapes(self, betas: np.ndarray) -> tuple[np.ndarray, ...]:
+        """What :meth:`pose_blends` poses, of shapes βₙ (N, n_shape), one row a shape (a
+        slice of each poses a block of them): here the shapes themselves; a model whose
+        rest surfaces are blended does that here, for all at once."""
+        return (np.atleast_2d(np.asarray(betas, dtype=np.float64)),)
+
+    def pose_blends(self, blends: tuple[np.ndarray, ...], states: np.ndarray) -> np.ndarray:
+        """Posed surfaces (N, V, 3) of shapes from :meth:`blend_shapes`, in states (N, D)."""
+        return self.vertices_of_shapes(blends[0], states)
+
     @abstractmethod
     def measurements(self, beta: np.ndarray) -> dict[str, float]:
         """Height, segment lengths and girths (metres) of shape β."""

@@ -144,22 +144,39 @@ class PcaBodyModel(BodyModel):
         """Posed surfaces (N, V, 3), each of its own shape βₙ in state xₙ: the rest
         surfaces' blend of the shape components done for all at once (one pass over
         the components rather than one a shape)."""
-        betas = np.asarray(betas, dtype=np.float64)
-        states = np.atleast_2d(np.asarray(states, dtype=np.float64))
-        if betas.ndim != 2 or betas.shape[1] != self.n_shape or len(betas) != len(states):
-            raise InputError(f"betas must be (N, {self.n_shape}) beside states (N, D), got "
-                             f"{betas.shape} and {states.shape}")
-        n, n_vertices = len(betas), self.skin_weights.shape[0]
-        rest = self.mean_vertices + (betas @ self.components.reshape(self.n_shape, -1)
-                                     ).reshape(n, n_vertices, 3)
-        slot_offsets = self.offset_mean + (betas @ self.offset_components.reshape(
-            self.n_shape, -1)).reshape(n, -1, 3)
+        return self.pose_blends(self.blend_shapes(betas), states)
+
+    def blend_shapes(self, betas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rest surfaces (N, V, 3), skin slots' offsets (N, M, 3) and joints (N, J, 3)
+        of shapes ``betas`` (N, B), for :meth:`pose_blends` (which may take a slice of
+        each, in threads: this uses the BLAS's)."""
+        betas = np.atleast_2d(np.asarray(betas, dtype=np.float64))
+        if betas.ndim != 2 or betas.shape[1] != self.n_shape:
+            raise InputError(f"betas must be (N, {self.n_shape}), got {betas.shape}")
+        n = len(betas)
+        # the means added in place: a second array of N surfaces would cost more in page
+        # faults (3.4 ms for 16) than the product itself (1.3 ms)
+        rest = betas @ self.components.reshape(self.n_shape, -1)
+        rest += self.mean_vertices.reshape(-1)
+        slot_offsets = betas @ self.offset_components.reshape(self.n_shape, -1)
+        slot_offsets += self.offset_mean.reshape(-1)
         joints = self.joint_mean + (betas @ self.joint_components.reshape(self.n_shape, -1)
                                     ).reshape(n, -1, 3)
+        return rest.reshape(n, -1, 3), slot_offsets.reshape(n, -1, 3), joints
+
+    def pose_blends(self, blends: tuple[np.ndarray, np.ndarray, np.ndarray],
+                    states: np.ndarray) -> np.ndarray:
+        """Posed surfaces (N, V, 3) of shapes blended by :meth:`blend_shapes`, each in
+        its state xₙ (N, D)."""
+        rest, slot_offsets, joints = blends
+        states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        if len(states) != len(rest):
+            raise InputError(f"states must be ({len(rest)}, D) beside the shapes, got "
+                             f"{states.shape}")
         template, offsets = self.template, self._bone_offsets(joints)
         states = template.checked_states(states)
-        transforms = np.empty((n, template.n_joints, 4, 4))
-        for k in range(n):  # each shape's own bones
+        transforms = np.empty((len(rest), template.n_joints, 4, 4))
+        for k in range(len(rest)):  # each shape's own bones
             forward_kinematics_kernel(states[k:k + 1], *template.kernel_tables_with(offsets[k]),
                                       transforms[k:k + 1])
         return skin_shapes_kernel(rest, slot_offsets, self._offset_of, self.skin_weights,

@@ -39,7 +39,7 @@ def skin_kernel(points: np.ndarray, weights: np.ndarray, joints: np.ndarray,
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # the mesh likelihood poses in threads
 def skin_shapes_kernel(rest: np.ndarray, slot_offsets: np.ndarray, offset_of: np.ndarray,
                        weights: np.ndarray, joints: np.ndarray, rotation: np.ndarray,
                        translation: np.ndarray) -> np.ndarray:

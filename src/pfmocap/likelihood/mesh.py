@@ -26,6 +26,7 @@ from pfmocap.likelihood.silhouette_edge import (
     SilhouetteEdgeSettings,
     _in_threads,
     _level_pixel,
+    _thread_pool,
     extra_levels,
     level_maps,
 )
@@ -70,25 +71,55 @@ class MeshLikelihood:
                                    observation: Observation) -> np.ndarray:
         """Scores (N,) of posed surfaces (N, V, 3) of the model's mesh (each its own shape,
         say), in threads where there are several."""
-        settings = self.settings
-        maps = level_maps(observation, settings)
-        if self._boxes is None or self._boxes[0] is not maps:  # the masks' boxes, once a frame
-            self._boxes = (maps, np.array([_box(maps.mask(c)) for c in range(len(maps.masks))],
-                                          dtype=np.int64))
         surfaces = np.ascontiguousarray(surfaces, dtype=np.float64)
         out = np.empty(len(surfaces))
-        arguments = (surfaces, self._faces, self._edge_vertices, self._edge_faces, self._Ks,
-                     self._dists, self._Rs, self._ts, self._scales, maps.masks,
-                     maps.edge_distance, maps.sizes, maps.has_mask,
-                     self._boxes[1], settings.silhouette_weight, settings.edge_weight,
-                     settings.edge_cap_px, settings.sharpness,
-                     np.nan if self.floor_sigma is None else float(self.floor_sigma), out)
+        arguments = (surfaces, *self._kernel_arguments(observation), out)
         threads = min(numba.get_num_threads(), len(surfaces))
         if threads > 1:
             _in_threads(_mesh_kernel, arguments, len(surfaces), threads)
         else:
             _mesh_kernel(*arguments, 0, len(surfaces))
         return out
+
+    def log_likelihood_of_shapes(self, betas: np.ndarray, states: np.ndarray,
+                                 observation: Observation) -> np.ndarray:
+        """Scores (N,) of poses ``states`` (N, D), each of its own shape ``betas`` (N, B)
+        (the model's ``vertices_of_shapes``): the shapes blended here, then in threads
+        where there are several, each posing the surfaces of its block as well as
+        scoring them."""
+        blends, states = self.model.blend_shapes(betas), np.atleast_2d(states)
+        arguments = self._kernel_arguments(observation)
+        out = np.empty(len(states))
+
+        def block(first: int, last: int) -> None:
+            surfaces = np.ascontiguousarray(self.model.pose_blends(
+                [part[first:last] for part in blends], states[first:last]), dtype=np.float64)
+            _mesh_kernel(surfaces, *arguments, out[first:last], 0, last - first)
+
+        n = len(states)
+        threads = min(numba.get_num_threads(), n)
+        if threads > 1:
+            pool = _thread_pool(threads)
+            bounds = [(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
+            for future in [pool.submit(block, first, last) for first, last in bounds]:
+                future.result()
+        else:
+            block(0, n)
+        return out
+
+    def _kernel_arguments(self, observation: Observation) -> tuple:
+        """The kernel's arguments between the surfaces and the scores, for ``observation``
+        (the masks' boxes found once a frame)."""
+        settings = self.settings
+        maps = level_maps(observation, settings)
+        if self._boxes is None or self._boxes[0] is not maps:
+            self._boxes = (maps, np.array([_box(maps.mask(c)) for c in range(len(maps.masks))],
+                                          dtype=np.int64))
+        return (self._faces, self._edge_vertices, self._edge_faces, self._Ks, self._dists,
+                self._Rs, self._ts, self._scales, maps.masks, maps.edge_distance, maps.sizes,
+                maps.has_mask, self._boxes[1], settings.silhouette_weight,
+                settings.edge_weight, settings.edge_cap_px, settings.sharpness,
+                np.nan if self.floor_sigma is None else float(self.floor_sigma))
 
 
 def mesh_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

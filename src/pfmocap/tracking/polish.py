@@ -66,15 +66,15 @@ def polish_subject(session, model, beta: np.ndarray, states: dict, observations:
         return shape, {t: np.clip(poses[i], lower, upper) for i, t in enumerate(frames)}
 
     def scores(candidates) -> np.ndarray:
-        """Each candidate's score: its surfaces scored together, a frame at a time (in
-        threads: the mesh likelihood's)."""
+        """Each candidate's score: its surfaces posed and scored together, a frame at a
+        time (in threads: the mesh likelihood's)."""
         unpacked = [unpack(np.asarray(x)) for x in candidates]
         total = np.array([-0.5 * float(shape[:n_shape] @ shape[:n_shape])
                           for shape, _ in unpacked])
         shapes = np.stack([shape for shape, _ in unpacked])
         for t in frames:
-            surfaces = model.vertices_of_shapes(shapes, np.stack([p[t] for _, p in unpacked]))
-            total += likelihood.log_likelihood_of_surfaces(surfaces, observations[t])
+            total += likelihood.log_likelihood_of_shapes(
+                shapes, np.stack([p[t] for _, p in unpacked]), observations[t])
         return total
 
     start = np.concatenate([beta[:n_shape]] + [states[t] for t in frames])
