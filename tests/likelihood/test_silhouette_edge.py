@@ -164,3 +164,29 @@ def test_links_close_the_cracks_between_frusta(session, likelihood):
         assert intersection_over_union(linked, mesh) > intersection_over_union(bare, mesh)
         missed += here
     assert missed[0] <= 0.95 * missed[1]
+
+
+def test_another_shape_scores_as_its_own_likelihood(session, likelihood):
+    # the initialiser's shape searches build each shape's likelihood from one a level
+    from pfmocap.body.rings import LinearRings
+    from pfmocap.likelihood import tracking_likelihood
+
+    model, truth = likelihood.model, session.truth
+    observation = observe(session, 2)
+    observation.keypoints = np.concatenate(  # some keypoints, for the keypoint term's skeleton
+        [np.random.default_rng(0).uniform(100, 400, (len(session.cameras), 33, 2)),
+         np.ones((len(session.cameras), 33, 1))], axis=2)
+    poses = perturbed(likelihood, truth["states"][2], np.random.default_rng(5), 8)
+    other = truth["shape"].copy()
+    other[:3] += (0.6, -0.4, 0.3)
+    rings = LinearRings(model, 4)
+    for chain in (None, rings.at(other)):
+        built = tracking_likelihood(model, other, session.cameras, 2, chain=chain)
+        derived = tracking_likelihood(model, truth["shape"], session.cameras, 2).with_shape(
+            other, chain)
+        np.testing.assert_array_equal(derived.log_likelihood(poses, observation),
+                                      built.log_likelihood(poses, observation))
+        assert derived.term.skeleton is derived.skeleton
+    # the likelihood it came from keeps its own shape
+    np.testing.assert_array_equal(likelihood.with_shape(other).beta, other)
+    assert not np.array_equal(likelihood.beta, other)

@@ -31,6 +31,44 @@ def test_the_score_is_the_likelihood_plus_the_priors(synthetic_session):
                                   coarse.log_likelihood(poses, observation))
 
 
+def test_the_floor_and_the_likelihood_share_one_kinematics(synthetic_session, monkeypatch):
+    from pfmocap.body.skeleton import Skeleton
+    from pfmocap.likelihood.keypoints import WithKeypoints
+    from pfmocap.tracking.floor import FloorContact
+
+    session = synthetic_session(frames=slice(0, 16), fps=30, noise="clean")
+    model = load_body_model("pca")
+    truth = session.truth
+    image = tracking_likelihood(model, truth["shape"], session.cameras, keypoints=False)
+    observation = observe(session, 1)
+    rng = np.random.default_rng(1)  # keypoints anywhere in the pictures, all seen
+    observation.keypoints = np.concatenate(
+        [rng.uniform(100, 400, (len(session.cameras), 33, 2)),
+         np.ones((len(session.cameras), 33, 1))], axis=2)
+    poses = truth["states"][1] + np.random.default_rng(0).normal(
+        0.0, 0.05, (6, image.skeleton.layout.size))
+    for likelihood in (image, WithKeypoints(image)):
+        # the tracker's floor is on a skeleton of its own, of the same bones
+        for skeleton in (likelihood.skeleton, model.skeleton_for(truth["shape"])):
+            floor = FloorContact(likelihood.chain, skeleton)
+            apart = likelihood.log_likelihood(poses, observation) + floor.log_prior(poses)
+            calls = []
+
+            def counted(self, states, calls=calls, kinematics=Skeleton.forward_kinematics):
+                calls.append(1)
+                return kinematics(self, states)
+
+            monkeypatch.setattr(Skeleton, "forward_kinematics", counted)
+            together = PosePosterior(likelihood, floor=floor).score(poses, observation)
+            monkeypatch.undo()
+            np.testing.assert_array_equal(together, apart)
+            assert len(calls) == 1
+    other = FloorContact(image.chain, model.skeleton_for(truth["shape"] * 0.0 + 0.5))
+    np.testing.assert_array_equal(PosePosterior(image, floor=other).score(poses, observation),
+                                  image.log_likelihood(poses, observation)
+                                  + other.log_prior(poses))  # other bones: their own
+
+
 def test_smcs_annealed_filter_tracks_with_the_pose_model(synthetic_session):
     """smc.AnnealedParticleFilter, knowing nothing of bodies, runs the tracker's model on
     8 frames (0.8 s) of a synthetic walk and follows it: nearer the truth than the first

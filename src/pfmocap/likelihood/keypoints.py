@@ -23,6 +23,7 @@ Frames without keypoints add nothing, so the term can always be on.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numba
@@ -69,10 +70,11 @@ class KeypointTerm:
                                for j, _, _ in used])
         self._Ks, self._dists, self._Rs, self._ts, _ = CameraRig(cameras).arrays()
 
-    def points(self, states: np.ndarray, joints: np.ndarray | None = None,
+    def points(self, states: np.ndarray | None, joints: np.ndarray | None = None,
                transforms: np.ndarray | None = None) -> np.ndarray:
         """The points (N, K, 3) compared with the keypoints: the landmarks' (or the joints',
-        ``landmark_offsets`` off), from the states' kinematics where given."""
+        ``landmark_offsets`` off), from the states' kinematics where given (then
+        ``states`` may be None)."""
         if not self.settings.landmark_offsets:
             if joints is None:
                 joints = self.skeleton.joint_positions(states)
@@ -81,15 +83,15 @@ class KeypointTerm:
             transforms, joints = self.skeleton.forward_kinematics(states)
         return landmark_positions(self.skeleton, transforms, joints, self.names, self._layout)
 
-    def log_likelihood(self, states: np.ndarray, keypoints: np.ndarray | None,
+    def log_likelihood(self, states: np.ndarray | None, keypoints: np.ndarray | None,
                        joints: np.ndarray | None = None,
                        transforms: np.ndarray | None = None) -> np.ndarray:
         """log p (N,) of states (N, D) given one frame's ``keypoints`` (C, 33, 3), 0 where
         there are none; ``joints`` (N, J, 3) and ``transforms`` (N, J, 4, 4): the states'
-        kinematics if known. A compiled kernel; :meth:`log_likelihood_reference` is the
-        same in numpy."""
-        states = np.atleast_2d(states)
-        out = np.zeros(len(states))
+        kinematics if known (both given: ``states`` may be None). A compiled kernel;
+        :meth:`log_likelihood_reference` is the same in numpy."""
+        states = np.atleast_2d(states) if transforms is None or joints is None else None
+        out = np.zeros(len(joints) if states is None else len(states))
         if keypoints is None:
             return out
         if len(keypoints) != len(self._Ks):
@@ -171,6 +173,15 @@ class WithKeypoints:
         """The same, its image likelihood at pyramid ``level``."""
         return WithKeypoints(self.image.at_level(level), self.keypoint_settings)
 
+    def with_shape(self, beta: np.ndarray, chain=None) -> WithKeypoints:
+        """The same of another shape (the image likelihood's ``with_shape``; the keypoint
+        term's landmarks and cameras kept, its skeleton the new shape's)."""
+        out = copy.copy(self)
+        out.image = self.image.with_shape(beta, chain)
+        out.term = copy.copy(self.term)
+        out.term.skeleton = out.image.skeleton
+        return out
+
     def log_likelihood(self, states: np.ndarray, observation) -> np.ndarray:
         """The image likelihood's log p plus the keypoints' (N,)."""
         keypoints = getattr(observation, "keypoints", None)
@@ -178,9 +189,17 @@ class WithKeypoints:
             return self.image.log_likelihood(states, observation)
         states = np.atleast_2d(states)
         if hasattr(self.image, "log_likelihood_of_transforms"):  # the kinematics done once
-            transforms, joints = self.skeleton.forward_kinematics(states)
-            out = self.image.log_likelihood_of_transforms(transforms, observation)
-        else:
-            out = self.image.log_likelihood(states, observation)
-            transforms = joints = None
-        return out + self.term.log_likelihood(states, keypoints, joints, transforms)
+            return self.log_likelihood_of_transforms(
+                self.skeleton.forward_kinematics(states)[0], observation)
+        return self.image.log_likelihood(states, observation) + \
+            self.term.log_likelihood(states, keypoints)
+
+    def log_likelihood_of_transforms(self, transforms: np.ndarray, observation) -> np.ndarray:
+        """:meth:`log_likelihood` of the states' joint transforms (N, J, 4, 4), where the
+        image likelihood scores transforms too."""
+        out = self.image.log_likelihood_of_transforms(transforms, observation)
+        keypoints = getattr(observation, "keypoints", None)
+        if keypoints is None:
+            return out
+        return out + self.term.log_likelihood(None, keypoints, transforms[..., :3, 3],
+                                              transforms)

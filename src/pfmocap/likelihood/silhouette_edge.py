@@ -31,6 +31,7 @@ scores.
 
 from __future__ import annotations
 
+import copy
 import functools
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
@@ -601,8 +602,25 @@ class SilhouetteEdgeLikelihood:
             settings = replace(settings, extra_levels=extra_levels(cameras))
         self.settings = settings
         self._scales = 2.0 ** np.array(settings.camera_levels(len(cameras)), dtype=np.float64)
-        self.chain = model.ring_chain(self.beta) if chain is None else chain
-        self.skeleton = model.skeleton_for(self.beta)
+        self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
+        self._no_rests = (np.zeros((1, 1, 1, 1), dtype=np.uint64), np.zeros((1, 1, 4)),
+                          np.zeros(1, dtype=np.int64))
+        self._take_shape(self.beta, chain)
+
+    def with_shape(self, beta: np.ndarray, chain=None) -> SilhouetteEdgeLikelihood:
+        """The same likelihood (cameras, settings) of another shape ``beta`` (its ring
+        chain the model's, or ``chain``): what the initialiser's shape searches build for
+        each of hundreds of shapes, without working out the cameras again."""
+        out = copy.copy(self)
+        out._take_shape(self.model.check_shape(beta), chain)
+        return out
+
+    def _take_shape(self, beta: np.ndarray, chain) -> None:
+        """Shape ``beta``'s skeleton and ring chain (the model's, or ``chain``), and the
+        kernel's tables of the chain."""
+        self.beta = beta
+        self.chain = self.model.ring_chain(beta) if chain is None else chain
+        self.skeleton = self.model.skeleton_for(beta)
         rings = self.chain.rings
         if rings.shape[0] > MAX_FRUSTA or rings.shape[2] > MAX_RING_POINTS:
             raise InputError(f"the silhouette+edge kernel takes at most {MAX_FRUSTA} frusta of "
@@ -612,12 +630,8 @@ class SilhouetteEdgeLikelihood:
         shared = self.chain.shared_links()
         self._shared = np.ascontiguousarray(links[shared])  # chords in common
         self._links = np.ascontiguousarray(links[~shared])  # quadrilaterals between
-        self._Ks, self._dists, self._Rs, self._ts, self._eyes = CameraRig(cameras).arrays()
-        n_frusta = rings.shape[0]
-        self._every_quad = np.arange(n_frusta + len(self._links))
+        self._every_quad = np.arange(rings.shape[0] + len(self._links))
         self._chain_joints = np.unique(self.chain.joints)
-        self._no_rests = (np.zeros((1, 1, 1, 1), dtype=np.uint64), np.zeros((1, 1, 4)),
-                          np.zeros(1, dtype=np.int64))
         self._block, self._block_rests = None, None
 
     @property

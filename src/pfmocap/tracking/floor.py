@@ -29,14 +29,18 @@ class FloorContact:
         self._points = np.ascontiguousarray(
             np.asarray(chain.rings, dtype=float).reshape(len(self._joints), -1, 3))
 
-    def lowest(self, states: np.ndarray) -> np.ndarray:
-        """Height (N,) of the lowest ring point of the posed body, states (N, D)."""
-        transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
+    def lowest(self, states: np.ndarray, transforms: np.ndarray | None = None) -> np.ndarray:
+        """Height (N,) of the lowest ring point of the posed body, states (N, D) (their
+        joint transforms (N, J, 4, 4), if known)."""
+        if transforms is None:
+            transforms, _ = self.skeleton.forward_kinematics(np.atleast_2d(states))
         return _lowest(transforms, self._joints, self._points)
 
-    def log_prior(self, states: np.ndarray) -> np.ndarray:
-        """log p(x) (N,) up to a constant, states (N, D)."""
-        z = self.lowest(states)
+    def log_prior(self, states: np.ndarray, transforms: np.ndarray | None = None
+                  ) -> np.ndarray:
+        """log p(x) (N,) up to a constant, states (N, D) (their joint transforms, if
+        known)."""
+        z = self.lowest(states, transforms)
         if not self.standing:
             z = np.minimum(z, 0.0)
         return -0.5 * (z / self.sigma) ** 2

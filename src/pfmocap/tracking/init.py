@@ -367,6 +367,7 @@ class _StartSearch:
         self.n_particles, self.n_layers = n_particles, n_layers
         self.search_level, self.refine_level = search_level, refine_level
         self.first = frames[0]
+        self._likelihoods: dict[int, object] = {}  # a level's first, the others built from it
 
     def run(self, beta: np.ndarray, height: float | None,
             rounds: int) -> tuple[InitialisationResult, float]:
@@ -385,9 +386,16 @@ class _StartSearch:
                                      states[self.first], states), total)
 
     def likelihood_for(self, shape: np.ndarray, level: int | None = None):
+        """The likelihood of ``shape`` (its rings linearised, where they are) at ``level``
+        (default: the search's): one built a level, then each shape's from it."""
         chain = self.rings.at(shape) if self.rings is not None else None
-        return tracking_likelihood(self.model, shape, self.session.cameras,
-                                   self.search_level if level is None else level, chain=chain)
+        level = self.search_level if level is None else level
+        if level not in self._likelihoods:
+            self._likelihoods[level] = tracking_likelihood(self.model, shape,
+                                                           self.session.cameras, level,
+                                                           chain=chain)
+            return self._likelihoods[level]
+        return self._likelihoods[level].with_shape(shape, chain)
 
     def fit_pose(self, likelihood, t: int, state: np.ndarray) -> np.ndarray:
         return refine_pose(likelihood, self.observations[t], state, self.rng,

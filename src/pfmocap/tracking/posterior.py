@@ -28,12 +28,27 @@ class PosePosterior:
     def score(self, poses: np.ndarray, observation,
               likelihood: PoseLikelihood | None = None) -> np.ndarray:
         """log p(y | x) + log p(x) (N,) of poses (N, D), the likelihood ``likelihood``'s
-        if given (the same body at another pyramid level, say)."""
-        out = (self.likelihood if likelihood is None else likelihood).log_likelihood(
-            poses, observation)
+        if given (the same body at another pyramid level, say). The floor's prior and
+        the likelihood share one forward kinematics where their skeletons are the same."""
+        likelihood = self.likelihood if likelihood is None else likelihood
+        transforms = None
+        if self.floor is not None and hasattr(likelihood, "log_likelihood_of_transforms") \
+                and same_bones(self.floor.skeleton, likelihood.skeleton):
+            transforms, _ = likelihood.skeleton.forward_kinematics(np.atleast_2d(poses))
+            out = likelihood.log_likelihood_of_transforms(transforms, observation)
+        else:
+            out = likelihood.log_likelihood(poses, observation)
         if self.collisions is not None:
             out = out + self.collisions.penalty(poses)
-        return out if self.floor is None else out + self.floor.log_prior(poses)
+        return out if self.floor is None else out + self.floor.log_prior(poses, transforms)
+
+
+def same_bones(first, second) -> bool:
+    """Whether two skeletons pose every state alike (the same compiled kinematics
+    tables)."""
+    return first is second or all(
+        np.array_equal(a, b) for a, b in zip(first.kernel_tables, second.kernel_tables,
+                                             strict=True))
 
 
 class PoseModel(StateSpaceModel):
