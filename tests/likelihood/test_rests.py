@@ -104,6 +104,8 @@ def test_the_part_drawn_holds_the_moved_frusta_and_their_neighbours():
     moved[3] = True
     part = moving_part(moved, shared, links)
     assert sorted(part.order[:part.n_drawn]) == [2, 3, 4]
+    # then 1, whose ring 2 shares: 2's chord there takes the mean of their directions
+    assert part.n_directed == 4 and part.order[3] == 1
     assert sorted(part.order[part.moving[part.moving < 7]]) == [2, 3, 4]
     assert list(part.moving[part.moving >= 7]) == [7]  # link 3-4 drawn each pose, 4-5 not
     assert sorted(part.order[part.resting[part.resting < 7]]) == [0, 1, 5, 6]

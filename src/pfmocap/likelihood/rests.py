@@ -28,14 +28,16 @@ RESTS_BYTES = 64 * 2 ** 20
 @dataclass(frozen=True)
 class MovingPart:
     """The ring chain's frusta reordered, those drawn each pose first (``n_drawn`` of
-    them): ``order`` (P,) the chain's frusta in that order, ``shared`` and ``links`` the
-    chain's ring-sharing pairs and quadrilateral links in the new numbering; ``moving``
-    the quadrilaterals drawn each pose, ``resting`` the rest's (as the kernel numbers
-    them: k < P a frustum, else link k − P). The kernel's loops over frusta vectorise only
-    from the first, hence the order."""
+    them), then those sharing a ring with one of them (whose directions their chords
+    take: ``n_directed`` in all): ``order`` (P,) the chain's frusta in that order,
+    ``shared`` and ``links`` the chain's ring-sharing pairs and quadrilateral links in the
+    new numbering; ``moving`` the quadrilaterals drawn each pose, ``resting`` the rest's
+    (as the kernel numbers them: k < P a frustum, else link k − P). The kernel's loops
+    over frusta vectorise only from the first, hence the order."""
 
     order: np.ndarray
     n_drawn: int
+    n_directed: int
     shared: np.ndarray
     links: np.ndarray
     moving: np.ndarray
@@ -63,14 +65,18 @@ def moving_part(moved: np.ndarray, shared: np.ndarray, links: np.ndarray
     drawn[links[link_moves].ravel()] = True
     if drawn.sum() > MOVING_SHARE * n_frusta:
         return None
-    order = np.r_[np.flatnonzero(drawn), np.flatnonzero(~drawn)]
+    partners = np.zeros(n_frusta, dtype=bool)  # a drawn chord's direction is their mean
+    partners[shared[drawn[shared].any(axis=1)].ravel()] = True
+    partners &= ~drawn
+    order = np.r_[np.flatnonzero(drawn), np.flatnonzero(partners),
+                  np.flatnonzero(~drawn & ~partners)]
     number = np.empty(n_frusta, dtype=np.int64)
     number[order] = np.arange(n_frusta)
     n_drawn = int(drawn.sum())
     new_links = np.ascontiguousarray(number[links]).reshape(-1, 2)
     frusta = np.arange(n_frusta)
-    return MovingPart(order, n_drawn, np.ascontiguousarray(number[shared]).reshape(-1, 2),
-                      new_links,
+    return MovingPart(order, n_drawn, n_drawn + int(partners.sum()),
+                      np.ascontiguousarray(number[shared]).reshape(-1, 2), new_links,
                       np.r_[frusta[:n_drawn], n_frusta + np.flatnonzero(link_moves)],
                       np.r_[frusta[n_drawn:], n_frusta + np.flatnonzero(~link_moves)])
 

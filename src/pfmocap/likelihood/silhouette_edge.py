@@ -339,8 +339,9 @@ def _outline_pixels(S, points, n_frusta, n_drawn, n_points, shared, K, dist, R, 
                     scale):
     """The first ``n_drawn`` frusta's outline quadrilaterals seen from ``eye`` (as
     :func:`pfmocap.body.rings.outline_quads`, the pairs ``shared`` taking their ring's
-    chord along the mean of their directions: every frustum's direction is found),
-    projected: S's pixel and box rows."""
+    chord along the mean of their directions: the directions of the first ``n_frusta``
+    are found, the drawn and those sharing their rings, and the pairs of a drawn one
+    averaged), projected: S's pixel and box rows."""
     C = _CENTRES
     camera = camera_scalars(K, dist, R, t, scale)
     ex, ey, ez = eye[0], eye[1], eye[2]  # scalars: the loops then read S and points alone
@@ -356,6 +357,8 @@ def _outline_pixels(S, points, n_frusta, n_drawn, n_points, shared, K, dist, R, 
         S[_DIRECTION + 3, p], S[_DIRECTION + 4, p], S[_DIRECTION + 5, p] = mx, my, mz
     for k in range(shared.shape[0]):  # p's ring 1 is q's ring 0 (p's ring-1 slot and q's
         p, q = shared[k, 0], shared[k, 1]  # ring-0 slot are set by this pair alone)
+        if p >= n_drawn and q >= n_drawn:
+            continue
         mx = S[_DIRECTION + 3, p] + S[_DIRECTION, q]
         my = S[_DIRECTION + 4, p] + S[_DIRECTION + 1, q]
         mz = S[_DIRECTION + 5, p] + S[_DIRECTION + 2, q]
@@ -404,11 +407,13 @@ def _rest_columns(rings, centres):
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _pose_rings(transforms, ring_joints, rest, frames, points, S, n_frusta, n_points):
-    """One pose's ring points (into ``points``) and centres (into S's centre rows) in the
-    world, from its joint ``transforms`` (J, 4, 4): each frustum's joint frame copied into
-    a column of ``frames``, then every point posed in a loop over frusta."""
-    for p in range(n_frusta):
+def _pose_rings(transforms, ring_joints, rest, frames, points, S, n_drawn, n_posed,
+                n_points):
+    """One pose's ring points of the first ``n_drawn`` frusta (into ``points``) and
+    centres of the first ``n_posed`` (into S's centre rows) in the world, from its joint
+    ``transforms`` (J, 4, 4): each frustum's joint frame copied into a column of
+    ``frames``, then every point posed in a loop over frusta."""
+    for p in range(n_posed):
         f = transforms[ring_joints[p]]
         for a in range(3):
             for b in range(4):
@@ -416,9 +421,10 @@ def _pose_rings(transforms, ring_joints, rest, frames, points, S, n_frusta, n_po
     for i in range(2):
         for k in range(n_points + 1):
             row = (i * MAX_RING_POINTS + k) * 3 if k < n_points else _RING_CENTRES + 3 * i
+            n = n_drawn if k < n_points else n_posed
             for a in range(3):
                 target = row + a if k < n_points else _CENTRES + 3 * i + a
-                for p in range(n_frusta):
+                for p in range(n):
                     v = (frames[4 * a, p] * rest[row, p] + frames[4 * a + 1, p]
                          * rest[row + 1, p] + frames[4 * a + 2, p] * rest[row + 2, p]
                          + frames[4 * a + 3, p])
@@ -496,12 +502,14 @@ def _fill_quads(rows, S, quads, n_frusta, links, x0, x1, y0, y1):
 def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, links, Ks, dists,
                             Rs, ts, eyes, scales, mask_bits, sizes, areas, edge_distance,
                             has_mask, silhouette_weight, edge_weight, cap, sharpness, n_drawn,
-                            quads, still, still_boxes, still_of, mode, out, first=0, last=-1):
+                            n_directed, quads, still, still_boxes, still_of, mode, out, first=0,
+                            last=-1):
     """Scores of particles first … last − 1 (all by default) into ``out``; ``shared`` (S, 2)
     and ``links`` (L, 2): the ring chain's links whose frusta share their ring (one chord)
     and the others (a quadrilateral between); ``scales`` (C,): 2 to the power of each
     camera's level; ``sizes`` (C, 2): each camera's own width and height (the maps are
-    padded to the largest). Each pose draws the first ``n_drawn`` frusta's outlines and the
+    padded to the largest). Each pose draws the first ``n_drawn`` frusta's outlines (the
+    first ``n_directed`` posed: those and the frusta sharing their rings) and the
     ``quads`` (see :func:`_fill_quads`); ``mode`` (``_ALONE``, ``_ON_STILL``,
     ``_DRAW_STILL``) says on what: nothing; or its rest, ``still[still_of[n]]`` (C, rows,
     words) with its boxes ``still_boxes[still_of[n]]`` (C, 4); or into that rest itself
@@ -515,13 +523,14 @@ def _silhouette_edge_kernel(transforms, ring_joints, rings, centres, shared, lin
     rows = np.zeros((max_height + 2, mask_bits.shape[2]), dtype=np.uint64)  # zero rows round
     last = transforms.shape[0] if last < 0 else last
     for n in range(first, last):
-        _pose_rings(transforms[n], ring_joints, rest, frames, points, S, n_frusta, n_points)
+        _pose_rings(transforms[n], ring_joints, rest, frames, points, S, n_drawn, n_directed,
+                    n_points)
         total = 0.0
         for c in range(n_cameras):
             if not has_mask[c]:
                 continue
             width, height = sizes[c, 0], sizes[c, 1]
-            _outline_pixels(S, points, n_frusta, n_drawn, n_points, shared, Ks[c], dists[c],
+            _outline_pixels(S, points, n_directed, n_drawn, n_points, shared, Ks[c], dists[c],
                             Rs[c], ts[c], eyes[c], scales[c])
             left, right, top, bottom = np.inf, -np.inf, np.inf, -np.inf
             r = still_of[n] if mode != _ALONE else 0
@@ -668,18 +677,20 @@ class SilhouetteEdgeLikelihood:
         rests = self._rests_of(transforms, maps)
         if rests is None:
             arguments = (transforms, chain.joints, chain.rings, chain.centres, self._shared,
-                         self._links, *common, chain.rings.shape[0], self._every_quad,
-                         *self._no_rests, _ALONE, out)
+                         self._links, *common, chain.rings.shape[0], chain.rings.shape[0],
+                         self._every_quad, *self._no_rests, _ALONE, out)
         else:
             rests, slots, new = rests
             part = rests.part
             ordered = part.chain(chain.joints, chain.rings, chain.centres)
             if len(new):  # each new rest drawn from one of its poses, the whole outline
+                n_frusta = chain.rings.shape[0]
                 _score(_silhouette_edge_kernel, (transforms[new], *ordered, *common,
-                                                 chain.rings.shape[0], part.resting,
+                                                 n_frusta, n_frusta, part.resting,
                                                  rests.still, rests.boxes, slots[new],
                                                  _DRAW_STILL, np.empty(len(new))))
-            arguments = (transforms, *ordered, *common, part.n_drawn, part.moving,
+            arguments = (transforms, *ordered, *common, part.n_drawn, part.n_directed,
+                         part.moving,
                          rests.still, rests.boxes, slots, _ON_STILL, out)
         _score(_silhouette_edge_kernel, arguments)
         return out
