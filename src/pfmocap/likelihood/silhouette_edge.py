@@ -641,6 +641,7 @@ class SilhouetteEdgeLikelihood:
         self._links = np.ascontiguousarray(links[~shared])  # quadrilaterals between
         self._every_quad = np.arange(rings.shape[0] + len(self._links))
         self._chain_joints = np.unique(self.chain.joints)
+        self._parts: dict[bytes, MovingPart | None] = {}
         self._block, self._block_rests = None, None
 
     @property
@@ -706,7 +707,7 @@ class SilhouetteEdgeLikelihood:
         for j in range(self.skeleton.n_joints):  # parents first
             owns = np.isin(np.arange(layout.slices[j].start, layout.slices[j].stop), dofs)
             moved[j] = owns.any() or (parents[j] >= 0 and moved[parents[j]])
-        part = moving_part(moved[self.chain.joints], self._shared, self._links)
+        part = self._moving_part(moved[self.chain.joints])
         previous = self._block
         self._block = None if part is None else (np.flatnonzero(~moved), part)
         try:
@@ -745,4 +746,12 @@ class SilhouetteEdgeLikelihood:
         used = self._chain_joints
         alike = np.ones(transforms.shape[1], dtype=bool)
         alike[used] = (transforms[:, used] == transforms[:1, used]).all(axis=(0, 2, 3))
-        return moving_part(~alike[self.chain.joints], self._shared, self._links)
+        return self._moving_part(~alike[self.chain.joints])
+
+    def _moving_part(self, moved: np.ndarray) -> MovingPart | None:
+        """:func:`~pfmocap.likelihood.rests.moving_part` of the frusta ``moved`` (P,), kept
+        for the next batch that moves them (a search's every layer does)."""
+        key = moved.tobytes()
+        if key not in self._parts:
+            self._parts[key] = moving_part(moved, self._shared, self._links)
+        return self._parts[key]
