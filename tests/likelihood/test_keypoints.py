@@ -245,3 +245,22 @@ def test_the_likelihood_entry_point_makes_each_kind():
         Likelihood(pca, pca.default_shape(), cameras, "bodytrack")
     with pytest.raises(InputError, match="unknown likelihood 'nope'"):
         Likelihood(pca, pca.default_shape(), cameras, "nope")
+
+
+def test_the_compiled_landmarks_are_landmark_positions():
+    from pfmocap.likelihood.keypoints import _landmark_points
+    from pfmocap.vision.keypoints import landmark_layout
+
+    skeleton = standard()
+    names = list(landmark_sites(True))
+    names = [n for n in names if landmark_sites(True)[n][0] in skeleton.joint_names]
+    layout = landmark_layout(skeleton, names)
+    rng = np.random.default_rng(2)
+    layout_of = skeleton.layout
+    states = np.clip(rng.normal(0.0, 0.5, (50, layout_of.size)), layout_of.lower,
+                     layout_of.upper)
+    transforms, joints = skeleton.forward_kinematics(states)
+    np.testing.assert_allclose(_landmark_points(transforms, *layout),
+                               landmark_positions(skeleton, transforms, joints, names),
+                               rtol=0, atol=1e-12)
+    assert np.abs(layout[2]).max() > 0.01  # some landmarks do sit off their joints

@@ -81,7 +81,7 @@ class KeypointTerm:
             return joints[:, self.joints]
         if transforms is None or joints is None:
             transforms, joints = self.skeleton.forward_kinematics(states)
-        return landmark_positions(self.skeleton, transforms, joints, self.names, self._layout)
+        return _landmark_points(np.ascontiguousarray(transforms), *self._layout)
 
     def log_likelihood(self, states: np.ndarray | None, keypoints: np.ndarray | None,
                        joints: np.ndarray | None = None,
@@ -128,6 +128,22 @@ class KeypointTerm:
             loss = np.where(np.isfinite(loss), loss, BEHIND_LOSS)  # behind the camera
             out -= s.weight * loss @ detected[use, 2].astype(float)
         return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _landmark_points(transforms, index, parents, offsets):
+    """:func:`pfmocap.vision.keypoints.landmark_positions` of world transforms
+    (N, J, 4, 4), compiled (the same sums in the same order: the same bits): each
+    landmark k at its joint index[k], plus offsets[k] turned by its parent's rotation."""
+    out = np.empty((transforms.shape[0], index.shape[0], 3))
+    for n in range(transforms.shape[0]):
+        for k in range(index.shape[0]):
+            j, p = index[k], parents[k]
+            for a in range(3):
+                out[n, k, a] = transforms[n, j, a, 3] + (
+                    transforms[n, p, a, 0] * offsets[k, 0] + transforms[n, p, a, 1]
+                    * offsets[k, 1] + transforms[n, p, a, 2] * offsets[k, 2])
+    return out
 
 
 @numba.njit(cache=True, error_model="numpy")
