@@ -133,8 +133,9 @@ class KeypointTerm:
 @numba.njit(cache=True, error_model="numpy")
 def _landmark_points(transforms, index, parents, offsets):
     """:func:`pfmocap.vision.keypoints.landmark_positions` of world transforms
-    (N, J, 4, 4), compiled (the same sums in the same order: the same bits): each
-    landmark k at its joint index[k], plus offsets[k] turned by its parent's rotation."""
+    (N, J, 4, 4), compiled (its sums in another order than numpy's einsum: equal to
+    ~1e-16): each landmark k at its joint index[k], plus offsets[k] turned by its
+    parent's rotation."""
     out = np.empty((transforms.shape[0], index.shape[0], 3))
     for n in range(transforms.shape[0]):
         for k in range(index.shape[0]):

@@ -10,9 +10,8 @@ above the truth, and at level 1 the mesh hardly tells them apart; design notes).
 the box round the mask and the model is filled and counted, from the winding number of
 the outline of the triangles turned one way in the picture (a twentieth of the mesh's
 edges, not its 27,420 triangles): the surface must be closed and consistently wound
-(the pca body's is). A
-Gaussian on the mesh's lowest vertex can stand it on the floor, as
-:class:`pfmocap.tracking.floor.FloorContact` does the rings.
+(the pca body's is). A Gaussian on the mesh's lowest vertex can stand it on the floor,
+as :class:`pfmocap.tracking.floor.FloorContact` does the rings.
 """
 
 from __future__ import annotations
@@ -26,7 +25,6 @@ from pfmocap.likelihood.silhouette_edge import (
     SilhouetteEdgeSettings,
     _in_threads,
     _level_pixel,
-    _thread_pool,
     extra_levels,
     level_maps,
 )
@@ -96,15 +94,11 @@ class MeshLikelihood:
                 [part[first:last] for part in blends], states[first:last]), dtype=np.float64)
             _mesh_kernel(surfaces, *arguments, out[first:last], 0, last - first)
 
-        n = len(states)
-        threads = min(numba.get_num_threads(), n)
+        threads = min(numba.get_num_threads(), len(states))
         if threads > 1:
-            pool = _thread_pool(threads)
-            bounds = [(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
-            for future in [pool.submit(block, first, last) for first, last in bounds]:
-                future.result()
+            _in_threads(block, (), len(states), threads)
         else:
-            block(0, n)
+            block(0, len(states))
         return out
 
     def _kernel_arguments(self, observation: Observation) -> tuple:
@@ -132,12 +126,12 @@ def mesh_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     starts = faces.ravel()
     ends = np.roll(faces, -1, axis=1).ravel()  # a → b, b → c, c → a of each face
     owners = np.repeat(np.arange(len(faces)), 3)
-    keys = starts * n_vertices + ends
+    keys, reverse = starts * n_vertices + ends, ends * n_vertices + starts
     order = np.argsort(keys, kind="stable")
     sorted_keys = keys[order]
-    across = np.searchsorted(sorted_keys, ends * n_vertices + starts)
+    across = np.searchsorted(sorted_keys, reverse)
     found = across < len(keys)
-    found[found] = sorted_keys[across[found]] == (ends * n_vertices + starts)[found]
+    found[found] = sorted_keys[across[found]] == reverse[found]
     if np.any(sorted_keys[1:] == sorted_keys[:-1]) or not found.all():
         raise InputError("the mesh is not a closed, consistently wound surface: an edge has "
                          "not exactly one face running each way along it")
