@@ -87,11 +87,13 @@ def test_blocks_of_particles_in_parallel_score_as_one_block(setup):
     np.testing.assert_array_equal(likelihood.log_likelihood(states, observation), serial)
 
 
-def test_lookup_maps_pack_edge_cost_and_mask():
+def test_lookup_maps_pack_edge_gap_and_mask_in_16_bits():
     edges = np.array([[[0, 255], [100, 7]]], np.uint8)
     masks = np.array([[[1, 0], [0, 1]]], np.uint8)
     packed = lookup_maps(edges, masks)
-    np.testing.assert_array_equal(packed & EDGE_BITS, (255 - edges.astype(int)) ** 2)
+    assert packed.dtype == np.uint16
+    np.testing.assert_array_equal((packed & EDGE_BITS).astype(int) ** 2,
+                                  (255 - edges.astype(int)) ** 2)
     np.testing.assert_array_equal(packed >> MASK_SHIFT, masks)
 
 

@@ -156,9 +156,10 @@ def log_likelihood_reference(model: PrimitiveBodyModel, beta: np.ndarray, camera
 #: NaN checks stay, but numba's isfinite(v) is v − v == 0, which nsz + reassoc fold to
 #: True: the kernel tests with :func:`_finite` instead
 _FAST_MATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-#: the lookup map packs each pixel's edge cost (255 − E)² into the low 20 bits and the
-#: mask bit above them: one 32-bit map per camera, one load per sample of either kind
-EDGE_BITS, MASK_SHIFT = 0xFFFFF, 20
+#: the lookup map packs each pixel's edge gap 255 − E into the low 8 bits and the mask bit
+#: above them: one 16-bit map per camera (half the cache of a 32-bit one), one load per
+#: sample of either kind; the edge cost is the gap squared
+EDGE_BITS, MASK_SHIFT = 0xFF, 8
 #: the kernel's scratch holds one column per (camera, part) quadrilateral, q = c · 10 + p;
 #: its shape is a compile-time constant, so that LLVM sees constant row strides, proves the
 #: rows apart and vectorises the projection of all quadrilaterals (4 at a time)
@@ -171,9 +172,9 @@ SCRATCH_ROWS = SAMPLING_ROW + 21
 
 
 def lookup_maps(edge_maps: np.ndarray, masks: np.ndarray) -> np.ndarray:
-    """The kernel's packed int32 maps (C, H, W) from edge maps and 0/1 masks."""
-    cost = (255 - edge_maps.astype(np.int32)) ** 2
-    return np.ascontiguousarray(cost | (masks.astype(np.int32) << MASK_SHIFT))
+    """The kernel's packed uint16 maps (C, H, W) from edge maps and 0/1 masks."""
+    gap = 255 - edge_maps.astype(np.uint16)
+    return np.ascontiguousarray(gap | (masks.astype(np.uint16) << MASK_SHIFT))
 
 
 def quad_constants(Ks: np.ndarray, dists: np.ndarray, Rs: np.ndarray, ts: np.ndarray,
@@ -287,14 +288,16 @@ def _edge_samples(lookup, S, q, inside_image, width, height):
         steps = int(S[r + 4, q])
         if inside_image:  # no bounds to test
             for k in range(steps + 1):
-                ssd += lookup[int(y0 + k * uy), int(x0 + k * ux)] & EDGE_BITS
+                gap = np.int64(lookup[int(y0 + k * uy), int(x0 + k * ux)] & EDGE_BITS)
+                ssd += gap * gap
             samples += steps + 1
             continue
         for k in range(steps + 1):
             x = int(x0 + k * ux)
             y = int(y0 + k * uy)
             if 0 <= x < width and 0 <= y < height:
-                ssd += lookup[y, x] & EDGE_BITS
+                gap = np.int64(lookup[y, x] & EDGE_BITS)
+                ssd += gap * gap
                 samples += 1
     return ssd, samples
 
