@@ -105,6 +105,37 @@ def test_poses_alike_but_a_part_score_as_they_do_alone(session, likelihood, leve
     assert at_level._part_alike(skeleton.forward_kinematics(varied)[0]) is None
 
 
+def test_a_part_across_the_picture_edge_with_any_cap_scores_as_alone(session):
+    """Poses alike but in an arm, shifted until the arm leaves some camera's picture, score
+    on their rest as they do alone, to the bit, at level 1 with a cap no float32 holds."""
+    from pfmocap.body.skeletons import RIGHT_ARM
+    from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeSettings
+
+    model = load_body_model("pca")
+    odd = SilhouetteEdgeLikelihood(model, session.truth["shape"], session.cameras,
+                                   SilhouetteEdgeSettings(level=1, edge_cap_px=3.3))
+    skeleton = odd.skeleton
+    observation = observe(session, 2)
+    rng = np.random.default_rng(11)
+    dofs = skeleton.dof_indices(RIGHT_ARM)
+    wrist = skeleton.joint_index("r_wrist")
+    left_a_picture = False
+    for shift in np.linspace(0.0, 4.0, 9):
+        states = np.repeat(session.truth["states"][2][None], 12, axis=0)
+        states[:, 0] += shift
+        states[:, dofs] += rng.normal(0.0, 0.4, (12, len(dofs)))
+        states = skeleton.layout.clip(states)
+        for camera in session.cameras:
+            u, v = camera.project(skeleton.joint_positions(states)[:, wrist]).T
+            width, height = camera.size
+            left_a_picture |= bool(((u < 0) | (u >= width) | (v < 0) | (v >= height)).any())
+        assert odd._part_alike(skeleton.forward_kinematics(states)[0]) is not None
+        together = odd.log_likelihood(states, observation)
+        alone = np.concatenate([odd.log_likelihood(s[None], observation) for s in states])
+        np.testing.assert_array_equal(together, alone)
+    assert left_a_picture
+
+
 def test_the_true_pose_beats_poses_30_mm_away(session, likelihood):
     rng = np.random.default_rng(1)
     skeleton = likelihood.skeleton
