@@ -56,6 +56,13 @@ ANKLE_HEIGHT = 0.07  # m: where a standing body's lowest joint is
 HEADINGS = 12  # the grid of headings tried all round
 HEADING_CANDIDATES = 3  # the best headings carried through the limbs' search
 LIMB_RESTARTS = 3  # searches from the start, each limb, in the coarse search
+#: the fine searches (refine_pose) anneal each limb with this share of the particles,
+#: then every DOF at once by separable CMA-ES (as the tracker's refinement; its steps the
+#: annealing's spreads) for an annealing's evaluations. Over bench_init's 28 sessions (7
+#: clips clean and realistic, 14 wide takes), against the annealing of everything with
+#: the limbs' full share: first poses 29.3 → 26.7 mm (worst 63.1 → 55.9), heights 18.1 →
+#: 16.3 mm off; the full share with CMA-ES 26.3 mm and 14.4, in ~5 % more time (design notes)
+FINE_LIMB_SHARE = 0.5
 #: independent searches, the best-scoring kept (one search's outcome depends on its random
 #: stream by up to 90 mm): over the 14 five-second benchmark sessions, one / two / four
 #: starts gave first poses 39.2 / 37.2 / 31.7 mm (worst 95.6 / 95.6 / 52.8), heights
@@ -559,15 +566,22 @@ def _searcher(likelihood, observation, rng, n_particles: int, n_layers: int) -> 
 
 
 def _fit_limbs(search: LocalSearch, state: np.ndarray, coarse: bool) -> np.ndarray:
-    """Each limb down the tree, arms first, then everything together."""
+    """Each limb down the tree, arms first, then everything together: annealed in the
+    coarse search; in the fine, each limb annealed with FINE_LIMB_SHARE of the particles,
+    then everything by separable CMA-ES for an annealing's evaluations."""
     skeleton = search.skeleton
+    limbs = search if coarse else LocalSearch(search.score, skeleton, search.rng,
+                                              int(FINE_LIMB_SHARE * search.n), search.layers)
     for group in LIMBS:
         dofs = skeleton.dof_indices(group)
-        state = search.run(state, dofs, np.full(len(dofs), limb_spread(group, coarse)),
-                           restarts=LIMB_RESTARTS if coarse else 1,
-                           explore=LIMB_EXPLORE if coarse else 0.0)
+        state = limbs.run(state, dofs, np.full(len(dofs), limb_spread(group, coarse)),
+                          restarts=LIMB_RESTARTS if coarse else 1,
+                          explore=LIMB_EXPLORE if coarse else 0.0)
     everything = np.arange(skeleton.layout.size)
-    return search.run(state, everything, _spread(everything, 0.02, 0.03, 0.08))
+    spread = _spread(everything, 0.02, 0.03, 0.08)
+    if coarse:
+        return search.run(state, everything, spread)
+    return search.refine(state, spread, search.n * search.layers)
 
 
 def refine_pose(likelihood, observation, state: np.ndarray, rng, n_particles: int,

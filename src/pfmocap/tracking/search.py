@@ -1,9 +1,10 @@
-"""Local search of one frame's pose: annealing over chosen DOFs, the others fixed.
+"""Local search of one frame's pose: annealing over chosen DOFs, the others fixed, or a
+separable CMA-ES over them all.
 
-Shared by the initialiser (heading, torso, each limb) and the tracker's arm recovery
-(:meth:`pfmocap.tracking.exploration.LimbExploration.recover_arm`). A share of the
-first layer's particles can be drawn uniformly within the joint limits, for poses far
-from the start (a raised arm when the start hangs it).
+Shared by the initialiser (heading, torso, each limb, then everything) and the tracker's
+arm recovery (:meth:`pfmocap.tracking.exploration.LimbExploration.recover_arm`). A share
+of the first layer's particles can be drawn uniformly within the joint limits, for poses
+far from the start (a raised arm when the start hangs it).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from pfmocap.body import skeletons
 from pfmocap.smc.annealing import anneal
+from pfmocap.tracking.refine import refine_pose
 
 #: the limbs searched one at a time, arms first, each from the clavicle or hip down
 LIMBS = skeletons.LIMBS
@@ -46,6 +48,15 @@ class LocalSearch:
             if found_ll > best_ll:
                 best, best_ll = found, found_ll
         return best, best_ll
+
+    def refine(self, state: np.ndarray, steps: np.ndarray, evaluations: int) -> np.ndarray:
+        """The state moved by a separable CMA-ES over every DOF
+        (:func:`pfmocap.tracking.refine.refine_pose`) for about ``evaluations`` scores, each
+        DOF's step ``steps`` (D,), within the joint limits; ``state`` unless beaten."""
+        layout = self.skeleton.layout
+        found, _, _ = refine_pose(self.score, state, steps, layout.lower, layout.upper,
+                                  evaluations, seed=int(self.rng.integers(1, 2 ** 31)))
+        return found
 
     def _run_once(self, state, dofs, spread, explore):
         lower, upper = self.skeleton.layout.lower, self.skeleton.layout.upper
