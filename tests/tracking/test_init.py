@@ -113,24 +113,36 @@ def test_initialisation_finds_the_subject(session, tmp_path):
         "model", "shape", "measurements", "initial_state"}
 
 
-def test_the_best_scoring_start_is_kept(session, monkeypatch):
+def test_the_best_first_poses_go_on_and_the_best_subject_is_kept(session, monkeypatch):
+    """Every start's first pose is scored; only the CARRIED_STARTS best go on, and of
+    those the subject scoring best is kept — not a start whose first pose fell behind,
+    however well it would have ended."""
     from pfmocap.tracking import init as init_module
 
-    seeds, scores = [], {5: -30.0, 1005: -20.0, 2005: -25.0}
+    firsts = {5: -30.0, 1005: -20.0, 2005: -25.0, 3005: -40.0}
+    finals = {5: -1.0, 1005: -12.0, 2005: -10.0, 3005: 0.0}
+    begun, finished = [], []
 
-    def search(self, beta, height, rounds):
-        drawn = self.rng.random()  # which seed the generator was made from
-        seed = next(s for s in scores if np.random.default_rng(s).random() == drawn)
-        seeds.append(seed)
-        result = init_module.InitialisationResult("pca", np.full(3, seed), {}, np.zeros(2))
-        return result, scores[seed]
+    def begin(self, observations, seed, report):
+        begun.append(seed)
+        return init_module._Begun({0: np.full(2, seed)}, np.random.default_rng(seed)), \
+            firsts[seed]
 
-    monkeypatch.setattr(init_module._StartSearch, "run", search)
+    def finish(self, observations, start, report):
+        seed = int(start.states[0][0])
+        finished.append(seed)
+        return init_module.InitialisationResult("pca", np.full(3, seed), {}, np.zeros(2)), \
+            finals[seed]
+
+    monkeypatch.setattr(init_module._StartPlan, "begin", begin)
+    monkeypatch.setattr(init_module._StartPlan, "finish", finish)
     model = load_body_model("pca")
-    # one after another here: the patched search does not reach worker processes
-    result = initialise(session, model, seed=5, starts=3, n_shape=0, progress=False,
+    # one after another here: the patched stages do not reach worker processes
+    result = initialise(session, model, seed=5, starts=4, n_shape=0, progress=False,
                         workers=1)
-    assert seeds == [5, 1005, 2005] and result.shape[0] == 1005 and result.seconds > 0
+    assert init_module.CARRIED_STARTS == 2
+    assert begun == [5, 1005, 2005, 3005] and finished == [1005, 2005]
+    assert result.shape[0] == 2005 and result.seconds > 0
     with pytest.raises(InputError, match="starts"):
         initialise(session, model, starts=0, progress=False)
 
@@ -164,12 +176,46 @@ def test_the_height_corrections_stop_once_the_tops_agree(excesses, fits):
 
 def test_starts_in_processes_find_what_they_find_one_after_another(session):
     model = load_body_model("pca")
-    settings = dict(frames=[0], n_particles=40, n_layers=3, n_shape=4, rounds=1, starts=2,
+    # three starts: the best two first poses go on, their streams carried to the workers
+    settings = dict(frames=[0], n_particles=40, n_layers=3, n_shape=4, rounds=1, starts=3,
                     polish=0, progress=False, keypoints=False)
     alone = initialise(session, model, workers=1, **settings)
     spread = initialise(session, model, workers=2, **settings)
     np.testing.assert_array_equal(spread.shape, alone.shape)
     np.testing.assert_array_equal(spread.initial_state, alone.initial_state)
+
+
+def test_starts_whose_processes_fail_midway_go_on_here(session, monkeypatch, capsys):
+    """Workers that die after the first poses: the carried starts finish here, as they
+    would have there."""
+    import pfmocap.parallel
+    from pfmocap.tracking import init as init_module
+
+    class FailingSecondRound:  # runs the first round in this process, then dies
+        rounds = 0
+
+        def __init__(self, workers, threads=1):
+            pass
+
+        def map(self, function, jobs):
+            FailingSecondRound.rounds += 1
+            if FailingSecondRound.rounds > 1:
+                raise pfmocap.parallel.WorkersFailed("worker 1 of 2 ended with status -9")
+            return [function(*job) for job in jobs]
+
+        def close(self, kill=False):
+            pass
+
+    model = load_body_model("pca")
+    settings = dict(frames=[0], n_particles=30, n_layers=2, n_shape=3, rounds=1, starts=3,
+                    polish=0, keypoints=False)
+    alone = initialise(session, model, workers=1, progress=False, **settings)
+    monkeypatch.setattr(pfmocap.parallel, "WorkerPool", FailingSecondRound)
+    rescued = initialise(session, model, workers=2, progress=True, **settings)
+    assert FailingSecondRound.rounds == 2 and init_module.CARRIED_STARTS == 2
+    assert "the processes failed (worker 1 of 2 ended with status -9)" in capsys.readouterr().out
+    np.testing.assert_array_equal(rescued.shape, alone.shape)
+    np.testing.assert_array_equal(rescued.initial_state, alone.initial_state)
 
 
 def test_init_track_eval_from_the_command_line(session, tmp_path, capsys):

@@ -28,7 +28,8 @@ Hierarchical, as the thesis describes:
 
 The whole search runs ``starts`` times from independent random streams (one search's
 outcome depends on its stream), and the subject whose poses score best — the
-likelihood over the frames plus the shape prior — is kept. It writes nothing itself:
+likelihood over the frames plus the shape prior — is kept; only the CARRIED_STARTS
+whose first poses score best go on past step 3. It writes nothing itself:
 :func:`pfmocap.io.subject.write_subject` saves ``subject.json``.
 """
 
@@ -69,6 +70,11 @@ FINE_LIMB_SHARE = 0.5
 #: 20.2 / 17.9 / 15.2 mm (design notes)
 STARTS = 4
 START_SEED_STEP = 1000  # seeds of the starts: seed, seed + 1000, …
+#: the starts carried past the first pose: those whose first poses score best (by the
+#: score that picks among them). Over bench_init's 28 sessions, the start finally kept was
+#: among the best two first poses in 26; the other two's refits of height and shape, a
+#: third of a start's work, are saved (design notes)
+CARRIED_STARTS = 2
 ON_FLOOR = True  # the poses searched stand on the floor (tracking.floor)
 HEIGHT_ROUNDS = 2  # corrections of the height for the posture found
 #: m: the masks' tops this near the posed model's end the corrections (the pose is not
@@ -215,7 +221,9 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
     """Shape and first pose of the subject of ``session`` (see the module's docstring):
     searched ``starts`` times from independent random streams (seeds ``seed``,
     ``seed`` + START_SEED_STEP, …), keeping the subject whose poses score best (the
-    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior). The starts run in
+    likelihood at SELECT_LEVEL over ``frames``, plus the shape prior); only the
+    CARRIED_STARTS whose first poses score best are carried on to the height's and the
+    shape's refits. The starts run in
     ``workers`` processes at once (default: one a numba thread, at most one a start; 1:
     one after another here), each on one thread — the same subject either way. With ``polish``
     > 0 (pca model), the kept shape gets one more round on rings linearised about it
@@ -257,12 +265,14 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         import_cma_in_background()  # while the starts run
     plan = _StartPlan(session, model, frames, keypoints, rings, centre, hull, beta, height,
                       rounds, n_particles, n_layers, search_level, refine_level)
-    found = _run_starts(plan, observations, [seed + START_SEED_STEP * k for k in range(starts)],
-                        report, workers)
+    carried, found = _run_starts(plan, observations,
+                                 [seed + START_SEED_STEP * k for k in range(starts)], report,
+                                 workers)
     scores = [score for _, score in found]
     best = int(np.argmax(scores))
     if starts > 1:
-        report(f"kept start {best + 1} (scores {', '.join(f'{v:.2f}' for v in scores)})")
+        report(f"kept start {carried[best] + 1} (scores "
+               f"{', '.join(f'{v:.2f}' for v in scores)})")
     result = found[best][0]
     if estimate_shape and polish > 0:  # 5. the kept subject polished
         rng = np.random.default_rng(seed + START_SEED_STEP * starts)
@@ -303,58 +313,132 @@ class _StartPlan:
     search_level: int
     refine_level: int
 
+    def begin(self, observations: dict, seed: int, report) -> tuple[_Begun, float]:
+        """A start's first stage from the random stream of ``seed``: its first pose, and
+        the subject's score there."""
+        search = self._search(observations, np.random.default_rng(seed), report)
+        states = search.first_pose(self.beta)[0]
+        score = subject_score(self.session, self.model, self.beta, states, observations,
+                              self.rings.n_components if self.rings is not None else 0)
+        return _Begun(states, search.rng), score
+
+    def finish(self, observations: dict, begun: _Begun,
+               report) -> tuple[InitialisationResult, float]:
+        """The rest of a start from its first stage: the subject found, and its score."""
+        search = self._search(observations, begun.rng, report)
+        return search.finish(self.beta, dict(begun.states), self.height, self.rounds)
+
     def run(self, observations: dict, seed: int, report) -> tuple[InitialisationResult, float]:
-        """One start from the random stream of ``seed``: the subject found, and its score."""
-        search = _StartSearch(self.session, self.model, self.frames, observations, self.rings,
-                              self.centre, self.hull, np.random.default_rng(seed), report,
-                              self.n_particles, self.n_layers, self.search_level,
-                              self.refine_level)
-        return search.run(self.beta, self.height, self.rounds)
+        """One whole start from the random stream of ``seed``."""
+        return self.finish(observations, self.begin(observations, seed, report)[0], report)
+
+    def _search(self, observations: dict, rng, report) -> _StartSearch:
+        return _StartSearch(self.session, self.model, self.frames, observations, self.rings,
+                            self.centre, self.hull, rng, report, self.n_particles,
+                            self.n_layers, self.search_level, self.refine_level)
+
+
+@dataclass(frozen=True)
+class _Begun:
+    """A start after its first stage: the poses found (by frame) and its random stream,
+    where the rest goes on (the same to the bit here or in another process)."""
+
+    states: dict
+    rng: np.random.Generator
 
 
 def _run_starts(plan: _StartPlan, observations: dict, seeds: list[int], report,
-                workers: int | None) -> list[tuple[InitialisationResult, float]]:
-    """Every start's (subject, score), in the order of ``seeds``: in ``workers`` processes
-    of one thread where more than one (:func:`pfmocap.parallel.run_in_processes`; each
-    start's stream its own, so the outcome is the same as one after another), else here,
-    one after another — as also where the processes fail."""
+                workers: int | None) -> tuple[list[int], list[tuple[InitialisationResult, float]]]:
+    """The starts carried past the first pose (their indices, in ``seeds``' order; the
+    CARRIED_STARTS whose first poses score best) and their (subject, score): in ``workers``
+    processes of one thread where more than one (:class:`pfmocap.parallel.WorkerPool`,
+    kept for both stages; each start's stream its own, so the outcome is the same as one
+    after another), else here — as also where the processes fail."""
     import numba
 
-    from pfmocap.parallel import WorkersFailed, run_in_processes
+    from pfmocap.parallel import WorkerPool
 
     workers = min(len(seeds), numba.get_num_threads() if workers is None else workers)
+    pool = None
     if workers > 1:
         # a tiny start here first: numba's cache then holds every kernel a start runs, which
         # the workers read rather than each compiling them again (a cold start's minute)
         replace(plan, n_particles=4, n_layers=1, rounds=1).run(observations, seeds[0],
                                                               _progress(False, 0.0))
-        report(f"{len(seeds)} starts in {workers} processes")
         try:
-            return run_in_processes(_start_in_worker, [(plan, seed) for seed in seeds],
-                                    workers)
-        except (OSError, WorkersFailed) as error:
-            report(f"the processes failed ({str(error).splitlines()[0]}); the starts run "
-                   "one after another here")
-    found = []
-    for k, seed in enumerate(seeds):
-        if len(seeds) > 1:
-            report(f"start {k + 1} of {len(seeds)}")
-        found.append(plan.run(observations, seed, report))
-    return found
+            pool = WorkerPool(workers)
+            report(f"{len(seeds)} starts in {workers} processes")
+        except OSError as error:
+            report(f"no worker processes ({error}); the starts run one after another here")
+    stage = _StartStages(plan, observations, pool, report)
+    interrupted = True
+    try:
+        begun = stage.run(_begin_in_worker, plan.begin, [(seed,) for seed in seeds],
+                          list(range(len(seeds))))
+        firsts = [score for _, score in begun]
+        carried = sorted(sorted(range(len(seeds)), key=lambda k: -firsts[k])[:CARRIED_STARTS])
+        if len(seeds) > len(carried):
+            report(f"first poses found (scores {', '.join(f'{v:.2f}' for v in firsts)}); "
+                   f"starts {' and '.join(str(k + 1) for k in carried)} go on")
+        found = stage.run(_finish_in_worker, plan.finish, [(begun[k][0],) for k in carried],
+                          carried)
+        interrupted = False
+    finally:
+        if stage.pool is not None:
+            stage.pool.close(kill=interrupted)
+    return carried, found
+
+
+@dataclass
+class _StartStages:
+    """Runs a stage of the starts given, in the worker pool while it works, else here."""
+
+    plan: _StartPlan
+    observations: dict
+    pool: object
+    report: object
+
+    def run(self, in_worker, here, jobs: list[tuple], starts: list[int]) -> list:
+        """Each job's answer: ``in_worker(plan, *job)`` in the pool, or ``here(observations,
+        *job, report)``; ``starts``: the jobs' start indices (for the progress)."""
+        from pfmocap.parallel import WorkersFailed
+
+        if self.pool is not None:
+            try:
+                return self.pool.map(in_worker, [(self.plan, *job) for job in jobs])
+            except (OSError, WorkersFailed) as error:
+                self.report(f"the processes failed ({str(error).splitlines()[0]}); the "
+                            "starts run one after another here")
+                self.pool.close()
+                self.pool = None
+        out = []
+        for k, job in zip(starts, jobs, strict=True):
+            if len(jobs) > 1:
+                self.report(f"start {k + 1}")
+            out.append(here(self.observations, *job, self.report))
+        return out
 
 
 #: a worker's observations of the frames it searched, kept for its next start
 _worker_observations: dict = {}
 
 
-def _start_in_worker(plan: _StartPlan, seed: int) -> tuple[InitialisationResult, float]:
-    """One start in a worker process (its observations made once for all its starts)."""
+def _observations_in_worker(plan: _StartPlan) -> dict:
+    """A worker's observations of the plan's frames (made once for all its starts)."""
     key = (str(plan.session.path), tuple(plan.frames), plan.keypoints)
     if key not in _worker_observations:
         _worker_observations.clear()
         _worker_observations[key] = {t: observe(plan.session, t, keypoints=plan.keypoints)
                                      for t in plan.frames}
-    return plan.run(_worker_observations[key], seed, _progress(False, 0.0))
+    return _worker_observations[key]
+
+
+def _begin_in_worker(plan: _StartPlan, seed: int) -> tuple[_Begun, float]:
+    return plan.begin(_observations_in_worker(plan), seed, _progress(False, 0.0))
+
+
+def _finish_in_worker(plan: _StartPlan, begun: _Begun) -> tuple[InitialisationResult, float]:
+    return plan.finish(_observations_in_worker(plan), begun, _progress(False, 0.0))
 
 
 class _StartSearch:
@@ -376,10 +460,10 @@ class _StartSearch:
         self.first = frames[0]
         self._likelihoods: dict[int, object] = {}  # a level's first, the others built from it
 
-    def run(self, beta: np.ndarray, height: float | None,
-            rounds: int) -> tuple[InitialisationResult, float]:
-        """The subject found, and its score."""
-        states, likelihood = self.first_pose(beta)
+    def finish(self, beta: np.ndarray, states: dict, height: float | None,
+               rounds: int) -> tuple[InitialisationResult, float]:
+        """From the first pose (``states``): the subject found, and its score."""
+        likelihood = self.likelihood_for(beta, self.refine_level)  # as the first pose's
         if height is not None:
             beta, likelihood = self.fit_height(beta, states, likelihood)
         for t in self.frames[1:]:
