@@ -99,12 +99,12 @@ def test_initialisation_finds_the_subject(session, tmp_path):
     true_height = model.measurements(truth["shape"])["height"]
     mean_height = model.measurements(model.default_shape())["height"]  # 126 mm off
     error = abs(result.measurements["height"] - true_height)
-    # measured 43 mm (polish 300; 31 with the default 1,200, 41 without)
+    # measured 38 mm (polish 300; 15 with the default 1,200, 19 without)
     assert error < 0.5 * abs(mean_height - true_height), error
     skeleton = model.skeleton_for(result.shape)
     joints = skeleton.joint_positions(result.initial_state[None])
     errors = motion_errors(joints, truth["positions"][:1], model.skeleton.joint_names)
-    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 79 mm (63, 59)
+    assert errors["mpjpe_mm"] < 100, errors["mpjpe_mm"]  # measured 76 mm (66, 65)
     assert errors["per_joint_mm"]["pelvis"] < 80
     path = write_subject(result, tmp_path / "subject.json")
     again = read_subject(path)

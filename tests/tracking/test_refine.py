@@ -8,7 +8,7 @@ from pfmocap.evaluate import joint_errors_mm
 from pfmocap.likelihood.silhouette_edge import SilhouetteEdgeLikelihood, SilhouetteEdgeSettings
 from pfmocap.tracking import Tracker, TrackerSettings
 from pfmocap.tracking.motion import RandomWalk
-from pfmocap.tracking.refine import POPULATION, SeparableCMA, refine_pose
+from pfmocap.tracking.refine import POPULATION, refine_pose
 from pfmocap.vision.observation import observe
 
 
@@ -46,60 +46,6 @@ def test_the_start_is_kept_unless_beaten():
                                       POPULATION - 1, seed=2)
     np.testing.assert_array_equal(pose, start)
     assert before == after
-
-
-def _minimise_ours(f, start, budget, seed):
-    strategy, spent = SeparableCMA(start, 1.0, POPULATION, np.random.default_rng(seed)), 0
-    while spent < budget:
-        candidates = strategy.ask()
-        strategy.tell(f(candidates))
-        spent += len(candidates)
-    return f(strategy.mean[None])[0]
-
-
-def _minimise_pycma(f, start, budget, seed):
-    import warnings
-
-    import cma
-
-    strategy = cma.CMAEvolutionStrategy(start, 1.0, {
-        "CMA_diagonal": True, "popsize": POPULATION, "maxfevals": budget, "seed": seed,
-        "verbose": -9, "tolfun": 0, "tolx": 0, "tolfunhist": 0, "tolflatfitness": 10 ** 9})
-    while not strategy.stop():
-        candidates = np.asarray(strategy.ask())
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            strategy.tell(list(candidates), list(f(candidates)))
-    return f(np.asarray(strategy.mean)[None])[0]
-
-
-@pytest.mark.parametrize("dimensions, conditioning, budget", [(40, 1.0, 3000),
-                                                               (20, 1e6, 20000)])
-def test_the_separable_strategy_converges_as_pycmas_does(dimensions, conditioning, budget):
-    """On the sphere and on an axis-parallel ellipsoid of condition 10⁶, from ones, the
-    strategy gets (median of five seeds) at least as near the minimum as pycma's separable
-    CMA-ES (``CMA_diagonal``) in the same evaluations: 0.005 vs 0.009 on the sphere at
-    3,000, 1e-37 vs 1e-22 on the ellipsoid at 20,000 when written."""
-    scales = conditioning ** (np.arange(dimensions) / (dimensions - 1))
-
-    def f(x):
-        return np.sum(scales * np.atleast_2d(x) ** 2, axis=1)
-
-    start = np.ones(dimensions)
-    ours = np.median([_minimise_ours(f, start, budget, seed) for seed in range(1, 6)])
-    theirs = np.median([_minimise_pycma(f, start, budget, seed) for seed in range(1, 6)])
-    assert ours <= theirs, (ours, theirs)
-    assert ours < 1e-2 * f(start[None])[0]
-
-
-def test_the_separable_strategy_is_seeded_and_asks_before_it_is_told():
-    def f(x):
-        return np.sum((x - 0.5) ** 2, axis=1)
-
-    runs = [_minimise_ours(f, np.zeros(6), 480, seed) for seed in (3, 3, 4)]
-    assert runs[0] == runs[1] != runs[2]
-    with pytest.raises(RuntimeError, match="ask"):
-        SeparableCMA(np.zeros(3), 1.0, 8, np.random.default_rng(0)).tell(np.zeros(8))
 
 
 @pytest.fixture(scope="module")

@@ -47,7 +47,7 @@ from pfmocap.smc.annealing import anneal
 from pfmocap.tracking.centroids import triangulate_mask_centres
 from pfmocap.tracking.floor import FloorContact
 from pfmocap.tracking.heading import facing_alike, heading_dof, turned_round
-from pfmocap.tracking.polish import import_cma_in_background, polish_subject
+from pfmocap.tracking.polish import polish_subject
 from pfmocap.tracking.posterior import PosePosterior
 from pfmocap.tracking.search import LIMB_EXPLORE, LIMBS, LocalSearch, limb_spread
 from pfmocap.vision.hull import hull_top
@@ -261,8 +261,6 @@ def initialise(session, model, frames: range | list[int] | None = None, n_partic
         beta = shape_for_height(model, height)
         report(f"measured a height of {height:.3f} m"
                + (" (the top of the masks' hull)" if hull is not None else ""))
-    if estimate_shape and polish > 0:
-        import_cma_in_background()  # while the starts run
     plan = _StartPlan(session, model, frames, keypoints, rings, centre, hull, beta, height,
                       rounds, n_particles, n_layers, search_level, refine_level)
     carried, found = _run_starts(plan, observations,

@@ -4,21 +4,20 @@ The initialiser's searches score the body's ring chain, whose silhouettes fall s
 the mesh's (IoU 0.92 at the truth), so a pair of wrong shape and pose can explain the
 masks as well as the truth does; scored on the mesh at full resolution the truth stands
 far above (design notes). Shape and pose trade along ridges, so they are searched
-together, by CMA-ES (``cma``), whose covariance learns those ridges: the first
-``n_shape`` shape components and every frame's pose, from the subject found, each
-dimension's step set by its kind, under the shape prior N(0, I) and standing on the
-floor. ~2 ms an evaluation at level 0 (a generation's in threads).
+together, by CMA-ES with a full covariance (:class:`pfmocap.smc.cma.CMA`), which learns
+those ridges: the first ``n_shape`` shape components and every frame's pose, from the
+subject found, each dimension's step set by its kind, under the shape prior N(0, I) and
+standing on the floor. ~2 ms an evaluation at level 0 (a generation's in threads).
 """
 
 from __future__ import annotations
 
-import importlib
-import threading
-
 import numpy as np
 
 from pfmocap.likelihood.mesh import MeshLikelihood
+from pfmocap.smc.cma import CMA
 from pfmocap.tracking.floor import FLOOR_SIGMA
+from pfmocap.tracking.refine import refine_pose
 
 #: CMA-ES's steps: of a shape component, and of a pose's translation (m), root rotation
 #: and joint angles (rad)
@@ -28,31 +27,12 @@ POLISH_LEVEL = 0  # the full pictures: at level 1 the mesh hardly tells the trut
 POPULATION = 16
 
 
-def import_cma_in_background() -> threading.Thread:
-    """Start importing ``cma`` in a thread (1.2 s: it imports scipy.stats and matplotlib),
-    so that the import is done by the time :func:`polish_subject` needs it — the
-    initialiser's starts run meanwhile in worker processes. A failed import is left for
-    :func:`polish_subject` to raise. Returns the thread."""
-
-    def load() -> None:
-        try:
-            importlib.import_module("cma")
-        except ImportError:
-            pass
-
-    thread = threading.Thread(target=load, name="pfmocap-import-cma", daemon=True)
-    thread.start()
-    return thread
-
-
 def polish_subject(session, model, beta: np.ndarray, states: dict, observations: dict,
                    n_shape: int, evaluations: int, seed: int = 0
                    ) -> tuple[np.ndarray, dict, float, float]:
     """(shape, states, score before, score after): ``beta``'s first ``n_shape``
     components and the poses ``states`` (frame → state) searched together by CMA-ES for
     ``evaluations`` mesh scores; the start is kept unless beaten."""
-    import cma
-
     frames = list(states)
     likelihood = MeshLikelihood(model, session.cameras, POLISH_LEVEL, FLOOR_SIGMA)
     size = len(states[frames[0]])
@@ -80,18 +60,12 @@ def polish_subject(session, model, beta: np.ndarray, states: dict, observations:
     start = np.concatenate([beta[:n_shape]] + [states[t] for t in frames])
     steps = np.concatenate([np.full(n_shape, SHAPE_STEP)]
                            + [pose_steps(size)] * len(frames))
-    before = float(scores([start])[0])
-    strategy = cma.CMAEvolutionStrategy(start, 1.0, {
-        "CMA_stds": steps, "maxfevals": evaluations, "popsize": POPULATION,
-        "seed": seed + 1, "verbose": -9})
-    while not strategy.stop():
-        candidates = strategy.ask()
-        strategy.tell(candidates, list(-scores(candidates)))
-    best = strategy.result.xbest
-    after = -float(strategy.result.fbest) if best is not None else -np.inf
+    unbounded = np.full(len(start), np.inf)  # the poses are clipped to their limits above
+    best, before, after = refine_pose(scores, start, steps, -unbounded, unbounded,
+                                      evaluations, seed + 1, POPULATION, strategy=CMA)
     if after <= before:
         return beta, dict(states), before, before
-    shape, poses = unpack(np.asarray(best))
+    shape, poses = unpack(best)
     return shape, poses, before, after
 
 
