@@ -511,11 +511,12 @@ def _add_init(commands) -> None:
     init.add_argument("--layers", type=whole(1), default=8, help="annealing layers (8)")
     init.add_argument("--seed", type=whole(0), default=0)
     init.add_argument("--starts", type=whole(1), default=None,
-                      help="independent searches, the best-scoring kept "
+                      help="independent searches, the best-scoring kept; the two whose "
+                           "first poses score best go on to the height and shape "
                            "(default: pfmocap.tracking.init.STARTS)")
     init.add_argument("--polish", type=whole(0), default=None, metavar="N",
                       help="at the end, search shape and pose together on the whole mesh "
-                           "for N evaluations, ~8 ms each (pca model; 0: none; default: "
+                           "for N evaluations, ~2 ms each (pca model; 0: none; default: "
                            "pfmocap.tracking.init.POLISH)")
     init.add_argument("--no-keypoints", dest="keypoints", action="store_false",
                       help="silhouettes and edges alone, even where the session has 2D "
