@@ -76,10 +76,6 @@ class WorkerPool:
         return _Worker(process, Connection(jobs_write, readable=False),
                        Connection(answers_read, writable=False), log)
 
-    @property
-    def size(self) -> int:
-        return len(self._workers)
-
     def map(self, function: Callable, jobs: list[tuple]) -> list:
         """``[function(*job) for job in jobs]``, the jobs dealt out to the workers in
         turn, the results in the jobs' order."""

@@ -116,11 +116,10 @@ class CMA(_Strategy):
         mu = self.weights.size
         worst = np.log((self.population + 1) / 2) - np.log(np.arange(mu + 1,
                                                                       self.population + 1))
-        mu_eff_worst = worst.sum() ** 2 / np.sum(worst ** 2) if worst.size else 0.0
+        mu_eff_worst = worst.sum() ** 2 / np.sum(worst ** 2)
         scale = min(1 + self.c_1 / self.c_mu, 1 + 2 * mu_eff_worst / (self.mu_eff + 2),
                     (1 - self.c_1 - self.c_mu) / (n * self.c_mu))
-        self.negative_weights = scale * worst / np.abs(worst).sum() if worst.size \
-            else worst
+        self.negative_weights = scale * worst / np.abs(worst).sum()
         self.covariance = np.eye(n)
         self._axes, self._scales = np.eye(n), np.ones(n)  # C = B diag(d²) Bᵀ
         self._decomposed = 0  # the generation C was last decomposed at

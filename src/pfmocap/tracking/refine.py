@@ -27,7 +27,7 @@ POPULATION = 48  # candidates a generation: one batch of the likelihood, in para
 def refine_pose(score: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
                 steps: np.ndarray, lower: np.ndarray, upper: np.ndarray, evaluations: int,
                 seed: int, population: int = POPULATION,
-                strategy=SeparableCMA) -> tuple[np.ndarray, float, float]:
+                strategy: type = SeparableCMA) -> tuple[np.ndarray, float, float]:
     """(pose, score before, score after): ``start`` (D,) moved by CMA-ES (``strategy``:
     :mod:`pfmocap.smc.cma`'s separable, or its full :class:`~pfmocap.smc.cma.CMA`) to
     raise ``score`` (poses (N, D) → (N,)) within [lower, upper], for about
